@@ -1,0 +1,5 @@
+# Ablation: the GA selects on the true return; no model, no preferences.
+name: true_return
+selection: true_return
+model: null
+history: null

@@ -1,0 +1,9 @@
+# Pendulum-xy, Table 1.
+name: pendulum_xy
+history: 8
+hidden: [32, 64]
+sigma: 0.1
+population: 16
+children: 16
+return_model: {channels: 12, levels: 3, kernel_size: 7}  # 5497 parameters, receptive field 43
+reward_model: {channels: 32, levels: 3, kernel_size: 1}  # 5761 parameters, receptive field 1

@@ -1,0 +1,22 @@
+# One experiment of the paper: python -m pipelines.train task=pendulum_xy condition=return_model seed=3
+# The schema is pbrl.config.RunConfig (registered by pipelines/train.py as `run_config`):
+# every key here and in the groups is type-checked against it, and unknown keys are errors.
+defaults:
+  - run_config
+  - task: copy_memory
+  - condition: return_model
+  - _self_
+
+seed: 0
+threads: 1
+budget:
+  episodes: 100000  # training episodes (children + parents), eval episodes not counted
+
+hydra:
+  run:
+    dir: runs/${task.name}/${condition.name}/seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${task.name}/${condition.name}/seed${seed}
+  job:
+    chdir: false

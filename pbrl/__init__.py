@@ -1,0 +1,6 @@
+"""pbrl: evolutionary preference-based RL for partially observable environments (Fülle et al. 2023)."""
+
+__version__ = "0.1.0"
+
+from pbrl import envs  # noqa: E402,F401  (registers pbrl/CopyMemory-v0 and pbrl/PendulumXY-v0)
+import pbrl.log.schema  # noqa: E402,F401

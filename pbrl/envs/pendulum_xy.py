@@ -1,0 +1,211 @@
+"""Pendulum-xy (paper sec. 4.1): gymnasium's Pendulum-v1 with the angular velocity hidden.
+
+Observation [cos θ, sin θ] float32; the dynamics, reward and reset match Pendulum-v1 bit for bit
+(see `pendulum_step` for the one exception).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.classic_control import utils
+from gymnasium.vector.utils import batch_space
+
+from pbrl.envs.copy_memory import reseed
+
+MAX_SPEED = 8.0
+MAX_TORQUE = 2.0
+DT = 0.05
+G = 10.0
+M = 1.0
+L = 1.0
+MAX_EPISODE_STEPS = 200
+DEFAULT_X = np.pi  # default bound on |θ| at reset
+DEFAULT_Y = 1.0  # default bound on |θ̇| at reset
+
+# Constants folded exactly as gymnasium's Python expressions fold them.
+_GRAVITY = 3 * G / (2 * L)
+_INV_INERTIA = 3.0 / (M * L**2)
+_TWO_PI = 2 * np.pi
+
+
+def pendulum_step(
+    th: np.ndarray, thdot: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One Pendulum-v1 step for a batch, in gymnasium's order of operations.
+
+    Args:
+        th, thdot: angle and angular velocity, shape (N,) float64.
+        u: torque, shape (N,); clipped to [-2, 2], kept in its own dtype (float32 for float32 actions)
+            as gymnasium does.
+
+    Returns:
+        New th and thdot, shape (N,) float64, and the reward -cost of the state before the update,
+        shape (N,) float64.
+
+    θ² and θ̇² go through libm ``pow`` (``np.float_power``) like gymnasium's numpy-scalar ``x**2``,
+    since ``x*x`` differs from it in the last bit now and then. For float32 u, gymnasium's ``u**2``
+    is libm ``powf``, which no numpy array op reproduces; ``u*u`` (correctly rounded) equals it
+    whenever u² is a float32 (e.g. |u| = 2 or u a multiple of 2^-8) and is at most 1 float32 ulp off
+    otherwise.
+    """
+    u = np.minimum(np.maximum(u, -MAX_TORQUE), MAX_TORQUE)
+    # reward = -((angle_normalize(th)**2 + 0.1*thdot**2) + 0.001*u**2), negated term by term (exact)
+    a = th + np.pi
+    a %= _TWO_PI
+    a -= np.pi
+    np.float_power(a, 2.0, out=a)
+    reward = np.float_power(thdot, 2.0)
+    reward *= -0.1
+    reward -= a
+    u2 = u * u
+    u2 *= -0.001
+    reward += u2
+
+    newthdot = np.sin(th)
+    newthdot *= _GRAVITY
+    newthdot += _INV_INERTIA * u
+    newthdot *= DT
+    newthdot += thdot
+    np.maximum(newthdot, -MAX_SPEED, out=newthdot)
+    np.minimum(newthdot, MAX_SPEED, out=newthdot)
+    newth = newthdot * DT
+    newth += th
+    return newth, newthdot, reward
+
+
+def _observe(th: np.ndarray) -> np.ndarray:
+    """[cos θ, sin θ] computed in float64 and rounded to float32; (N,) -> (N, 2)."""
+    obs = np.empty((th.shape[0], 2), dtype=np.float32)
+    np.cos(th, out=obs[:, 0], casting="same_kind")
+    np.sin(th, out=obs[:, 1], casting="same_kind")
+    return obs
+
+
+def _reset_high(options: dict[str, Any] | None) -> np.ndarray:
+    """Upper bounds (|θ|, |θ̇|) of the uniform reset distribution, shape (2,) float64."""
+    if options is None:
+        return np.array([DEFAULT_X, DEFAULT_Y])
+    x = utils.verify_number_and_cast(options.get("x_init", DEFAULT_X))
+    y = utils.verify_number_and_cast(options.get("y_init", DEFAULT_Y))
+    return np.array([x, y])
+
+
+def _spaces() -> tuple[spaces.Box, spaces.Box]:
+    obs_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    act_space = spaces.Box(-MAX_TORQUE, MAX_TORQUE, (1,), np.float32)
+    return obs_space, act_space
+
+
+class PendulumXYEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+    """Single Pendulum-xy env. Observation (2,) float32, action (1,) float32 torque in [-2, 2].
+
+    ``state`` is (θ, θ̇), shape (2,) float64, as in gymnasium. No time limit here: registration
+    adds ``TimeLimit(200)``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 30}
+
+    def __init__(self, render_mode: str | None = None) -> None:
+        self.render_mode = render_mode
+        self.observation_space, self.action_space = _spaces()
+        self.state = np.zeros(2)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Draw (θ, θ̇) ~ U(-high, high); returns the observation, shape (2,) float32."""
+        super().reset(seed=seed)
+        high = _reset_high(options)
+        self.state = self.np_random.uniform(low=-high, high=high)
+        return _observe(self.state[None, 0])[0], {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply torque ``action`` (1,); returns obs (2,) float32 and the reward as a Python float."""
+        th, thdot, reward = pendulum_step(self.state[0:1], self.state[1:2], np.asarray(action).reshape(1))
+        self.state = np.concatenate([th, thdot])
+        return _observe(th)[0], float(reward[0]), False, False, {}
+
+
+class PendulumXYVecEnv(gymnasium.vector.VectorEnv):
+    """Batched Pendulum-xy with next-step autoreset; sub-env i matches a ``PendulumXYEnv`` (with its
+    200-step ``TimeLimit``) seeded alike.
+
+    Observations (num_envs, 2) float32, actions (num_envs, 1), rewards (num_envs,) float64.
+    All sub-envs run in lockstep and are truncated after ``max_episode_steps`` steps.
+    """
+
+    metadata: dict[str, Any] = {
+        "render_modes": [],
+        "autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self, num_envs: int, max_episode_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None
+    ) -> None:
+        self.num_envs = num_envs
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.single_observation_space, self.single_action_space = _spaces()
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        self._th = np.zeros(num_envs)
+        self._thdot = np.zeros(num_envs)
+        self._high = _reset_high(None)
+        self._t = 0
+        self._needs_reset = True
+        self._false = np.zeros(num_envs, dtype=bool)
+        self._true = np.ones(num_envs, dtype=bool)
+
+    @property
+    def state(self) -> np.ndarray:
+        """(θ, θ̇) of every sub-env, shape (num_envs, 2) float64 (a copy)."""
+        return np.stack([self._th, self._thdot], axis=1)
+
+    def _reset_all(self) -> np.ndarray:
+        # Same arithmetic as Generator.uniform(low=-high, high=high) (low + (high - low) * U[0, 1)),
+        # vectorised, because uniform() with array bounds costs ~10 us per call.
+        u01 = np.empty((self.num_envs, 2))
+        for i, rng in enumerate(self._rngs):
+            assert rng is not None
+            u01[i] = rng.random(2)
+        low = -self._high
+        state = (self._high - low) * u01
+        state += low
+        self._th, self._thdot = state[:, 0].copy(), state[:, 1].copy()
+        self._t = 0
+        self._needs_reset = False
+        return _observe(self._th)
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset all sub-envs (``options`` x_init/y_init apply to all, also to later autoresets);
+        returns obs (num_envs, 2) float32."""
+        reseed(self._rngs, seed)
+        self._high = _reset_high(options)
+        return self._reset_all(), {}
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Apply torques (num_envs, 1); returns obs (num_envs, 2) float32, rewards (num_envs,) float64,
+        terminated and truncated (num_envs,) bool, info {}."""
+        if self._needs_reset:  # next-step autoreset
+            if self._rngs[0] is None:
+                raise RuntimeError("Call reset() before step().")
+            obs = self._reset_all()
+            return obs, np.zeros(self.num_envs), self._false.copy(), self._false.copy(), {}
+        self._th, self._thdot, reward = pendulum_step(self._th, self._thdot, np.asarray(actions)[:, 0])
+        self._t += 1
+        done = self._t >= self.max_episode_steps
+        self._needs_reset = done
+        truncated = (self._true if done else self._false).copy()
+        return _observe(self._th), reward, self._false.copy(), truncated, {}

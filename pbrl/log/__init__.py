@@ -1,0 +1,1 @@
+"""The MCAP log: schemas, writer and reader."""

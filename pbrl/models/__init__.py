@@ -1,0 +1,1 @@
+"""Return/reward models and the Bradley-Terry preference model."""

@@ -1,0 +1,125 @@
+"""Pendulum-xy: bit-exact against gymnasium's Pendulum-v1, env checker, batched == single."""
+
+import importlib
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pbrl  # noqa: F401  (registers the envs)
+import pbrl.envs
+from pbrl.envs import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
+
+ID = ENV_IDS["pendulum_xy"]
+SEEDS = [0, 1, 2, 7, 12345]
+
+
+def _actions(seed: int, steps: int, dyadic: bool) -> np.ndarray:
+    """(steps, 1) float32 torques in [-5, 5], exactly ±5 and ±2 included (out of range gets clipped).
+
+    dyadic: multiples of 2^-8, whose float32 square is exact, so that gymnasium's libm powf and
+    our u*u agree (see pendulum_step).
+    """
+    a = np.random.default_rng(seed).uniform(-5, 5, size=(steps, 1))
+    if dyadic:
+        a = np.round(a * 256) / 256
+    a[:4, 0] = [5.0, -5.0, 2.0, -2.0]
+    return a.astype(np.float32)
+
+
+def _compare_with_gymnasium(seed: int, dyadic: bool, options: dict | None = None) -> None:
+    ours, theirs = gymnasium.make(ID), gymnasium.make("Pendulum-v1")
+    obs, _ = ours.reset(seed=seed, options=options)
+    ref_obs, _ = theirs.reset(seed=seed, options=options)
+    np.testing.assert_array_equal(obs, ref_obs[:2])
+    np.testing.assert_array_equal(ours.unwrapped.state, theirs.unwrapped.state)
+    for t, a in enumerate(_actions(seed, 200, dyadic), start=1):
+        obs, r, term, trunc, _ = ours.step(a)
+        ref_obs, ref_r, ref_term, ref_trunc, _ = theirs.step(a)
+        assert ours.unwrapped.state.dtype == np.float64
+        np.testing.assert_array_equal(ours.unwrapped.state, theirs.unwrapped.state)
+        assert obs.dtype == np.float32 and obs.shape == (2,)
+        np.testing.assert_array_equal(obs, ref_obs[:2])
+        if dyadic:
+            assert r == ref_r
+        else:  # u² differs by at most 1 float32 ulp (x 0.001) where u² is not a float32
+            assert r == pytest.approx(ref_r, rel=0, abs=1e-9)
+        assert term is False and ref_term is False
+        assert trunc == ref_trunc == (t == 200)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_matches_gymnasium_pendulum_exactly(seed: int) -> None:
+    _compare_with_gymnasium(seed, dyadic=True)
+
+
+@pytest.mark.parametrize("seed", SEEDS[:2])
+def test_matches_gymnasium_pendulum_arbitrary_actions(seed: int) -> None:
+    _compare_with_gymnasium(seed, dyadic=False)
+
+
+def test_reset_options_match_gymnasium() -> None:
+    _compare_with_gymnasium(3, dyadic=True, options={"x_init": 0.5, "y_init": 3.0})
+
+
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # Pendulum-v1's own [-2, 2]
+@pytest.mark.filterwarnings("error")
+def test_check_env() -> None:
+    # On the bare env: gymnasium.make's wrappers would only add checker warnings.
+    check_env(PendulumXYEnv(), skip_render_check=True)
+
+
+def test_make_and_make_vec_by_id() -> None:
+    env = gymnasium.make(ID)
+    assert isinstance(env.unwrapped, PendulumXYEnv) and env.spec.max_episode_steps == 200
+    assert env.observation_space == gymnasium.spaces.Box(-1, 1, (2,), np.float32)
+    assert env.action_space == gymnasium.spaces.Box(-2, 2, (1,), np.float32)
+    venv = gymnasium.make_vec(ID, num_envs=4, vectorization_mode="vector_entry_point")
+    assert isinstance(venv, PendulumXYVecEnv) and venv.max_episode_steps == 200
+    assert venv.observation_space.shape == (4, 2) and venv.action_space.shape == (4, 1)
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+
+
+def test_vec_reset_options_match_single_envs() -> None:
+    options = {"x_init": 0.5, "y_init": 3.0}
+    venv = PendulumXYVecEnv(len(SEEDS))
+    obs, _ = venv.reset(seed=SEEDS, options=options)
+    singles = [PendulumXYEnv() for _ in SEEDS]
+    ref = np.stack([e.reset(seed=s, options=options)[0] for e, s in zip(singles, SEEDS)])
+    np.testing.assert_array_equal(obs, ref)
+    np.testing.assert_array_equal(venv.state, np.stack([e.state for e in singles]))
+    assert (np.abs(venv.state) <= [0.5, 3.0]).all()
+
+
+def test_reimport_does_not_reregister() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        importlib.reload(pbrl.envs)
+
+
+def test_vec_matches_single_envs() -> None:
+    n, steps = len(SEEDS), 200
+    rng = np.random.default_rng(0)
+    venv = gymnasium.make_vec(ID, num_envs=n, vectorization_mode="vector_entry_point")
+    singles = [gymnasium.make(ID) for _ in SEEDS]
+    obs, _ = venv.reset(seed=SEEDS)
+    assert obs.shape == (n, 2) and obs.dtype == np.float32
+    np.testing.assert_array_equal(obs, np.stack([e.reset(seed=s)[0] for e, s in zip(singles, SEEDS)]))
+    for episode in range(2):
+        for _ in range(steps):
+            actions = rng.uniform(-3, 3, size=(n, 1)).astype(np.float32)
+            obs, rew, term, trunc, info = venv.step(actions)
+            assert obs.dtype == np.float32 and rew.dtype == np.float64 and info == {}
+            results = [e.step(a) for e, a in zip(singles, actions)]
+            np.testing.assert_array_equal(obs, np.stack([r[0] for r in results]))
+            np.testing.assert_array_equal(rew, np.array([r[1] for r in results]))
+            np.testing.assert_array_equal(term, [r[2] for r in results])
+            np.testing.assert_array_equal(trunc, [r[3] for r in results])
+            np.testing.assert_array_equal(venv.unwrapped.state, np.stack([e.unwrapped.state for e in singles]))
+        assert trunc.all() and not term.any()
+        if episode == 0:  # next-step autoreset vs reset with the sub-env's own generator
+            obs, rew, term, trunc, _ = venv.step(np.zeros((n, 1), np.float32))
+            np.testing.assert_array_equal(obs, np.stack([e.reset()[0] for e in singles]))
+            assert (rew == 0).all() and not term.any() and not trunc.any()
