@@ -1,11 +1,13 @@
 """Pendulum-xy (paper sec. 4.1): gymnasium's Pendulum-v1 with the angular velocity hidden.
 
 Observation [cos θ, sin θ] float32; the dynamics, reward and reset match Pendulum-v1 bit for bit
-(see `pendulum_step` for the one exception).
+(the float32 torque square included: see `_powf_square`).
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 from typing import Any
 
 import gymnasium
@@ -48,9 +50,7 @@ def pendulum_step(
 
     θ² and θ̇² go through libm ``pow`` (``np.float_power``) like gymnasium's numpy-scalar ``x**2``,
     since ``x*x`` differs from it in the last bit now and then. For float32 u, gymnasium's ``u**2``
-    is libm ``powf``, which no numpy array op reproduces; ``u*u`` (correctly rounded) equals it
-    whenever u² is a float32 (e.g. |u| = 2 or u a multiple of 2^-8) and is at most 1 float32 ulp off
-    otherwise.
+    is libm ``powf``; see `_powf_square` for how it is matched without a Python loop.
     """
     u = np.minimum(np.maximum(u, -MAX_TORQUE), MAX_TORQUE)
     # reward = -((angle_normalize(th)**2 + 0.1*thdot**2) + 0.001*u**2), negated term by term (exact)
@@ -61,7 +61,7 @@ def pendulum_step(
     reward = np.float_power(thdot, 2.0)
     reward *= -0.1
     reward -= a
-    u2 = u * u
+    u2 = _powf_square(u) if u.dtype == np.float32 else np.float_power(u, 2.0)
     u2 *= -0.001
     reward += u2
 
@@ -75,6 +75,39 @@ def pendulum_step(
     newth = newthdot * DT
     newth += th
     return newth, newthdot, reward
+
+
+_libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+_libm.powf.restype = ctypes.c_float
+_libm.powf.argtypes = (ctypes.c_float, ctypes.c_float)
+
+
+def _powf_square(u: np.ndarray) -> np.ndarray:
+    """libm ``powf(u, 2)`` for a float32 array (N,), bit for bit, vectorised.
+
+    u² is exact in float64 (a 24-bit mantissa squared fits in 53 bits), so rounding it to float32
+    gives the correctly rounded square. libm's powf computes it with a tiny error before rounding,
+    so it can only round differently when the exact square lies (almost) on a float32 rounding
+    midpoint: when the 29 mantissa bits that rounding drops are close to 1000...0. Those rare
+    elements are recomputed with libm's powf itself.
+    """
+    exact = u.astype(np.float64)
+    exact *= exact
+    dropped = exact.view(np.int64) & _DROPPED_BITS
+    dropped -= _MIDPOINT
+    # Measured on 2.5·10^6 random u: powf rounds differently only within 0.0032·2^28 of the
+    # midpoint; 2^23 = 0.03·2^28 leaves a tenfold margin and sends ~3 % of elements to libm.
+    risky = np.abs(dropped, out=dropped) <= _NEAR
+    out = exact.astype(np.float32)
+    if risky.any():
+        for i in np.flatnonzero(risky):
+            out[i] = _libm.powf(float(u[i]), 2.0)
+    return out
+
+
+_DROPPED_BITS = np.int64(2**29 - 1)
+_MIDPOINT = np.int64(2**28)
+_NEAR = np.int64(2**23)
 
 
 def _observe(th: np.ndarray) -> np.ndarray:

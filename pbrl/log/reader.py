@@ -76,11 +76,35 @@ def iter_log(path: Path, topics: set[str] | None = None, scan: LogScan | None = 
                 return
 
 
-def read_metadata(path: Path) -> dict[str, str]:
-    """The `pbrl` metadata record (written first, so a truncated log has it too)."""
+def scan_log(path: Path) -> LogScan:
+    """Metadata, per-topic counts and completeness, without decoding any message."""
     scan = LogScan(Path(path))
     for _ in iter_log(path, topics=set(), scan=scan):
         pass
-    if "pbrl" not in scan.metadata:
-        raise LogError(f"{path}: no pbrl metadata record; not a pbrl log")
-    return scan.metadata["pbrl"]
+    return scan
+
+
+def is_complete(path: Path) -> bool:
+    """True for a log whose run did its whole budget (footer and pbrl_end status `complete`)."""
+    try:
+        scan = scan_log(path)
+    except LogError:
+        return False
+    return scan.complete and scan.metadata.get("pbrl_end", {}).get("status") == "complete"
+
+
+def read_metadata(path: Path) -> dict[str, str]:
+    """The `pbrl` metadata record. It is written before any message, so even a truncated log has it."""
+    with open(path, "rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise LogError(f"{path}: not an MCAP file (bad magic)")
+        f.seek(0)
+        try:
+            for record in StreamReader(f, record_size_limit=1 << 30).records:
+                if isinstance(record, Metadata) and record.name == "pbrl":
+                    return dict(record.metadata)
+                if isinstance(record, (Message, DataEnd, Footer)):
+                    break
+        except (McapError, EOFError, ValueError, OSError) as err:
+            raise LogError(f"{path}: unreadable before its metadata ({err})") from err
+    raise LogError(f"{path}: no pbrl metadata record; not a pbrl log")

@@ -86,6 +86,9 @@ class RunLog:
         self._writer._writer.flush()  # mcap_protobuf's Writer does not expose mcap's flush
         self._file.flush()
 
-    def close(self) -> None:
+    def close(self, status: str, **info: str) -> None:
+        """Finish the file with a `pbrl_end` metadata record: status is `complete` only when the
+        run did its whole budget (`interrupted` or `failed` otherwise, with a reason)."""
+        self._writer.add_metadata("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}})
         self._writer.finish()
         self._file.close()

@@ -16,52 +16,56 @@ ID = ENV_IDS["pendulum_xy"]
 SEEDS = [0, 1, 2, 7, 12345]
 
 
-def _actions(seed: int, steps: int, dyadic: bool) -> np.ndarray:
-    """(steps, 1) float32 torques in [-5, 5], exactly ±5 and ±2 included (out of range gets clipped).
-
-    dyadic: multiples of 2^-8, whose float32 square is exact, so that gymnasium's libm powf and
-    our u*u agree (see pendulum_step).
-    """
+def _actions(seed: int, steps: int) -> np.ndarray:
+    """(steps, 1) float32 torques in [-5, 5], exactly ±5 and ±2 included (out of range gets clipped)."""
     a = np.random.default_rng(seed).uniform(-5, 5, size=(steps, 1))
-    if dyadic:
-        a = np.round(a * 256) / 256
     a[:4, 0] = [5.0, -5.0, 2.0, -2.0]
     return a.astype(np.float32)
 
 
-def _compare_with_gymnasium(seed: int, dyadic: bool, options: dict | None = None) -> None:
+def _compare_with_gymnasium(seed: int, options: dict | None = None) -> None:
     ours, theirs = gymnasium.make(ID), gymnasium.make("Pendulum-v1")
     obs, _ = ours.reset(seed=seed, options=options)
     ref_obs, _ = theirs.reset(seed=seed, options=options)
     np.testing.assert_array_equal(obs, ref_obs[:2])
     np.testing.assert_array_equal(ours.unwrapped.state, theirs.unwrapped.state)
-    for t, a in enumerate(_actions(seed, 200, dyadic), start=1):
+    for t, a in enumerate(_actions(seed, 200), start=1):
         obs, r, term, trunc, _ = ours.step(a)
         ref_obs, ref_r, ref_term, ref_trunc, _ = theirs.step(a)
         assert ours.unwrapped.state.dtype == np.float64
         np.testing.assert_array_equal(ours.unwrapped.state, theirs.unwrapped.state)
         assert obs.dtype == np.float32 and obs.shape == (2,)
         np.testing.assert_array_equal(obs, ref_obs[:2])
-        if dyadic:
-            assert r == ref_r
-        else:  # u² differs by at most 1 float32 ulp (x 0.001) where u² is not a float32
-            assert r == pytest.approx(ref_r, rel=0, abs=1e-9)
+        assert r == ref_r
         assert term is False and ref_term is False
         assert trunc == ref_trunc == (t == 200)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_matches_gymnasium_pendulum_exactly(seed: int) -> None:
-    _compare_with_gymnasium(seed, dyadic=True)
-
-
-@pytest.mark.parametrize("seed", SEEDS[:2])
-def test_matches_gymnasium_pendulum_arbitrary_actions(seed: int) -> None:
-    _compare_with_gymnasium(seed, dyadic=False)
+    _compare_with_gymnasium(seed)
 
 
 def test_reset_options_match_gymnasium() -> None:
-    _compare_with_gymnasium(3, dyadic=True, options={"x_init": 0.5, "y_init": 3.0})
+    _compare_with_gymnasium(3, options={"x_init": 0.5, "y_init": 3.0})
+
+
+def test_torque_square_is_libm_powf_bit_for_bit() -> None:
+    # gymnasium squares the float32 torque with libm powf; ours must give the same bits,
+    # including near float32 rounding midpoints where correctly rounded u*u differs.
+    import ctypes
+    import ctypes.util
+
+    from pbrl.envs.pendulum_xy import _powf_square
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    libm.powf.restype, libm.powf.argtypes = ctypes.c_float, (ctypes.c_float, ctypes.c_float)
+    rng = np.random.default_rng(11)
+    u = np.concatenate([rng.uniform(-2, 2, 300_000), rng.standard_normal(20_000) * 1e-3]).astype(np.float32)
+    ref = np.array([libm.powf(float(x), 2.0) for x in u], dtype=np.float32)
+    naive = (u.astype(np.float64) ** 2).astype(np.float32)
+    assert (naive != ref).sum() > 50  # the case this guards against does occur
+    np.testing.assert_array_equal(_powf_square(u).view(np.int32), ref.view(np.int32))
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # Pendulum-v1's own [-2, 2]
