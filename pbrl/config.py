@@ -96,6 +96,11 @@ class LogConfig:
 
 
 @dataclass
+class CheckpointConfig:
+    every: int = 200  # generations between checkpoints (and one at SIGTERM / Ctrl-C / a failure)
+
+
+@dataclass
 class RunConfig:
     seed: int = 0
     threads: int = 1  # torch intra-op threads; 1 so that parallel jobs do not oversubscribe cores
@@ -106,6 +111,7 @@ class RunConfig:
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     log: LogConfig = field(default_factory=LogConfig)
+    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
 
     @property
     def history(self) -> int:
@@ -172,6 +178,7 @@ def validate(cfg: RunConfig) -> RunConfig:
     _check(
         1 <= cfg.eval.n_best <= t.population, "eval.n_best", cfg.eval.n_best, f"an integer in [1, task.population={t.population}]"
     )
+    _check(cfg.checkpoint.every >= 1, "checkpoint.every", cfg.checkpoint.every, "an integer >= 1")
     _check(cfg.log.chunk_size >= 1024, "log.chunk_size", cfg.log.chunk_size, "an integer >= 1024")
     _check(cfg.log.compression in ("zstd", "lz4", "none"), "log.compression", cfg.log.compression, "zstd, lz4, none")
     return cfg

@@ -92,3 +92,10 @@ class PreferenceBuffer:
         """Uniform with replacement: pairs (batch, 2, T, C) and targets (batch,)."""
         idx = torch.from_numpy(rng.integers(0, self.size, size=batch))
         return self._x[idx], self._y[idx]
+
+    def state_dict(self) -> dict:
+        return {"x": self._x[: self.size].clone(), "y": self._y[: self.size].clone()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.size = 0
+        self.add(state["x"][:, 0].numpy(), state["x"][:, 1].numpy(), state["y"].numpy())

@@ -13,6 +13,7 @@ Per generation g:
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -24,7 +25,7 @@ import numpy as np
 import torch
 
 import pbrl
-from pbrl import ga, rng as rngs
+from pbrl import checkpoint, ga, jobdir, rng as rngs
 from pbrl.config import RunConfig, to_dict, validate
 from pbrl.log.writer import RunLog
 from pbrl.models import bradley_terry as bt
@@ -32,6 +33,7 @@ from pbrl.models.tcn import TCN, TCNSpec, parameter_count
 from pbrl.policy import PolicySpec, init_population
 from pbrl.preferences import PreferenceBuffer, ask
 from pbrl.rollout import rollout
+from pbrl.signals import StopRequest
 from pbrl.tasks import TASK_ENVS
 
 # Choices the paper leaves open, written into every log's metadata (README "Choices").
@@ -55,6 +57,14 @@ class NonFiniteError(RuntimeError):
     """A loss or prediction became NaN or infinite."""
 
 
+class RunInterrupted(RuntimeError):
+    """SIGTERM or Ctrl-C: the run wrote a checkpoint and closed its log; run again to resume."""
+
+    def __init__(self, message: str, signal: str):
+        super().__init__(message)
+        self.signal = signal
+
+
 @dataclass
 class Summary:
     generations: int
@@ -64,14 +74,13 @@ class Summary:
     mean_best8: float
     log_path: Path
     wall_s: float
+    resumed_from: int | None  # the generation a resumed run went on from
 
 
 def run(cfg: RunConfig, out_dir: Path) -> Summary:
     validate(cfg)
-    out_dir = Path(out_dir)
-    log_path = out_dir / "log.mcap"
-    if log_path.exists():
-        raise FileExistsError(f"{log_path} already exists; a run never overwrites a log")
+    config = to_dict(cfg)
+    job = jobdir.prepare(Path(out_dir), config)  # skip, resume or start; all before any compute
     start = time.perf_counter()
     torch.set_num_threads(cfg.threads)
     task = TASK_ENVS[cfg.task.name]
@@ -89,96 +98,162 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
         optimizer = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
         buffer = PreferenceBuffer(task.steps, tcn_spec.in_channels)
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    log = RunLog(log_path, _metadata(cfg, spec, model), cfg.log.chunk_size, cfg.log.compression)
+    if job.payload is not None:
+        state = checkpoint.restore(job.payload, rng, model, optimizer, buffer)
+    else:
+        state = checkpoint.LoopState(
+            generation=0,
+            parents=init_population(spec, n_pop, rng["policy_init"]),
+            parent_ids=np.arange(n_pop, dtype=np.int64),
+            next_id=n_pop, episode=0, train_episodes=0, preferences=0, mean_best8=math.nan,
+        )  # fmt: skip
+    resumed_from = state.generation if job.payload is not None else None
 
-    parents = init_population(spec, n_pop, rng["policy_init"])
-    parent_ids = np.arange(n_pop, dtype=np.int64)
-    next_id = n_pop
-    episode = preferences = train_episodes = 0
-    mean_best8 = math.nan
-    bar = _progress(cfg)
+    job.dir.mkdir(parents=True, exist_ok=True)
+    log = RunLog(job.write_path, _metadata(cfg, spec, model), cfg.log.chunk_size, cfg.log.compression)
+    if job.resume_from is not None:
+        log.copy_prefix(job.resume_from, before_generation=state.generation)
+
+    def save_checkpoint(at: checkpoint.LoopState) -> None:
+        checkpoint.save(job.checkpoint_path, config, at, rng, model, optimizer, buffer)
+
+    bar = _progress(cfg, state.generation)
+    status, reason = "failed", ""
     try:
-        for g in range(cfg.generations):
-            # 1. Reproduction and mutation.
-            children, picked = ga.reproduce(parents, n_children, cfg.task.sigma, rng["mutation"])
-            child_ids = np.arange(next_id, next_id + n_children, dtype=np.int64)
-            next_id += n_children
-            candidates = np.concatenate([children, parents])
-            ids = np.concatenate([child_ids, parent_ids])
-            parent_of = np.concatenate([parent_ids[picked], np.full(n_pop, -1, dtype=np.int64)])
-
-            # 2. One episode per child and per parent.
-            eps = rollout(train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
-            true_returns = eps.returns
-
-            # 3. Selection on the condition's signal.
-            if model is not None:
-                features = eps.features()
-                with torch.no_grad():
-                    predicted = model.predict_returns(torch.from_numpy(features)).double().numpy()
-                if not np.isfinite(predicted).all():
-                    raise NonFiniteError(f"non-finite predicted return in generation {g}")
-                signal = predicted
-            else:
-                predicted = np.full(n_children + n_pop, math.nan)
-                signal = true_returns
-            keep = ga.select(signal, n_pop)
-            parents, parent_ids, kept_signal = candidates[keep], ids[keep], signal[keep]
-
-            # 4. Mean-of-best-8 on fresh episodes with the true return.
-            evals = rollout(eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
-            mean_best8 = float(evals.returns.mean())
-
-            first_train = episode
-            for role, rows in (("child", slice(0, n_children)), ("parent", slice(n_children, None))):
-                log.episodes(
-                    episode + rows.indices(n_children + n_pop)[0], g, role,
-                    eps.obs[rows], eps.actions[rows], eps.rewards[rows], true_returns[rows], eps.seeds[rows],
-                    ids[rows], parent_of[rows], predicted[rows], signal[rows],
-                )  # fmt: skip
-            episode += n_children + n_pop
-            train_episodes += n_children + n_pop
-            log.episodes(
-                episode, g, "eval", evals.obs, evals.actions, evals.rewards, evals.returns, evals.seeds,
-                parent_ids[:n_best], np.full(n_best, -1), np.full(n_best, math.nan), np.full(n_best, math.nan),
-            )  # fmt: skip
-            episode += n_best
-
-            # 5. Preferences and model training.
-            if model is not None:
-                q = ask(rng["query"], predicted, true_returns, cfg.schedule.patience, cfg.schedule.max_per_generation)
-                for k in range(len(q.a)):
-                    log.preference(
-                        preference=preferences + k, generation=g,
-                        episode_a=first_train + int(q.a[k]), episode_b=first_train + int(q.b[k]),
-                        label=q.labels[k], prob_first=float(q.prob_first[k]),
-                        return_a=float(true_returns[q.a[k]]), return_b=float(true_returns[q.b[k]]),
-                    )  # fmt: skip
-                buffer.add(features[q.a], features[q.b], q.targets)
-                preferences += len(q.a)
-                losses, accuracies = _train_round(model, optimizer, buffer, cfg, rng["minibatch"], g)
-                log.model_round(
-                    round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=len(q.a),
-                    fresh_accuracy=_nanmean(q.correct), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
-                    steps=len(losses), decision=q.decision, streak=q.streak,
-                )  # fmt: skip
-
-            log.generation(
-                generation=g, episodes=train_episodes, preferences=preferences, mean_best8=mean_best8,
-                best_signal=float(kept_signal[0]), mean_signal=float(kept_signal.mean()), eval_episodes=n_best,
-            )  # fmt: skip
-            log.flush()
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(episodes=train_episodes, prefs=preferences, best8=f"{mean_best8:.3f}", refresh=False)
+        with StopRequest() as stop:
+            while state.generation < cfg.generations:
+                boundary = _snapshot(state, rng, model, optimizer, buffer)
+                try:
+                    state = _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimizer, buffer, log)
+                except NonFiniteError as err:
+                    _restore_snapshot(boundary, rng, model, optimizer, buffer)
+                    save_checkpoint(boundary[0])
+                    reason = str(err)
+                    raise
+                log.flush()
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(episodes=state.train_episodes, prefs=state.preferences, best8=f"{state.mean_best8:.3f}", refresh=False)
+                if stop.signal is not None and state.generation < cfg.generations:
+                    save_checkpoint(state)
+                    status, reason = "interrupted", stop.signal
+                    raise RunInterrupted(f"{stop.signal} at generation {state.generation}: checkpoint written, run again to resume", stop.signal)
+                if state.generation % cfg.checkpoint.every == 0 and state.generation < cfg.generations:
+                    save_checkpoint(state)
+        status = "complete"
+    except BaseException as err:
+        reason = reason or f"{type(err).__name__}: {err}"
+        raise
     finally:
         if bar is not None:
             bar.close()
-        log.close()
+        log.close(status, generations=state.generation, reason=reason)
+        job.commit()
         train_env.close()
         eval_env.close()
-    return Summary(cfg.generations, train_episodes, episode - train_episodes, preferences, mean_best8, log_path, time.perf_counter() - start)
+    job.checkpoint_path.unlink(missing_ok=True)  # the complete log is the record; the checkpoint is spent
+    return Summary(
+        cfg.generations, state.train_episodes, state.episode - state.train_episodes, state.preferences,
+        state.mean_best8, job.log_path, time.perf_counter() - start, resumed_from,
+    )  # fmt: skip
+
+
+def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimizer, buffer, log) -> checkpoint.LoopState:
+    """Run generation state.generation, log it, and return the state after it."""
+    g, n_pop, n_children, n_best = state.generation, cfg.task.population, cfg.task.children, cfg.eval.n_best
+    episode, preferences = state.episode, state.preferences
+
+    # 1. Reproduction and mutation.
+    children, picked = ga.reproduce(state.parents, n_children, cfg.task.sigma, rng["mutation"])
+    child_ids = np.arange(state.next_id, state.next_id + n_children, dtype=np.int64)
+    candidates = np.concatenate([children, state.parents])
+    ids = np.concatenate([child_ids, state.parent_ids])
+    parent_of = np.concatenate([state.parent_ids[picked], np.full(n_pop, -1, dtype=np.int64)])
+
+    # 2. One episode per child and per parent.
+    eps = rollout(train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
+    true_returns = eps.returns
+
+    # 3. Selection on the condition's signal: the model's predicted return (one batched call) or the true return.
+    if model is not None:
+        features = eps.features()
+        with torch.no_grad():
+            predicted = model.predict_returns(torch.from_numpy(features)).double().numpy()
+        if not np.isfinite(predicted).all():
+            raise NonFiniteError(f"non-finite predicted return in generation {g}, round {g}")
+        signal = predicted
+    else:
+        predicted = np.full(n_children + n_pop, math.nan)
+        signal = true_returns
+    keep = ga.select(signal, n_pop)
+    parents, parent_ids, kept_signal = candidates[keep], ids[keep], signal[keep]
+
+    # 4. Mean-of-best-8 on fresh episodes with the true return.
+    evals = rollout(eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
+    mean_best8 = float(evals.returns.mean())
+
+    first_train = episode
+    for role, rows in (("child", slice(0, n_children)), ("parent", slice(n_children, None))):
+        log.episodes(
+            episode + rows.indices(n_children + n_pop)[0], g, role,
+            eps.obs[rows], eps.actions[rows], eps.rewards[rows], true_returns[rows], eps.seeds[rows],
+            ids[rows], parent_of[rows], predicted[rows], signal[rows],
+        )  # fmt: skip
+    episode += n_children + n_pop
+    log.episodes(
+        episode, g, "eval", evals.obs, evals.actions, evals.rewards, evals.returns, evals.seeds,
+        parent_ids[:n_best], np.full(n_best, -1), np.full(n_best, math.nan), np.full(n_best, math.nan),
+    )  # fmt: skip
+    episode += n_best
+    train_episodes = state.train_episodes + n_children + n_pop
+
+    # 5. Preferences between this generation's training episodes, then a training round.
+    if model is not None:
+        q = ask(rng["query"], predicted, true_returns, cfg.schedule.patience, cfg.schedule.max_per_generation)
+        for k in range(len(q.a)):
+            log.preference(
+                preference=preferences + k, generation=g,
+                episode_a=first_train + int(q.a[k]), episode_b=first_train + int(q.b[k]),
+                label=q.labels[k], prob_first=float(q.prob_first[k]),
+                return_a=float(true_returns[q.a[k]]), return_b=float(true_returns[q.b[k]]),
+            )  # fmt: skip
+        buffer.add(features[q.a], features[q.b], q.targets)
+        preferences += len(q.a)
+        losses, accuracies = _train_round(model, optimizer, buffer, cfg, rng["minibatch"], g)
+        log.model_round(
+            round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=len(q.a),
+            fresh_accuracy=_nanmean(q.correct), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
+            steps=len(losses), decision=q.decision, streak=q.streak,
+        )  # fmt: skip
+
+    log.generation(
+        generation=g, episodes=train_episodes, preferences=preferences, mean_best8=mean_best8,
+        best_signal=float(kept_signal[0]), mean_signal=float(kept_signal.mean()), eval_episodes=n_best,
+    )  # fmt: skip
+    return checkpoint.LoopState(
+        g + 1, parents, parent_ids, state.next_id + n_children, episode, train_episodes, preferences, mean_best8
+    )
+
+
+def _snapshot(state, rng, model, optimizer, buffer):
+    """What a checkpoint of this generation boundary needs, should the generation fail."""
+    return (
+        state,
+        {k: g.bit_generator.state for k, g in rng.items()},
+        None if model is None else copy.deepcopy(model.state_dict()),
+        None if optimizer is None else copy.deepcopy(optimizer.state_dict()),
+        None if buffer is None else buffer.size,
+    )
+
+
+def _restore_snapshot(snapshot, rng, model, optimizer, buffer) -> None:
+    _, rng_states, model_state, optimizer_state, buffer_size = snapshot
+    for k, g in rng.items():
+        g.bit_generator.state = rng_states[k]
+    if model is not None:
+        model.load_state_dict(model_state)
+        optimizer.load_state_dict(optimizer_state)
+        buffer.size = buffer_size
 
 
 def _train_round(model, optimizer, buffer, cfg: RunConfig, rng: np.random.Generator, generation: int):
@@ -229,9 +304,10 @@ def _metadata(cfg: RunConfig, spec: PolicySpec, model: TCN | None) -> dict[str, 
     }
 
 
-def _progress(cfg: RunConfig):
+def _progress(cfg: RunConfig, initial: int):
     if not cfg.log.progress:
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=cfg.generations, desc=f"{cfg.task.name}/{cfg.condition.name}/seed{cfg.seed}", unit="gen", mininterval=0.5)
+    desc = f"{cfg.task.name}/{cfg.condition.name}/seed{cfg.seed}"
+    return tqdm(total=cfg.generations, initial=initial, desc=desc, unit="gen", mininterval=0.5)

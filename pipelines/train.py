@@ -14,8 +14,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from pbrl.checkpoint import CheckpointError
 from pbrl.config import ConfigError, RunConfig
-from pbrl.train import run
+from pbrl.jobdir import AlreadyComplete
+from pbrl.train import NonFiniteError, RunInterrupted, run
 from pipelines.config_store import register
 
 log = logging.getLogger("pbrl")
@@ -31,9 +33,17 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         summary = run(to_run_config(cfg), out_dir)
-    except (ConfigError, FileExistsError) as err:
+    except AlreadyComplete as err:
+        log.info("skipped: %s", err)
+        return
+    except (ConfigError, CheckpointError, NonFiniteError) as err:
         log.error("%s", err)
         sys.exit(2)
+    except RunInterrupted as err:
+        log.warning("%s", err)
+        sys.exit(143 if err.signal == "SIGTERM" else 130)
+    if summary.resumed_from is not None:
+        log.info("resumed from the checkpoint at generation %d", summary.resumed_from)
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
         summary.generations, summary.episodes, summary.eval_episodes, summary.preferences,

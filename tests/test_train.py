@@ -11,6 +11,8 @@ import pytest
 
 from helpers import compose_run, messages
 from pbrl.config import ConfigError
+from pbrl.jobdir import AlreadyComplete
+from pbrl.log.reader import is_complete
 from pbrl.train import run
 
 TASKS = ["copy_memory", "pendulum_xy"]
@@ -79,11 +81,20 @@ def test_same_seed_same_log(tmp_path, task):
     assert a["/episode"] != c["/episode"]
 
 
-def test_existing_log_is_never_overwritten(tmp_path):
+def test_complete_log_is_never_overwritten(tmp_path):
+    cfg = compose_run(["budget.episodes=32"])
+    run(cfg, tmp_path)
+    before = (tmp_path / "log.mcap").read_bytes()
+    with pytest.raises(AlreadyComplete, match="log.mcap"):
+        run(cfg, tmp_path)
+    assert (tmp_path / "log.mcap").read_bytes() == before
+
+
+def test_incomplete_log_is_moved_aside_not_overwritten(tmp_path):
     (tmp_path / "log.mcap").write_bytes(b"precious")
-    with pytest.raises(FileExistsError, match="log.mcap"):
-        run(compose_run(["budget.episodes=32"]), tmp_path)
-    assert (tmp_path / "log.mcap").read_bytes() == b"precious"
+    run(compose_run(["budget.episodes=32"]), tmp_path)
+    assert (tmp_path / "log.incomplete-1.mcap").read_bytes() == b"precious"
+    assert is_complete(tmp_path / "log.mcap")
 
 
 @pytest.mark.parametrize(

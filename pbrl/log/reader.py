@@ -33,10 +33,15 @@ class LogScan:
     error: str = ""  # why reading stopped early, for a truncated log
 
 
-def iter_log(path: Path, topics: set[str] | None = None, scan: LogScan | None = None) -> Iterator[tuple[str, Any, int]]:
+def iter_log(
+    path: Path, topics: set[str] | None = None, scan: LogScan | None = None, classes: dict[str, type] | None = None
+) -> Iterator[tuple[str, Any, int]]:
     """Yield (topic, decoded protobuf message, log_time ns) in file order.
 
-    Fills `scan` (if given) as it goes: metadata, message counts per topic, and at the end
+    Messages are decoded with the schemas stored in the file, or with `classes` (topic -> message
+    class) where given.
+
+    Fills `scan` (if given) as it goes: metadata, message counts per topic (all topics), and at the end
     whether the footer was reached. Truncation ends the iteration quietly with scan.complete False.
     """
     path = Path(path)
@@ -59,13 +64,16 @@ def iter_log(path: Path, topics: set[str] | None = None, scan: LogScan | None = 
                 return
             if isinstance(record, Message):
                 topic, decode = channels[record.channel_id]
+                scan.counts[topic] = scan.counts.get(topic, 0) + 1
                 if topics is None or topic in topics:
-                    scan.counts[topic] = scan.counts.get(topic, 0) + 1
                     yield topic, decode(record.data), record.log_time
             elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
-                decoder = factory.decoder_for(record.message_encoding, schemas.get(record.schema_id))
+                if classes is not None and record.topic in classes:
+                    decoder = classes[record.topic].FromString
+                else:
+                    decoder = factory.decoder_for(record.message_encoding, schemas.get(record.schema_id))
                 if decoder is None:
                     raise LogError(f"{path}: channel {record.topic} has no protobuf schema")
                 channels[record.id] = (record.topic, decoder)

@@ -14,6 +14,7 @@ from mcap.writer import CompressionType
 from mcap_protobuf.writer import Writer
 
 from pbrl.log import schema
+from pbrl.log.reader import iter_log
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
@@ -72,6 +73,13 @@ class RunLog:
                     selection_signal=float(signal[i]),
                 ),
             )
+
+    def copy_prefix(self, source: Path, before_generation: int) -> None:
+        """Copy the messages of generations < before_generation from another log (a resume)."""
+        for topic, message, log_time in iter_log(source, classes=schema.MESSAGES):
+            if message.generation < before_generation:
+                self._writer.write_message(topic, message, log_time=log_time, publish_time=log_time, sequence=self.counts[topic])
+                self.counts[topic] += 1
 
     def preference(self, **fields) -> None:
         self._write("/preference", schema.Preference(**fields))

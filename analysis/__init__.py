@@ -1,0 +1,14 @@
+"""Analysis of pbrl run logs: load every `log.mcap` under a folder into pandas, recompute the
+paper's metrics from the raw records, draw Figures 2-4 and Table 1 (`python -m analysis.report`),
+and replay runs in Rerun (`python -m analysis.replay`).
+
+Modules, one job each:
+    load        find logs, read them into DataFrames (one row per record), list the bad ones
+    metrics     mean-of-best-8, preference accuracy, loss, calibration, preference rate
+    conditions  how a condition is drawn (colour by kernel size, dashes without memory)
+    figures     Figures 2, 3, 4 with matplotlib (Agg)
+    tables      Table 1 and the run tables
+    report      the `analysis.report` command
+    selection   the `--generations` syntax of the replay
+    replay      the `analysis.replay` command (Rerun recordings)
+"""

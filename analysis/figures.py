@@ -1,0 +1,139 @@
+"""Figures 2-4 of the paper, drawn from the metric tables of `analysis.metrics` (matplotlib, Agg).
+
+    figure2  mean-of-best-8 return against training episodes, one panel per task, one line per
+             condition (mean over runs, IQR shaded)
+    figure3  calibration curves (confidence against fraction correct) per task, one per model condition
+    figure4  error rate and training loss per model condition: pooled mean bars, IQR between runs
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from analysis.conditions import Style, ordered  # noqa: E402
+
+TASK_TITLES = {"copy_memory": "Copy Memory", "pendulum_xy": "Pendulum-xy"}
+PANEL = (5.0, 3.6)  # inches per panel
+
+
+def task_title(task: str) -> str:
+    return TASK_TITLES.get(task, task)
+
+
+def _panels(n_rows: int, n_cols: int, **kw) -> tuple[Figure, np.ndarray]:
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(PANEL[0] * n_cols, PANEL[1] * n_rows), squeeze=False, **kw)
+    return fig, axes
+
+
+def _empty(ax, text: str) -> None:
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4")
+    ax.set_xticks([]), ax.set_yticks([])
+
+
+def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str = "episodes") -> Figure:
+    """curves: `metrics.curves` output (task, condition, x, mean, q25, q75, runs) of mean_best8."""
+    return lines(curves, styles, "mean-of-best-8 return", "Figure 2: return over training (mean over runs, IQR shaded)", x)
+
+
+def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: str, title: str, x: str = "episodes") -> Figure:
+    """One panel per task, one line per condition (mean) with its IQR shaded, against `x`."""
+    tasks = sorted(curves["task"].unique()) or ["(no runs)"]
+    fig, axes = _panels(1, len(tasks))
+    for ax, task in zip(axes[0], tasks):
+        sub = curves[curves["task"] == task]
+        if sub.empty:
+            _empty(ax, "no runs")
+            continue
+        for condition in ordered(sub["condition"]):
+            c = sub[sub["condition"] == condition]
+            st = styles[(task, condition)]
+            n = int(c["runs"].max())
+            ax.plot(c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {n} run{'s' * (n != 1)}")
+            ax.fill_between(c[x], c["q25"], c["q75"], color=st.colour, alpha=0.2, lw=0)
+        ax.set_title(task_title(task))
+        ax.set_xlabel("training episodes")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best", framealpha=0.7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> Figure:
+    """calibration: `metrics.calibration` output (task, condition, runs, bin, n, confidence, accuracy)."""
+    tasks = sorted(calibration["task"].unique()) or ["(no model runs)"]
+    fig, axes = _panels(1, len(tasks))
+    for ax, task in zip(axes[0], tasks):
+        sub = calibration[calibration["task"] == task]
+        if sub.empty:
+            _empty(ax, "no model runs")
+            continue
+        ax.plot([0.5, 1.0], [0.5, 1.0], color="0.6", ls=":", lw=1, label="calibrated")
+        for condition in ordered(sub["condition"]):
+            c = sub[sub["condition"] == condition]
+            st = styles[(task, condition)]
+            ax.plot(c["confidence"], c["accuracy"], marker="o", ms=3, color=st.colour, lw=1.2,
+                    label=f"{st.label}: {int(c['n'].sum())} predictions, {int(c['runs'].iloc[0])} runs")  # fmt: skip
+        ax.set_xlim(0.49, 1.01)
+        ax.set_ylim(0.0, 1.02)
+        ax.set_title(task_title(task))
+        ax.set_xlabel("confidence max(p, 1 - p)")
+        ax.set_ylabel("fraction correct")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best", framealpha=0.7)
+    n_bins = int(calibration.groupby(["task", "condition"]).size().max()) if len(calibration) else 0
+    fig.suptitle(f"Figure 3: calibration ({n_bins} equal-count bins, all runs of a condition)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+METRIC_TITLES = {"error_rate": "error rate (1 - accuracy)", "loss": "training loss"}
+
+
+def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> Figure:
+    """model_metrics: `metrics.model_metrics` output (task, condition, metric, mean, q25, q75, runs)."""
+    tasks = sorted(model_metrics["task"].unique()) or ["(no model runs)"]
+    metrics = [m for m in METRIC_TITLES if m in set(model_metrics["metric"])] or list(METRIC_TITLES)
+    fig, axes = _panels(len(metrics), len(tasks))
+    for i, metric in enumerate(metrics):
+        for j, task in enumerate(tasks):
+            ax = axes[i, j]
+            sub = model_metrics[(model_metrics["task"] == task) & (model_metrics["metric"] == metric)]
+            if sub.empty:
+                _empty(ax, "no model runs")
+                continue
+            conditions = ordered(sub["condition"])
+            for k, condition in enumerate(conditions):
+                row = sub[sub["condition"] == condition].iloc[0]
+                st = styles[(task, condition)]
+                ax.bar(k, row["mean"], width=0.6, color=st.colour, alpha=0.85, label=st.label)
+                ax.bar(k, row["q75"] - row["q25"], bottom=row["q25"], width=0.15, color="none", edgecolor="black", lw=1)
+                ax.text(k + 0.1, row["mean"], f"{row['mean']:.3f}", ha="left", va="bottom", fontsize=7)
+            ax.set_xticks(range(len(conditions)), [styles[(task, c)].short for c in conditions], fontsize=8)
+            ax.set_title(f"{task_title(task)}: {METRIC_TITLES[metric]}", fontsize=9)
+            ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("Figure 4: mean over all records (bars), IQR between runs (narrow bars)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: Figure, out_dir: Path, name: str, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150) -> list[Path]:
+    """Write `name.<format>` for each format into out_dir; close the figure; return the paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        path = out_dir / f"{name}.{fmt}"
+        fig.savefig(path, dpi=dpi)
+        paths.append(path)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,331 @@
+"""Find pbrl logs and load them into pandas DataFrames, one row per logged record.
+
+Tables (names are the keys of `TABLES`), each with the run-identity columns `IDENTITY` in front:
+    episodes     /episode    scalar fields; `observations` (steps, obs_dim), `actions`
+                             (steps, act_dim), `rewards` (steps,) float32 arrays only on request
+    preferences  /preference
+    models       /model      one row per model round
+    generations  /generation
+
+Only the scalar fields are read from each decoded protobuf message (`operator.attrgetter`); array
+fields are left in the message unless asked for, which is what keeps a 100k-episode log in seconds.
+
+A truncated log (a killed run) is read up to its last complete chunk and announced with one
+`TruncatedLogWarning` naming the file and the number of records recovered. A file that cannot be a
+pbrl log raises `LogError` naming it; `load_dir` collects those as `BadLog` and goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+import struct
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+import pandas as pd
+from google.protobuf.message import DecodeError
+from tqdm.auto import tqdm
+from mcap.reader import make_reader
+
+from pbrl.log import schema
+from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
+
+LOG_NAME = "log.mcap"
+IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
+TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
+ARRAY_FIELDS = ("observations", "actions", "rewards")
+# The metadata keys the analysis reads; a log without them is not one it understands.
+REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
+
+
+class TruncatedLogWarning(UserWarning):
+    """A log without its end (a killed run); its complete chunks were read."""
+
+
+_DTYPES = {"uint64": "int64", "int64": "int64", "uint32": "int64", "double": "float64", "string": "object", "bool": "bool"}
+
+
+def scalar_fields(topic: str) -> list[str]:
+    """The non-array fields of a topic, in schema order."""
+    return [name for name, kind in schema.TOPICS[topic][1] if not kind.endswith("[]")]
+
+
+def scalar_dtypes(topic: str) -> dict[str, str]:
+    """pandas dtype of each scalar field (so that an empty table has the same dtypes as a full one)."""
+    return {name: _DTYPES[kind] for name, kind in schema.TOPICS[topic][1] if not kind.endswith("[]")}
+
+
+@dataclass
+class Run:
+    """One loaded log: where it is, what it says about itself, and its tables (without identity)."""
+
+    path: Path
+    run: str  # the run's folder, relative to the folder searched
+    metadata: dict[str, str]
+    end: dict[str, str]  # the `pbrl_end` record; empty when the log was cut before it
+    complete: bool  # the file reached its data end (not truncated)
+    error: str  # why reading stopped, for a truncated log
+    tables: dict[str, pd.DataFrame]
+
+    @property
+    def status(self) -> str:
+        """complete | interrupted | failed (from `pbrl_end`), truncated (no end), or unknown."""
+        if not self.complete:
+            return "truncated"
+        return self.end.get("status", "unknown")
+
+    @property
+    def records(self) -> int:
+        return sum(len(t) for t in self.tables.values())
+
+    @property
+    def identity(self) -> dict[str, object]:
+        m = self.metadata
+        return {
+            "run": self.run,
+            "task": m["task"],
+            "condition": m["condition"],
+            "seed": int(m["seed"]),
+            "kernel_size": int(m["kernel_size"]) if m["kernel_size"] else pd.NA,
+            "history": int(m["history"]),
+        }
+
+    @property
+    def config(self) -> dict:
+        return json.loads(self.metadata["config"])
+
+
+@dataclass
+class BadLog:
+    path: Path
+    reason: str
+
+
+@dataclass
+class Dataset:
+    """Every run found under a folder, with their tables concatenated (identity columns in front)."""
+
+    root: Path
+    runs: list[Run] = field(default_factory=list)
+    bad: list[BadLog] = field(default_factory=list)
+    truncated: list[Run] = field(default_factory=list)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+
+    @property
+    def episodes(self) -> pd.DataFrame:
+        return self.tables["episodes"]
+
+    @property
+    def preferences(self) -> pd.DataFrame:
+        return self.tables["preferences"]
+
+    @property
+    def models(self) -> pd.DataFrame:
+        return self.tables["models"]
+
+    @property
+    def generations(self) -> pd.DataFrame:
+        return self.tables["generations"]
+
+    @property
+    def identity(self) -> pd.DataFrame:
+        """One row per run: the IDENTITY columns."""
+        return _identity_frame([r.identity for r in self.runs])
+
+
+def find_logs(path: Path) -> list[Path]:
+    """Every `log.mcap` under a folder (recursively, sorted), or the file itself."""
+    path = Path(path)
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path}: no such file or folder")
+    return sorted(p for p in path.rglob(LOG_NAME) if p.is_file())
+
+
+def load_run(
+    path: Path,
+    root: Path | None = None,
+    arrays: bool = False,
+    want_arrays: Callable[[int, str], bool] | None = None,
+    tables: Iterable[str] = tuple(TABLES),
+    progress: Callable[[int], None] | None = None,
+) -> Run:
+    """Read one log.
+
+    arrays: also read the episodes' array fields, for the episodes where `want_arrays(generation,
+        role)` is true (all of them when it is None); the others hold None there.
+    tables: which of TABLES to read.
+    progress: called with the number of messages read since the last call (every 4096).
+    Raises LogError naming the file when it is not a readable pbrl log of this schema.
+    """
+    path = Path(path)
+    if path.stat().st_size == 0:
+        raise LogError(f"{path}: empty file")
+    metadata = read_metadata(path)
+    _check_metadata(path, metadata)
+    wanted = {TABLES[t]: t for t in tables}
+    getters = {topic: operator.attrgetter(*scalar_fields(topic)) for topic in wanted}
+    rows: dict[str, list[tuple]] = {topic: [] for topic in wanted}
+    arrays_of: list[tuple] = []
+    scan = LogScan(path)
+    read_arrays = arrays and "/episode" in wanted
+    since = 0
+    try:
+        for topic, msg, _ in iter_log(path, topics=set(wanted), scan=scan):
+            rows[topic].append(getters[topic](msg))
+            if read_arrays and topic == "/episode":
+                arrays_of.append(_episode_arrays(msg) if want_arrays is None or want_arrays(msg.generation, msg.role) else (None, None, None))
+            since += 1
+            if progress is not None and since == 4096:
+                progress(since)
+                since = 0
+    except LogError:
+        raise
+    except struct.error as err:  # a cut inside a message index; pbrl's iter_log lets this one through
+        scan.complete, scan.error = False, f"truncated ({err})"
+    except AttributeError as err:  # the file's schema lacks a field this analysis reads
+        raise LogError(f"{path}: schema mismatch ({err})") from err
+    except (DecodeError, KeyError, Exception) as err:  # corrupt bytes in a chunk, unknown channel, ...
+        raise LogError(f"{path}: corrupt log ({type(err).__name__}: {err})") from err
+    if progress is not None and since:
+        progress(since)
+    frames = {}
+    for topic, name in wanted.items():
+        frame = pd.DataFrame.from_records(rows[topic], columns=scalar_fields(topic)).astype(scalar_dtypes(topic))
+        if "role" in frame:
+            frame["role"] = frame["role"].astype("category")
+        frames[name] = frame
+    if read_arrays:
+        obs, act, rew = zip(*arrays_of) if arrays_of else ((), (), ())
+        frames["episodes"]["observations"] = pd.Series(obs, dtype=object)
+        frames["episodes"]["actions"] = pd.Series(act, dtype=object)
+        frames["episodes"]["rewards"] = pd.Series(rew, dtype=object)
+    run = Run(
+        path=path,
+        run=_run_name(path, root),
+        metadata=metadata,
+        end=scan.metadata.get("pbrl_end", {}),
+        complete=scan.complete,
+        error=scan.error,
+        tables=frames,
+    )
+    if not run.complete:
+        warnings.warn(
+            f"{path}: truncated log; recovered {run.records} records "
+            f"({', '.join(f'{len(f)} {n}' for n, f in frames.items())}) up to its last complete chunk",
+            TruncatedLogWarning,
+            stacklevel=2,
+        )
+    return run
+
+
+def load_dir(
+    path: Path,
+    arrays: bool = False,
+    want_arrays: Callable[[int, str], bool] | None = None,
+    tables: Iterable[str] = tuple(TABLES),
+    progress: bool = True,
+) -> Dataset:
+    """Load every log under `path` (or the one file). Bad logs are listed in `Dataset.bad`, truncated
+    ones are loaded and also listed in `Dataset.truncated`."""
+    root = Path(path)
+    tables = tuple(tables)
+    logs = find_logs(root)
+    ds = Dataset(root=root)
+    total = sum(p.stat().st_size for p in logs)
+    base = root if root.is_dir() else None
+    with tqdm(total=total, unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
+        for log in logs:
+            size = log.stat().st_size
+            n_messages = message_count(log) if progress else None
+            done = [0.0]
+
+            def advance(n: int, size: int = size, n_messages: int | None = n_messages, done: list = done) -> None:
+                if n_messages:  # spread the file's bytes over its messages
+                    step = min(size * n / n_messages, size - done[0])
+                    done[0] += step
+                    bar.update(step)
+
+            bar.set_postfix_str(_run_name(log, base), refresh=False)
+            try:
+                run = load_run(log, base, arrays, want_arrays, tables, progress=advance)
+            except LogError as err:
+                ds.bad.append(BadLog(log, str(err)))
+            else:
+                ds.runs.append(run)
+                if not run.complete:
+                    ds.truncated.append(run)
+            bar.update(size - done[0])
+    ds.tables = {name: concat(ds.runs, name) for name in tables}
+    return ds
+
+
+def concat(runs: list[Run], name: str) -> pd.DataFrame:
+    """One table over several runs, with the IDENTITY columns in front (categorical run/task/condition)."""
+    parts = []
+    for r in runs:
+        frame = r.tables[name]
+        ident = r.identity
+        parts.append(pd.concat([pd.DataFrame({k: [v] * len(frame) for k, v in ident.items()}, index=frame.index), frame], axis=1))
+    if not parts:
+        empty = pd.DataFrame({k: pd.Series(dtype=v) for k, v in scalar_dtypes(TABLES[name]).items()})
+        return pd.concat([_identity_frame([]), empty], axis=1)
+    out = pd.concat(parts, ignore_index=True)
+    return _typed_identity(out)
+
+
+def _identity_frame(rows: list[dict]) -> pd.DataFrame:
+    return _typed_identity(pd.DataFrame(rows, columns=list(IDENTITY)))
+
+
+def _typed_identity(frame: pd.DataFrame) -> pd.DataFrame:
+    for col in ("run", "task", "condition"):
+        frame[col] = frame[col].astype("string")
+    frame["seed"] = frame["seed"].astype("int64")
+    frame["kernel_size"] = frame["kernel_size"].astype("Int64")
+    frame["history"] = frame["history"].astype("int64")
+    return frame
+
+
+def _episode_arrays(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    steps = msg.steps
+    obs = np.asarray(msg.observations, dtype=np.float32).reshape(steps, msg.obs_dim)
+    act = np.asarray(msg.actions, dtype=np.float32).reshape(steps, msg.act_dim)
+    rew = np.asarray(msg.rewards, dtype=np.float32)
+    return obs, act, rew
+
+
+def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
+    missing = [k for k in REQUIRED_METADATA if k not in metadata]
+    if missing:
+        raise LogError(f"{path}: pbrl metadata lacks {', '.join(missing)}; schema mismatch")
+    if metadata["schema_version"] != schema.SCHEMA_VERSION:
+        raise LogError(
+            f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {schema.SCHEMA_VERSION!r}; schema mismatch"
+        )
+
+
+def _run_name(path: Path, root: Path | None) -> str:
+    """The run's folder relative to the searched folder; the folder's own path for a single file."""
+    folder = path.parent
+    if root is not None:
+        rel = folder.relative_to(root)
+        if str(rel) != ".":
+            return rel.as_posix()
+        return root.name or str(root)
+    return folder.as_posix()
+
+
+def message_count(path: Path) -> int | None:
+    """The message count in a complete log's summary (cheap: read from the end); None without one."""
+    try:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+        return int(summary.statistics.message_count) if summary and summary.statistics else None
+    except Exception:  # truncated or foreign: no summary to read
+        return None

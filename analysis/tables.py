@@ -1,0 +1,167 @@
+"""Tables read from the logs: Table 1 (hyperparameters and parameter counts, from each log's
+metadata and its `config` JSON), the runs, and the seeds and conditions that are missing.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Callable
+
+import pandas as pd
+
+from analysis.conditions import ORDER, ordered
+from analysis.load import BadLog, Run
+
+VARIANTS = ("return_model", "reward_model")  # the two TCN sizes of each task, Table 1's "x (y)"
+
+# (section, row, getter(config, metadata) -> value or None); shared rows are the same for both variants.
+_SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
+    ("Policy", "History length", lambda c, m: c["task"]["history"]),
+    ("Policy", "Neurons in 1st layer", lambda c, m: _at(c["task"]["hidden"], 0)),
+    ("Policy", "Neurons in 2nd layer", lambda c, m: _at(c["task"]["hidden"], 1)),
+    ("Policy", "Parameters (with memory)", lambda c, m: m["policy_params"] if int(m["history"]) > 1 else None),
+    ("Policy", "Parameters (history 1, no_memory)", lambda c, m: m["policy_params"] if int(m["history"]) == 1 else None),
+    ("Genetic algorithm", "Mutation standard deviation", lambda c, m: c["task"]["sigma"]),
+    ("Genetic algorithm", "Population size", lambda c, m: c["task"]["population"]),
+    ("Genetic algorithm", "Number of children", lambda c, m: c["task"]["children"]),
+    ("Training (not in Table 1)", "Learning rate (Adam)", lambda c, m: c["train"]["lr"]),
+    ("Training (not in Table 1)", "Minibatch size", lambda c, m: c["train"]["batch_size"]),
+    ("Training (not in Table 1)", "Gradient steps per generation", lambda c, m: c["train"]["steps_per_generation"]),
+    ("Training (not in Table 1)", "Schedule patience", lambda c, m: c["schedule"]["patience"]),
+    ("Training (not in Table 1)", "Queries per generation at most", lambda c, m: c["schedule"]["max_per_generation"]),
+    ("Training (not in Table 1)", "Eval policies (mean-of-best-n)", lambda c, m: c["eval"]["n_best"]),
+    ("Training (not in Table 1)", "Budget (training episodes)", lambda c, m: c["budget"]["episodes"]),
+]
+# Rows of one model variant: getter(config, metadata, variant); metadata values only from runs that trained it.
+_MODEL: list[tuple[str, str, Callable[[dict, dict, str], object]]] = [
+    ("Return (reward) model", "Neurons per layer", lambda c, m, v: c["task"][v]["channels"]),
+    ("Return (reward) model", "Number of layers L", lambda c, m, v: c["task"][v]["levels"]),
+    ("Return (reward) model", "Kernel size K", lambda c, m, v: c["task"][v]["kernel_size"]),
+    ("Return (reward) model", "Receptive field (K-1)(2^L-1)+1", lambda c, m, v: _trained(c, m, v, "receptive_field_table1")),
+    ("Return (reward) model", "Receptive field of the built TCN", lambda c, m, v: _trained(c, m, v, "receptive_field")),
+    ("Return (reward) model", "Parameters", lambda c, m, v: _trained(c, m, v, "model_params")),
+]
+
+
+def _at(values: list, i: int):
+    return values[i] if len(values) > i else None
+
+
+def _trained(config: dict, metadata: dict, variant: str, key: str):
+    return (metadata.get(key) or None) if config["condition"]["model"] == variant else None
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def table1(runs: list[Run]) -> pd.DataFrame:
+    """Rows (section, hyperparameter); columns (task, variant) for variant in VARIANTS. A cell joins
+    the distinct values the task's logs hold with " / " (one value when the runs agree), "" when
+    none logged it (e.g. parameter counts of a model no run trained)."""
+    cells: dict[tuple[str, str], dict[tuple[str, str], set[str]]] = defaultdict(lambda: defaultdict(set))
+    tasks = sorted({r.metadata["task"] for r in runs})
+    for run in runs:
+        config, metadata, task = run.config, run.metadata, run.metadata["task"]
+        for section, name, get in _SHARED:
+            value = get(config, metadata)
+            for variant in VARIANTS:
+                if value is not None:
+                    cells[(section, name)][(task, variant)].add(_fmt(value))
+        for section, name, get in _MODEL:
+            for variant in VARIANTS:
+                value = get(config, metadata, variant) if variant in config["task"] else None
+                if value is not None:
+                    cells[(section, name)][(task, variant)].add(_fmt(value))
+    rows = [(s, n) for s, n, _ in _SHARED[:5]] + [(s, n) for s, n, _ in _SHARED[5:8]] + [(s, n) for s, n, _ in _MODEL] + [(s, n) for s, n, _ in _SHARED[8:]]
+    columns = pd.MultiIndex.from_tuples([(t, v) for t in tasks for v in VARIANTS], names=["task", "model"])
+    data = [[" / ".join(sorted(cells[row][col], key=_sort_key)) for col in columns] for row in rows]
+    return pd.DataFrame(data, index=pd.MultiIndex.from_tuples(rows, names=["section", "hyperparameter"]), columns=columns)
+
+
+def _sort_key(text: str):
+    try:
+        return (0, float(text), text)
+    except ValueError:
+        return (1, 0.0, text)
+
+
+def table1_markdown(table: pd.DataFrame, titles: Callable[[str], str] = str) -> str:
+    """Table 1 as the paper prints it: one column per task, "return model (reward model)" where they differ."""
+    tasks = list(dict.fromkeys(table.columns.get_level_values("task")))
+    lines = ["| | " + " | ".join(titles(t) for t in tasks) + " |", "|---|" + "---|" * len(tasks)]
+    section = None
+    for (sec, name), row in table.iterrows():
+        if sec != section:
+            lines.append(f"| **{sec}** |" + " |" * len(tasks))
+            section = sec
+        cells = []
+        for t in tasks:
+            a, b = row[(t, VARIANTS[0])], row[(t, VARIANTS[1])]
+            cells.append(a if a == b else f"{a or '–'} ({b or '–'})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def runs_table(runs: list[Run], summary: pd.DataFrame) -> pd.DataFrame:
+    """One row per loaded run: identity, status, records, the `metrics.run_summary` columns, path."""
+    base = pd.DataFrame(
+        [
+            {
+                **r.identity,
+                "status": r.status,
+                "records": r.records,
+                "note": r.error if not r.complete else "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"),
+                "path": str(r.path),
+            }
+            for r in runs
+        ]
+    )
+    if base.empty:
+        return base
+    cols = [c for c in summary.columns if c not in base.columns or c == "run"]
+    out = base.merge(summary[cols], on="run", how="left")
+    front = ["run", "task", "condition", "seed", "kernel_size", "history", "status", "records"]
+    out = out[front + [c for c in out.columns if c not in front + ["note", "path"]] + ["note", "path"]]
+    return out.sort_values(["task", "condition", "seed", "run"], key=_condition_key, ignore_index=True)
+
+
+def _condition_key(col: pd.Series) -> pd.Series:
+    if col.name == "condition":
+        order = {c: i for i, c in enumerate(ordered(col))}
+        return col.map(order)
+    return col
+
+
+def seeds_table(runs: list[Run]) -> pd.DataFrame:
+    """Per task and condition: the seeds found, and the seeds missing compared with the other
+    conditions of the task (and the paper's four conditions, when a task lacks one entirely)."""
+    have: dict[str, dict[str, list[int]]] = defaultdict(lambda: defaultdict(list))
+    for r in runs:
+        have[r.metadata["task"]][r.metadata["condition"]].append(int(r.metadata["seed"]))
+    rows = []
+    for task in sorted(have):
+        all_seeds = sorted({s for seeds in have[task].values() for s in seeds})
+        for condition in ordered([*ORDER, *have[task]]):
+            seeds = sorted(have[task].get(condition, []))
+            dupes = sorted({s for s in seeds if seeds.count(s) > 1})
+            rows.append(
+                {
+                    "task": task,
+                    "condition": condition,
+                    "runs": len(seeds),
+                    "seeds": ", ".join(map(str, sorted(set(seeds)))),
+                    "missing_seeds": ", ".join(str(s) for s in all_seeds if s not in seeds),
+                    "duplicate_seeds": ", ".join(map(str, dupes)),
+                }
+            )
+    return pd.DataFrame(rows, columns=["task", "condition", "runs", "seeds", "missing_seeds", "duplicate_seeds"])
+
+
+def bad_table(bad: list[BadLog], truncated: list[Run]) -> pd.DataFrame:
+    """The logs left out (bad) and those read only in part (truncated), each with the reason."""
+    rows = [{"path": str(b.path), "problem": "unreadable, left out", "reason": b.reason} for b in bad]
+    rows += [{"path": str(r.path), "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
+    return pd.DataFrame(rows, columns=["path", "problem", "reason"])

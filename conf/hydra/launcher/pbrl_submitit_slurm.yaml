@@ -1,0 +1,24 @@
+# @package hydra.launcher
+# One SLURM array job per sweep (pip install -e '.[submitit]'), submitted from a login node:
+#   python -m pipelines.train -m +experiment=paper hydra/launcher=pbrl_submitit_slurm \
+#       hydra.launcher.partition=cpu hydra.launcher.account=myproject
+# Extends the plugin's config `submitit_slurm` (schema SlurmQueueConf); every key of that schema
+# can be overridden as hydra.launcher.<key>=... . The values below are placeholders: set the
+# partition (and account/qos where your cluster needs them) for your site.
+# The submitting command waits for the array to finish; keep it in tmux/screen or submit the
+# command itself as a small job. Logs: <sweep dir>/.submitit/<array id>_<task>/.
+defaults:
+  - submitit_slurm
+
+partition: null       # e.g. cpu, short; null = the cluster's default partition
+account: null         # e.g. my_project, where the cluster charges accounts
+qos: null
+timeout_min: 720      # wall-clock limit per run (sbatch --time), minutes
+cpus_per_task: 1      # each run is single-threaded (threads: 1 in conf/train.yaml)
+mem_gb: 4             # per run; measured peak is far lower
+tasks_per_node: 1
+nodes: 1
+array_parallelism: 64 # runs of the array allowed at once (the full grid is 64 runs)
+max_num_timeout: 0    # no automatic resubmission; re-run the same command to resume instead
+setup:                # shell lines run in the job before python starts: keep BLAS single-threaded
+  - export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
