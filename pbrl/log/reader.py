@@ -6,6 +6,7 @@ complete chunk and reported as truncated; a file that is not MCAP raises LogErro
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -59,7 +60,7 @@ def iter_log(
                 record = next(records)
             except StopIteration:
                 break
-            except (McapError, EOFError, ValueError, OSError, KeyError) as err:
+            except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as err:
                 scan.error = f"{type(err).__name__}: {err}"
                 return
             if isinstance(record, Message):
@@ -79,7 +80,7 @@ def iter_log(
                 channels[record.id] = (record.topic, decoder)
             elif isinstance(record, Metadata):
                 scan.metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, (DataEnd, Footer)):
+            elif isinstance(record, Footer):
                 scan.complete = True
                 return
 
@@ -111,8 +112,8 @@ def read_metadata(path: Path) -> dict[str, str]:
             for record in StreamReader(f, record_size_limit=1 << 30).records:
                 if isinstance(record, Metadata) and record.name == "pbrl":
                     return dict(record.metadata)
-                if isinstance(record, (Message, DataEnd, Footer)):
+                if isinstance(record, (Message, DataEnd)):
                     break
-        except (McapError, EOFError, ValueError, OSError) as err:
+        except (McapError, EOFError, ValueError, OSError, struct.error) as err:
             raise LogError(f"{path}: unreadable before its metadata ({err})") from err
     raise LogError(f"{path}: no pbrl metadata record; not a pbrl log")
