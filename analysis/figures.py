@@ -33,6 +33,10 @@ def _panels(n_rows: int, n_cols: int, **kw) -> tuple[Figure, np.ndarray]:
     return fig, axes
 
 
+def _runs(n: int) -> str:
+    return f"{n} run" + "s" * (n != 1)
+
+
 def _empty(ax, text: str) -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4")
     ax.set_xticks([]), ax.set_yticks([])
@@ -56,7 +60,7 @@ def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: st
             c = sub[sub["condition"] == condition]
             st = styles[(task, condition)]
             n = int(c["runs"].max())
-            ax.plot(c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {n} run{'s' * (n != 1)}")
+            ax.plot(c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {_runs(n)}")
             ax.fill_between(c[x], c["q25"], c["q75"], color=st.colour, alpha=0.2, lw=0)
         ax.set_title(task_title(task))
         ax.set_xlabel("training episodes")
@@ -82,7 +86,7 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
             c = sub[sub["condition"] == condition]
             st = styles[(task, condition)]
             ax.plot(c["confidence"], c["accuracy"], marker="o", ms=3, color=st.colour, lw=1.2,
-                    label=f"{st.label}: {int(c['n'].sum())} predictions, {int(c['runs'].iloc[0])} runs")  # fmt: skip
+                    label=f"{st.label}: {int(c['n'].sum())} predictions, {_runs(int(c['runs'].iloc[0]))}")  # fmt: skip
         ax.set_xlim(0.49, 1.01)
         ax.set_ylim(0.0, 1.02)
         ax.set_title(task_title(task))

@@ -19,17 +19,17 @@ from __future__ import annotations
 
 import json
 import operator
-import struct
+import sys
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 import pandas as pd
-from google.protobuf.message import DecodeError
-from tqdm.auto import tqdm
 from mcap.reader import make_reader
+from tqdm.auto import tqdm
 
 from pbrl.log import schema
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -37,13 +37,29 @@ from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
 LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
-ARRAY_FIELDS = ("observations", "actions", "rewards")
 # The metadata keys the analysis reads; a log without them is not one it understands.
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
 
 
 class TruncatedLogWarning(UserWarning):
     """A log without its end (a killed run); its complete chunks were read."""
+
+
+@contextmanager
+def warning_lines() -> Iterator[None]:
+    """For the commands: each TruncatedLogWarning printed once, as one `warning: ...` line on stderr."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", TruncatedLogWarning)
+        show = warnings.showwarning
+
+        def line(message, category, filename, lineno, file=None, text=None):
+            if issubclass(category, TruncatedLogWarning):
+                print(f"warning: {message}", file=sys.stderr)
+            else:
+                show(message, category, filename, lineno, file, text)
+
+        warnings.showwarning = line
+        yield
 
 
 _DTYPES = {"uint64": "int64", "int64": "int64", "uint32": "int64", "double": "float64", "string": "object", "bool": "bool"}
@@ -67,7 +83,7 @@ class Run:
     run: str  # the run's folder, relative to the folder searched
     metadata: dict[str, str]
     end: dict[str, str]  # the `pbrl_end` record; empty when the log was cut before it
-    complete: bool  # the file reached its data end (not truncated)
+    complete: bool  # the file reached its footer (not truncated)
     error: str  # why reading stopped, for a truncated log
     tables: dict[str, pd.DataFrame]
 
@@ -113,6 +129,7 @@ class Dataset:
     runs: list[Run] = field(default_factory=list)
     bad: list[BadLog] = field(default_factory=list)
     truncated: list[Run] = field(default_factory=list)
+    others: list[Path] = field(default_factory=list)  # other *.mcap files, not analysed
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
 
     @property
@@ -145,6 +162,15 @@ def find_logs(path: Path) -> list[Path]:
     if not path.is_dir():
         raise FileNotFoundError(f"{path}: no such file or folder")
     return sorted(p for p in path.rglob(LOG_NAME) if p.is_file())
+
+
+def other_mcaps(path: Path) -> list[Path]:
+    """MCAP files under a folder that are not a run's `log.mcap` (a resume in progress, a log moved
+    aside by a restart, ...): not analysed, but worth listing."""
+    path = Path(path)
+    if not path.is_dir():
+        return []
+    return sorted(p for p in path.rglob("*.mcap") if p.is_file() and p.name != LOG_NAME)
 
 
 def load_run(
@@ -186,11 +212,9 @@ def load_run(
                 since = 0
     except LogError:
         raise
-    except struct.error as err:  # a cut inside a message index; pbrl's iter_log lets this one through
-        scan.complete, scan.error = False, f"truncated ({err})"
     except AttributeError as err:  # the file's schema lacks a field this analysis reads
         raise LogError(f"{path}: schema mismatch ({err})") from err
-    except (DecodeError, KeyError, Exception) as err:  # corrupt bytes in a chunk, unknown channel, ...
+    except Exception as err:  # corrupt bytes in a chunk (zstd, protobuf decode), an unknown channel, ...
         raise LogError(f"{path}: corrupt log ({type(err).__name__}: {err})") from err
     if progress is not None and since:
         progress(since)
@@ -236,7 +260,7 @@ def load_dir(
     root = Path(path)
     tables = tuple(tables)
     logs = find_logs(root)
-    ds = Dataset(root=root)
+    ds = Dataset(root=root, others=other_mcaps(root))
     total = sum(p.stat().st_size for p in logs)
     base = root if root.is_dir() else None
     with tqdm(total=total, unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
@@ -266,7 +290,8 @@ def load_dir(
 
 
 def concat(runs: list[Run], name: str) -> pd.DataFrame:
-    """One table over several runs, with the IDENTITY columns in front (categorical run/task/condition)."""
+    """One table over several runs, with the IDENTITY columns in front (run, task, condition as
+    pandas strings; kernel_size nullable Int64, NA without a model)."""
     parts = []
     for r in runs:
         frame = r.tables[name]
@@ -308,6 +333,11 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
         raise LogError(
             f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {schema.SCHEMA_VERSION!r}; schema mismatch"
         )
+    try:
+        int(metadata["seed"]), int(metadata["history"]), int(metadata["kernel_size"] or 0)
+        json.loads(metadata["config"])["task"]
+    except (ValueError, TypeError, KeyError) as err:
+        raise LogError(f"{path}: unreadable pbrl metadata ({type(err).__name__}: {err}); schema mismatch") from err
 
 
 def _run_name(path: Path, root: Path | None) -> str:

@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from pbrl.models.bradley_terry import LABELS, correct
+from analysis.load import IDENTITY
 
 GROUP = ["task", "condition"]
 
@@ -26,6 +26,8 @@ GROUP = ["task", "condition"]
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
     """The preferences with `target` (1 first, 0 second, 0.5 tie), `correct` (1, 0, 0.5 at p = 0.5,
     NaN for ties: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
+    from pbrl.models.bradley_terry import LABELS, correct  # here: the module imports torch (1.5 s), not needed for --help
+
     out = preferences.copy()
     p = out["prob_first"].to_numpy(dtype=np.float64)
     out["target"] = out["label"].map(LABELS).astype(np.float64)
@@ -44,13 +46,13 @@ def per_generation(episodes: pd.DataFrame, preferences: pd.DataFrame, models: pd
     loss (the model round's mean training loss; NaN without a model), preference_rate (training
     episodes per preference so far; NaN before the first preference).
     """
-    ident = [c for c in ("run", "task", "condition", "seed", "kernel_size", "history") if c in episodes]
+    ident = [c for c in IDENTITY if c in episodes and c != "run"]
     keys = ["run", "generation"]
     train = episodes["role"] != "eval"
     counts = episodes[train].groupby(keys, observed=True).size().rename("train_episodes")
     evals = episodes[~train].groupby(keys, observed=True)["true_return"].agg(["mean", "size"])
     evals.columns = ["mean_best8", "eval_episodes"]
-    frame = episodes.groupby(keys, observed=True)[ident[1:]].first() if len(ident) > 1 else episodes.groupby(keys).size().to_frame()[[]]
+    frame = episodes.groupby(keys, observed=True)[ident].first()
     frame = frame.join(counts).join(evals)
     frame["train_episodes"] = frame["train_episodes"].fillna(0).astype("int64")
     frame["eval_episodes"] = frame["eval_episodes"].fillna(0).astype("int64")
@@ -62,8 +64,7 @@ def per_generation(episodes: pd.DataFrame, preferences: pd.DataFrame, models: pd
     frame["queries"] = frame["queries"].fillna(0).astype("int64")
     frame["preferences"] = frame.groupby(level="run")["queries"].cumsum()
     frame["error_rate"] = 1.0 - frame["accuracy"]
-    loss = models.set_index(keys)["loss"] if len(models) else pd.Series(dtype=np.float64, name="loss")
-    frame = frame.join(loss.rename("loss"))
+    frame = frame.join(models.set_index(keys)["loss"].astype(np.float64))
     with np.errstate(divide="ignore", invalid="ignore"):
         frame["preference_rate"] = np.where(frame["preferences"] > 0, frame["episodes"] / frame["preferences"], np.nan)
     return frame.drop(columns="train_episodes").reset_index()
@@ -92,7 +93,7 @@ def run_summary(gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFr
     """One row per run: generations, episodes, preferences, final mean_best8, accuracy and error rate
     over all the run's queries, mean loss over its rounds, and training episodes per preference."""
     last = gens.sort_values("generation").groupby("run", sort=False).tail(1).set_index("run")
-    ident = [c for c in ("task", "condition", "seed", "kernel_size", "history") if c in gens]
+    ident = [c for c in IDENTITY if c in gens and c != "run"]
     out = last[ident].copy()
     out["generations"] = gens.groupby("run")["generation"].nunique()
     out["episodes"] = last["episodes"]

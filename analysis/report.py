@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +25,7 @@ from tqdm.auto import tqdm
 
 from analysis import figures, markdown, metrics, tables
 from analysis.conditions import styles as condition_styles
-from analysis.load import TABLES, Dataset, TruncatedLogWarning, concat, find_logs, load_dir
+from analysis.load import TABLES, Dataset, concat, find_logs, load_dir, warning_lines
 
 
 @dataclass
@@ -186,9 +185,11 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
             what = "no runs" if row.runs == 0 else f"seeds {row.missing_seeds} missing"
             lines.append(f"- missing: {row.task} / {row.condition}: {what}")
     for b in ds.bad:
-        lines.append(f"- bad (left out): `{b.path}`: {b.reason}")
+        lines.append(f"- bad (left out): {b.reason}")
     for r in ds.truncated:
         lines.append(f"- truncated (read in part): `{r.path}`: {r.records} records recovered ({r.error})")
+    for other in ds.others:
+        lines.append(f"- not analysed (not named log.mcap): `{other}`")
     for r in ds.runs:
         if r.complete and r.status != "complete":
             lines.append(f"- ended {r.status}: `{r.path}`: " + "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"))
@@ -206,7 +207,7 @@ def parser() -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("runs_dir", type=Path, help="folder searched recursively for log.mcap files (or one log file)")
-    p.add_argument("-o", "--out", type=Path, required=True, help="output folder (created; files in it are overwritten)")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT_DIR", help="output folder (created; files in it are overwritten)")
     p.add_argument("--bins", type=int, default=20, help="equal-count calibration bins of Figure 3")
     p.add_argument("--window", type=int, default=50, help="generations per window of the preference rate over time")
     p.add_argument("--points", type=int, default=2000, help="at most about this many x values per curve of Figure 2")
@@ -222,16 +223,15 @@ def main(argv: list[str] | None = None) -> int:
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     if not find_logs(args.runs_dir):
         print(f"no {args.runs_dir / 'log.mcap'} nor any log.mcap under {args.runs_dir}", file=sys.stderr)
-    with warnings.catch_warnings():
-        warnings.simplefilter("always", TruncatedLogWarning)  # one per truncated file, even in a loop
+    with warning_lines():
         ds = load_dir(args.runs_dir, progress=not args.no_progress)
     if args.exclude_truncated and ds.truncated:
         keep = [r for r in ds.runs if r.complete]
-        ds = Dataset(ds.root, keep, ds.bad, ds.truncated, {})
+        ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})
         ds.tables = {name: concat(keep, name) for name in TABLES}
     res = compute(ds, args.bins, args.window, args.points)
     path = write(ds, res, args.out, formats, args.window, args.dpi, not args.no_progress)
-    print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path}")
+    print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path.resolve()}")
     for b in ds.bad:
         print(f"bad log: {b.reason}", file=sys.stderr)
     return 0

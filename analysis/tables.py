@@ -14,7 +14,7 @@ from analysis.load import BadLog, Run
 
 VARIANTS = ("return_model", "reward_model")  # the two TCN sizes of each task, Table 1's "x (y)"
 
-# (section, row, getter(config, metadata) -> value or None); shared rows are the same for both variants.
+# (section, row, getter(config, metadata) -> value or None); these rows are the same for both variants.
 _SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Policy", "History length", lambda c, m: c["task"]["history"]),
     ("Policy", "Neurons in 1st layer", lambda c, m: _at(c["task"]["hidden"], 0)),
@@ -24,6 +24,8 @@ _SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Genetic algorithm", "Mutation standard deviation", lambda c, m: c["task"]["sigma"]),
     ("Genetic algorithm", "Population size", lambda c, m: c["task"]["population"]),
     ("Genetic algorithm", "Number of children", lambda c, m: c["task"]["children"]),
+]
+_TRAINING: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Training (not in Table 1)", "Learning rate (Adam)", lambda c, m: c["train"]["lr"]),
     ("Training (not in Table 1)", "Minibatch size", lambda c, m: c["train"]["batch_size"]),
     ("Training (not in Table 1)", "Gradient steps per generation", lambda c, m: c["train"]["steps_per_generation"]),
@@ -65,7 +67,7 @@ def table1(runs: list[Run]) -> pd.DataFrame:
     tasks = sorted({r.metadata["task"] for r in runs})
     for run in runs:
         config, metadata, task = run.config, run.metadata, run.metadata["task"]
-        for section, name, get in _SHARED:
+        for section, name, get in _SHARED + _TRAINING:
             value = get(config, metadata)
             for variant in VARIANTS:
                 if value is not None:
@@ -75,7 +77,7 @@ def table1(runs: list[Run]) -> pd.DataFrame:
                 value = get(config, metadata, variant) if variant in config["task"] else None
                 if value is not None:
                     cells[(section, name)][(task, variant)].add(_fmt(value))
-    rows = [(s, n) for s, n, _ in _SHARED[:5]] + [(s, n) for s, n, _ in _SHARED[5:8]] + [(s, n) for s, n, _ in _MODEL] + [(s, n) for s, n, _ in _SHARED[8:]]
+    rows = [(s, n) for s, n, _ in _SHARED + _MODEL + _TRAINING]  # Table 1's order, then the extras
     columns = pd.MultiIndex.from_tuples([(t, v) for t in tasks for v in VARIANTS], names=["task", "model"])
     data = [[" / ".join(sorted(cells[row][col], key=_sort_key)) for col in columns] for row in rows]
     return pd.DataFrame(data, index=pd.MultiIndex.from_tuples(rows, names=["section", "hyperparameter"]), columns=columns)

@@ -1,0 +1,280 @@
+"""`python -m analysis.replay LOG_OR_RUNS_DIR -o OUT`: a Rerun recording (.rrd) per run.
+
+Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`):
+    metrics/mean_best8, metrics/loss, metrics/accuracy, metrics/preference_rate
+        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics`),
+        on the timelines `generation`, `training_episodes` (Figure 2's x axis) and `episode` (the
+        log's index of the generation's last episode)
+    eval/gen<G>/ep<i>
+        the eval episodes of each selected generation (i = 0 for the highest-ranked policy), one row
+        per step on the timeline `step` (0..T-1), also stamped with `generation` and `episode`:
+        Pendulum-xy: the pendulum, a line strip from the pivot (0, 0) to the bob, and the bob, from
+            the logged [cos θ, sin θ]: drawn as gymnasium renders it, bob at (-sin θ, cos θ) with y
+            up, i.e. (-sin θ, -cos θ) in Rerun's 2-D view whose y axis points down (θ = 0 upright
+            shows upright); the episodes side by side 2.5 apart;
+        Copy Memory: the observation and action traces up to the step, as line strips (x = step,
+            y = value, larger values higher), the episodes stacked 1.5 apart (ep0 on top)
+    preferences
+        TextLog, one entry per preference: the two episodes, the teacher's label, the returns it
+        compared and the model's P(first) when asked (level WARN where the model was wrong)
+A default blueprint lays out the metric plots, one tab per selected generation, and the preferences.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import rerun as rr
+import rerun.blueprint as rrb
+from tqdm.auto import tqdm
+
+from analysis import metrics, selection
+from analysis.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
+from pbrl.log.reader import read_metadata
+
+APP_ID = "pbrl"
+SERIES = {  # entity -> (per_generation column, name, colour)
+    "metrics/mean_best8": ("mean_best8", "mean-of-best-8 return", (230, 120, 20)),
+    "metrics/loss": ("loss", "training loss", (200, 40, 40)),
+    "metrics/accuracy": ("accuracy", "preference accuracy (fresh queries)", (40, 120, 200)),
+    "metrics/preference_rate": ("preference_rate", "training episodes per preference", (60, 160, 60)),
+}
+PENDULUM_SPACING = 2.5
+TRACE_SPACING = 1.5
+
+
+def recording_id(run: Run) -> str:
+    m = run.metadata
+    return f"{m['task']}-{m['condition']}-seed{m['seed']}"
+
+
+def read_run(path: Path, root: Path | None, spec: str | None, count: int, progress: bool) -> tuple[Run, list[int]]:
+    """Load a run, with the arrays of the eval episodes of the selected generations only.
+
+    The selection is first made over the generations the config's budget promises, so that one pass
+    suffices; a truncated log that lacks some of them is read once more with the selection redone.
+    Raises LogError for an unreadable log, ValueError for a spec naming a generation the run lacks."""
+    cfg = json.loads(read_metadata(path)["config"])
+    promised = list(range(cfg["budget"]["episodes"] // (cfg["task"]["children"] + cfg["task"]["population"])))
+    chosen = set(selection.select(spec, promised, count))
+    run = _load(path, root, chosen, progress)
+    actual = sorted(set(run.tables["episodes"]["generation"].tolist()))
+    wanted = selection.select(spec, actual, count)
+    if not set(wanted) <= chosen:
+        run = _load(path, root, set(wanted), progress)
+    return run, wanted
+
+
+def _load(path: Path, root: Path | None, chosen: set[int], progress: bool) -> Run:
+    total = message_count(path) if progress else None
+    with tqdm(total=total, unit="msg", desc=f"reading {path}", disable=not progress, leave=False) as bar:
+        return load_run(path, root, arrays=True, want_arrays=lambda g, role: role == "eval" and g in chosen, progress=bar.update)
+
+
+def write_recording(run: Run, generations: list[int], out: Path, timeline: str = "generation") -> Path:
+    """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))
+    task = run.metadata["task"]
+    episodes = run.tables["episodes"]
+    evals = episodes[(episodes["role"] == "eval") & episodes["generation"].isin(generations)]
+    gens = metrics.per_generation(concat([run], "episodes"), concat([run], "preferences"), concat([run], "models"))
+    has = [e for e, (col, _, _) in SERIES.items() if gens[col].notna().any()]
+    n_eval = int(evals.groupby("generation").size().max()) if len(evals) else 8
+    steps = int(run.metadata.get("steps_per_episode") or (evals["steps"].max() if len(evals) else 1))
+    rec.save(out, default_blueprint=blueprint(task, generations, has, timeline, steps, n_eval))
+    rec.send_recording_name(f"{task} / {run.metadata['condition']} / seed {run.metadata['seed']}")
+    rec.send_property("run", rr.AnyValues(
+        task=task, condition=run.metadata["condition"], seed=int(run.metadata["seed"]), path=str(run.path),
+        status=run.status, generations=len(gens), drawn_generations=",".join(map(str, generations)),
+    ))  # fmt: skip
+    _scalars(rec, gens, episodes)
+    for g, group in evals.groupby("generation", sort=True):
+        for slot, ep in enumerate(group.sort_values("episode").itertuples(index=False)):
+            _episode(rec, task, int(g), slot, ep)
+    _preferences(rec, run.tables["preferences"])
+    rec.flush()
+    rec.disconnect()
+    return out
+
+
+def _scalars(rec: rr.RecordingStream, gens: pd.DataFrame, episodes: pd.DataFrame) -> None:
+    last_episode = episodes.groupby("generation")["episode"].max()
+    for entity, (col, name, colour) in SERIES.items():
+        rows = gens[gens[col].notna()]
+        if rows.empty:
+            continue
+        rec.log(entity, rr.SeriesLines(colors=[colour], names=[name]), static=True)
+        rec.send_columns(
+            entity,
+            indexes=[
+                rr.TimeColumn("generation", sequence=rows["generation"].to_numpy()),
+                rr.TimeColumn("training_episodes", sequence=rows["episodes"].to_numpy()),
+                rr.TimeColumn("episode", sequence=last_episode.reindex(rows["generation"]).to_numpy()),
+            ],
+            columns=rr.Scalars.columns(scalars=rows[col].to_numpy(dtype=np.float64)),
+        )
+
+
+def _episode(rec: rr.RecordingStream, task: str, generation: int, slot: int, ep) -> None:
+    """One eval episode, a row per step. ep: an episodes row with observations (T, obs_dim), actions (T, act_dim)."""
+    obs, act = ep.observations, ep.actions
+    steps = obs.shape[0]
+    entity = f"eval/gen{generation:05d}/ep{slot}"
+    indexes = [
+        rr.TimeColumn("step", sequence=np.arange(steps)),
+        rr.TimeColumn("generation", sequence=np.full(steps, generation)),
+        rr.TimeColumn("episode", sequence=np.full(steps, int(ep.episode))),
+    ]
+    label = f"episode {ep.episode}: return {ep.true_return:.4g}"
+    if task == "pendulum_xy":
+        x0 = slot * PENDULUM_SPACING
+        cos, sin = obs[:, 0].astype(np.float64), obs[:, 1].astype(np.float64)
+        strips = np.zeros((steps, 2, 2))
+        strips[:, 0, 0] = x0
+        strips[:, 1, 0] = x0 - sin
+        strips[:, 1, 1] = -cos
+        rec.log(entity, rr.LineStrips2D.from_fields(radii=[0.04], colors=[(90, 140, 220)], labels=[label], show_labels=True), static=True)
+        rec.send_columns(entity, indexes=indexes, columns=rr.LineStrips2D.columns(strips=list(strips)))
+        rec.log(f"{entity}/bob", rr.Points2D.from_fields(radii=[0.12], colors=[(230, 120, 20)]), static=True)
+        rec.send_columns(f"{entity}/bob", indexes=indexes, columns=rr.Points2D.columns(positions=strips[:, 1, :]))
+    else:
+        y0 = slot * TRACE_SPACING
+        t = np.arange(steps, dtype=np.float64)
+        for name, values, colour in (("observation", obs[:, 0], (90, 140, 220)), ("action", act[:, 0], (230, 120, 20))):
+            trace = np.stack([t, y0 - values.astype(np.float64)], axis=1)  # (T, 2); y points down
+            rec.log(f"{entity}/{name}", rr.LineStrips2D.from_fields(radii=[0.03], colors=[colour], labels=[f"{name}, {label}" if name == "observation" else name]), static=True)  # fmt: skip
+            # The strip at step t holds the trace up to t, so the `step` timeline draws it growing.
+            rec.send_columns(f"{entity}/{name}", indexes=indexes, columns=rr.LineStrips2D.columns(strips=[trace[: k + 1] for k in range(steps)]))
+
+
+def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
+    if prefs.empty:
+        return
+    out = metrics.outcomes(prefs)
+    verdict = np.where(out["correct"].isna(), "tie", np.where(out["correct"] == 1.0, "model right", np.where(out["correct"] == 0.0, "model wrong", "model undecided")))
+    text = [
+        f"#{r.preference} gen {r.generation}: episode {r.episode_a} vs episode {r.episode_b} -> {r.label} "
+        f"(returns {r.return_a:.4g} vs {r.return_b:.4g}; P(first) = {r.prob_first:.3f}, {v})"
+        for r, v in zip(out.itertuples(index=False), verdict)
+    ]
+    level = np.where(verdict == "model wrong", "WARN", "INFO")
+    rec.send_columns(
+        "preferences",
+        indexes=[
+            rr.TimeColumn("generation", sequence=out["generation"].to_numpy()),
+            rr.TimeColumn("episode", sequence=np.maximum(out["episode_a"], out["episode_b"]).to_numpy()),
+        ],
+        columns=rr.TextLog.columns(text=text, level=list(level)),
+    )
+
+
+def blueprint(task: str, generations: list[int], series: list[str], timeline: str, steps: int = 200, n_eval: int = 8) -> rrb.Blueprint:
+    """Metric plots on the left; one tab per drawn generation (n_eval episodes of `steps` steps each)
+    and the preference log on the right."""
+    plots = [rrb.TimeSeriesView(origin=e, name=SERIES[e][1]) for e in series]
+    tabs = []
+    for g in generations:
+        origin = f"eval/gen{g:05d}"
+        if task == "pendulum_xy":
+            tabs.append(rrb.Spatial2DView(origin=origin, name=f"generation {g}",
+                                          visual_bounds=rrb.VisualBounds2D(x_range=[-1.5, (n_eval - 1) * PENDULUM_SPACING + 1.5], y_range=[-1.5, 1.5])))  # fmt: skip
+        else:
+            tabs.append(rrb.Spatial2DView(origin=origin, name=f"generation {g}",
+                                          visual_bounds=rrb.VisualBounds2D(x_range=[-0.5, steps - 0.5], y_range=[-1.5, n_eval * TRACE_SPACING])))  # fmt: skip
+    right = [rrb.Tabs(*tabs, active_tab=len(tabs) - 1, name="eval episodes")] if tabs else []
+    right.append(rrb.TextLogView(origin="preferences", name="preferences"))
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(*plots, name="metrics") if plots else rrb.TextLogView(origin="preferences"), rrb.Vertical(*right, row_shares=[3, 1][: len(right)])),
+        rrb.TimePanel(timeline=timeline),
+        collapse_panels=False,
+    )
+
+
+def outputs(runs: list[Run], out: Path) -> list[Path]:
+    """Where each run's .rrd goes: `out` itself for one run when it ends in .rrd, else
+    `out/<recording id>.rrd` (a run folder's path is appended when two runs share an id)."""
+    if len(runs) == 1 and out.suffix == ".rrd":
+        return [out]
+    if out.suffix == ".rrd":
+        raise ValueError(f"-o {out}: {len(runs)} runs need a folder for -o, not a .rrd file")
+    names = [recording_id(r) for r in runs]
+    paths = []
+    for run, name in zip(runs, names):
+        if names.count(name) > 1:
+            name += "--" + run.run.replace("/", "_")
+        paths.append(out / f"{name}.rrd")
+    return paths
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m analysis.replay",
+        description=(
+            "Write a Rerun recording (.rrd) of each pbrl run: the metrics per generation, the eval episodes of "
+            "selected generations (Pendulum-xy: the pendulum moving over the steps; Copy Memory: observation and "
+            "action traces), and the preferences as text. Open with `rerun FILE.rrd`; pick the `step` timeline to "
+            "animate the episodes."
+        ),
+        epilog=(
+            "Output: with one run and -o ending in .rrd, that file; otherwise -o is a folder (created) with one "
+            "<task>-<condition>-seed<seed>.rrd per run. GENERATIONS: comma-separated items: N (negative from the "
+            "end), a:b:c (Python slice over the run's generations, e.g. ::50), first, last, all, auto (about "
+            "--count evenly spaced, first and last included). Example: --generations 0,10,100,last. Size: the "
+            "metrics and preferences of a 100k-episode run take a few MB; each drawn generation adds about 0.16 MB "
+            "for Pendulum-xy (8 episodes x 200 steps) and 0.1 MB for Copy Memory, so the default stays small and "
+            "`all` on a long Pendulum-xy run does not (3125 generations: about 500 MB)."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("path", type=Path, help="a log.mcap, or a folder searched recursively for log.mcap files")
+    p.add_argument("-o", "--out", type=Path, required=True, help="FILE.rrd (one run) or a folder (any number of runs)")
+    p.add_argument("--generations", default="auto", help="which generations' eval episodes to draw (see below)")
+    p.add_argument("--count", type=int, default=selection.DEFAULT_COUNT, help="generations drawn by `auto`")
+    p.add_argument("--timeline", default="generation", choices=["generation", "step", "episode", "training_episodes"],
+                   help="the timeline the viewer opens on")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    progress = not args.no_progress
+    logs = find_logs(args.path)
+    if not logs:
+        print(f"no log.mcap under {args.path}", file=sys.stderr)
+        return 1
+    root = args.path if args.path.is_dir() else None
+    runs, picks, failed = [], [], 0
+    with warning_lines():
+        for log in tqdm(logs, desc="runs", unit="run", disable=not progress or len(logs) == 1):
+            try:
+                run, generations = read_run(log, root, args.generations, args.count, progress)
+            except LogError as err:
+                print(f"skipped: {err}", file=sys.stderr)
+                failed += 1
+                continue
+            except ValueError as err:  # a bad --generations
+                print(f"{log}: {err}", file=sys.stderr)
+                return 2
+            runs.append(run)
+            picks.append(generations)
+    try:
+        paths = outputs(runs, args.out)
+    except ValueError as err:
+        print(err, file=sys.stderr)
+        return 2
+    for run, generations, path in zip(runs, picks, paths):
+        write_recording(run, generations, path, args.timeline)
+        size = path.stat().st_size / 1e6
+        print(f"{run.run}: {len(generations)} generations drawn -> {path} ({size:.1f} MB)")
+    return 1 if failed and not runs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
