@@ -68,7 +68,8 @@ class ModelTrainConfig:
 
     lr: float = 3e-3
     batch_size: int = 16  # preference pairs per minibatch, drawn uniformly with replacement
-    steps_per_generation: int = 1  # gradient steps in the training round after each generation
+    steps_per_generation: int = 0  # gradient steps in the training round after each generation ...
+    steps_per_preference: int = 1  # ... plus this many per preference asked in that generation
 
 
 @dataclass
@@ -168,6 +169,7 @@ def validate(cfg: RunConfig) -> RunConfig:
     _check(cfg.train.lr > 0, "train.lr", cfg.train.lr, "a number > 0")
     _check(cfg.train.batch_size >= 1, "train.batch_size", cfg.train.batch_size, "an integer >= 1")
     _check(cfg.train.steps_per_generation >= 0, "train.steps_per_generation", cfg.train.steps_per_generation, "an integer >= 0")
+    _check(cfg.train.steps_per_preference >= 0, "train.steps_per_preference", cfg.train.steps_per_preference, "an integer >= 0")
     _check(cfg.schedule.patience >= 1, "schedule.patience", cfg.schedule.patience, "an integer >= 1")
     _check(
         cfg.schedule.max_per_generation >= cfg.schedule.patience,

@@ -219,7 +219,8 @@ def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimiz
             )  # fmt: skip
         buffer.add(features[q.a], features[q.b], q.targets)
         preferences += len(q.a)
-        losses, accuracies = _train_round(model, optimizer, buffer, cfg, rng["minibatch"], g)
+        steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(q.a)
+        losses, accuracies = _train_round(model, optimizer, buffer, cfg, steps, rng["minibatch"], g)
         log.model_round(
             round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=len(q.a),
             fresh_accuracy=_nanmean(q.correct), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
@@ -256,10 +257,10 @@ def _restore_snapshot(snapshot, rng, model, optimizer, buffer) -> None:
         buffer.size = buffer_size
 
 
-def _train_round(model, optimizer, buffer, cfg: RunConfig, rng: np.random.Generator, generation: int):
-    """cfg.train.steps_per_generation Adam steps on uniform minibatches of the buffer."""
+def _train_round(model, optimizer, buffer, cfg: RunConfig, steps: int, rng: np.random.Generator, generation: int):
+    """`steps` Adam steps on uniform minibatches of the buffer."""
     losses, accuracies = [], []
-    for _ in range(cfg.train.steps_per_generation):
+    for _ in range(steps):
         pairs, targets = buffer.sample(rng, cfg.train.batch_size)
         b = pairs.shape[0]
         returns = model.predict_returns(pairs.flatten(0, 1)).view(b, 2)  # one batched forward for both sides
