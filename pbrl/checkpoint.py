@@ -69,14 +69,19 @@ def load(path: Path, config: dict) -> dict:
         raise CheckpointError(f"{path}: corrupt checkpoint ({type(err).__name__}: {err})") from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a {FORMAT} checkpoint")
-    if payload["config"] != comparable_config(config):
-        ours, theirs = _flatten(json.loads(comparable_config(config))), _flatten(json.loads(payload["config"]))
-        diff = sorted(k for k in ours.keys() | theirs.keys() if ours.get(k) != theirs.get(k))
+    diff = config_diff(config, json.loads(payload["config"]))
+    if diff:
         raise CheckpointError(
             f"{path}: foreign checkpoint, written by another config (differs in {', '.join(diff)}); "
             "use another job directory or the original config"
         )
     return payload
+
+
+def config_diff(a: dict, b: dict) -> list[str]:
+    """The dotted keys whose values differ between two configs, as compared on resume."""
+    fa, fb = _flatten(json.loads(comparable_config(a))), _flatten(json.loads(comparable_config(b)))
+    return sorted(k for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k))
 
 
 def restore(payload: dict, rngs: dict[str, np.random.Generator], model, optimizer, buffer) -> LoopState:

@@ -1,6 +1,7 @@
 """What a job directory holds decides what a run does there, before any compute:
 
-- a complete log.mcap: nothing to do (AlreadyComplete); it is never overwritten;
+- a complete log.mcap: nothing to do (AlreadyComplete); it is never overwritten; one made with
+  another config is an error (CheckpointError), not a skip;
 - a checkpoint.pt (with its log): resume from it, writing log.resume.mcap, which replaces
   log.mcap only once it is closed; a foreign or corrupt checkpoint is an error;
 - an incomplete log.mcap without checkpoint: it is moved aside to log.incomplete-N.mcap
@@ -10,12 +11,13 @@
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from pbrl import checkpoint
-from pbrl.log.reader import LogError, is_complete, scan_log
+from pbrl.log.reader import LogError, is_complete, read_metadata, scan_log
 
 LOG = "log.mcap"
 RESUME = "log.resume.mcap"
@@ -50,6 +52,12 @@ def prepare(out_dir: Path, config: dict) -> Job:
     out_dir = Path(out_dir)
     log, ckpt = out_dir / LOG, out_dir / checkpoint.NAME
     if log.exists() and is_complete(log):
+        diff = checkpoint.config_diff(config, json.loads(read_metadata(log)["config"]))
+        if diff:  # not this job's result: an error, not a skip
+            raise checkpoint.CheckpointError(
+                f"{log} is complete but was made with another config (differs in {', '.join(diff)}); "
+                "use another job directory (hydra.sweep.dir / hydra.run.dir) or the config it was made with"
+            )
         raise AlreadyComplete(f"{log} is already complete; a run never overwrites a log")
     if ckpt.exists():
         payload = checkpoint.load(ckpt, config)

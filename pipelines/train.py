@@ -12,6 +12,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from pbrl.checkpoint import CheckpointError
@@ -38,6 +39,8 @@ def main(cfg: DictConfig) -> None:
         return
     except (ConfigError, CheckpointError, NonFiniteError) as err:
         log.error("%s", err)
+        if HydraConfig.get().mode == RunMode.MULTIRUN:
+            raise  # Hydra marks the job failed, runs the sweep's other jobs, then exits non-zero
         sys.exit(2)
     except RunInterrupted as err:
         log.warning("%s", err)

@@ -1,6 +1,6 @@
 # @package _global_
 # The paper's grid, shrunk to run end to end in minutes on a laptop: both tasks x the four
-# conditions x 2 seeds = 16 runs of 1600 training episodes (50 generations) each.
+# conditions x 2 seeds = 16 runs of 6400 training episodes (200 generations) each.
 #
 #   python -m pipelines.train -m +experiment=quick hydra/launcher=pbrl_joblib
 #
@@ -11,7 +11,7 @@ defaults:
   - _self_
 
 budget:
-  episodes: 1600
+  episodes: 6400
 
 hydra:
   sweep:

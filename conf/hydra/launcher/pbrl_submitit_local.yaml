@@ -10,7 +10,8 @@
 defaults:
   - submitit_local
 
-timeout_min: 1440    # a job is killed after this; a 100k-episode Pendulum-xy run takes well under this
+timeout_min: 1440    # a job is killed after this; the longest run alone takes ~4 min, but
+                     # without max_batch_size all jobs share the cores at once
 cpus_per_task: 1     # informational for the local executor (it does not pin cores)
 tasks_per_node: 1
 nodes: 1

@@ -13,9 +13,10 @@ defaults:
 partition: null       # e.g. cpu, short; null = the cluster's default partition
 account: null         # e.g. my_project, where the cluster charges accounts
 qos: null
-timeout_min: 720      # wall-clock limit per run (sbatch --time), minutes
+timeout_min: 60       # wall-clock limit per run (sbatch --time), minutes; the longest run
+                      # (Pendulum-xy, return model, 100k episodes) took 3.6 min on one core here
 cpus_per_task: 1      # each run is single-threaded (threads: 1 in conf/train.yaml)
-mem_gb: 4             # per run; measured peak is far lower
+mem_gb: 2             # per run (sbatch --mem); measured peak 0.43 GB for the largest run
 tasks_per_node: 1
 nodes: 1
 array_parallelism: 64 # runs of the array allowed at once (the full grid is 64 runs)
