@@ -57,3 +57,33 @@ def forward(spec: PolicySpec, params: np.ndarray, x: np.ndarray) -> np.ndarray:
         if i < last:
             np.maximum(h, 0.0, out=h)
     return h[:, 0, :]
+
+
+class BatchForward:
+    """`forward` for one population, with the layer views and outputs set up once.
+
+    The same arithmetic as `forward` (one batched ``np.matmul`` per layer on the same weight
+    views, the bias added, ReLU), bit for bit; only the per-call slicing and allocation is gone,
+    and the biases are contiguous copies (an add over a strided view costs twice as much). Call it
+    with x (P, 1, obs_dim * H) (a view is fine); it returns its own (P, 1, act_dim) output buffer,
+    overwritten by the next call. `params` must not change while it is in use.
+    """
+
+    def __init__(self, spec: PolicySpec, params: np.ndarray):
+        n, dtype = params.shape[0], np.result_type(params.dtype, np.float32)
+        self.layers = [
+            (params[:, w:b].reshape(-1, fan_in, fan_out), params[:, None, b : b + fan_out].copy(), np.empty((n, 1, fan_out), dtype=dtype))
+            for w, b, fan_in, fan_out in spec.layout
+        ]  # fmt: skip
+        self._zero = dtype.type(0)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        h = x
+        last = len(self.layers) - 1
+        for i, (weight, bias, out) in enumerate(self.layers):
+            np.matmul(h, weight, out=out)
+            np.add(out, bias, out=out)
+            if i < last:
+                np.maximum(out, self._zero, out=out)
+            h = out
+        return h

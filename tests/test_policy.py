@@ -30,3 +30,15 @@ def test_init_bounds_follow_fan_in():
     w, b, fan_in, fan_out = spec.layout[0]
     layer = params[:, w : b + fan_out]
     assert np.abs(layer).max() <= 1 / np.sqrt(fan_in) and np.abs(layer).max() > 0.9 / np.sqrt(fan_in)
+
+
+def test_batch_forward_is_forward_bit_for_bit():
+    from pbrl.policy import BatchForward
+
+    for spec in (PolicySpec(2, 1, 8, (32, 64)), PolicySpec(1, 1, 4, (16, 16)), PolicySpec(2, 1, 1, (32, 64))):
+        params = init_population(spec, 32, np.random.default_rng(0))
+        padded = np.random.default_rng(1).standard_normal((32, 20 + spec.history, spec.obs_dim)).astype(np.float32)
+        fast = BatchForward(spec, params)
+        for t in range(20):
+            x = padded[:, t : t + spec.history].reshape(32, -1)
+            np.testing.assert_array_equal(fast(x[:, None, :])[:, 0], forward(spec, params, x))

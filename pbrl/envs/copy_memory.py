@@ -14,6 +14,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
+from pbrl.envs.lockstep import LockstepEpisodes, check_begin
+
 N_RANDOM = 4  # observations O_0..O_3 are random
 EPISODE_LENGTH = 7  # steps per episode
 
@@ -84,11 +86,12 @@ class CopyMemoryEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._obs[t + 1 : t + 2].copy(), reward, self._t == EPISODE_LENGTH, False, {}
 
 
-class CopyMemoryVecEnv(gymnasium.vector.VectorEnv):
+class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
     """Batched Copy Memory with next-step autoreset; sub-env i matches a ``CopyMemoryEnv`` seeded alike.
 
     Observations (num_envs, 1) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep (episodes have a fixed length).
+    ``begin``/``advance``/``end`` (`pbrl.envs.lockstep`) play one episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -149,3 +152,26 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv):
         self._needs_reset = done
         terminated = (self._true if done else self._false).copy()
         return self._obs[:, t + 1 : t + 2].copy(), rewards, terminated, self._false.copy(), {}
+
+    # Lockstep episodes (pbrl.envs.lockstep): observations are known from the reset; the rewards
+    # are computed in one call at the end, with `step`'s arithmetic.
+    def begin(self, steps: int) -> None:
+        check_begin(self._needs_reset, self._t, steps, EPISODE_LENGTH)
+        self._k = 0
+
+    def advance(self, actions: np.ndarray, obs_out: np.ndarray) -> None:
+        k = self._k + 1
+        obs_out[:, 0] = self._obs[:, k]
+        self._k = k
+
+    def end(self, actions: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        steps = self._k
+        if actions.shape[:2] != (self.num_envs, steps):
+            raise RuntimeError(f"end() after {steps} steps, with actions {actions.shape}")
+        rewards = np.abs(actions[:, :, 0].astype(np.float64) - self._targets[:, :steps])
+        np.negative(rewards, out=rewards)
+        rewards_out[...] = rewards
+        self._t = steps
+        done = self._t == EPISODE_LENGTH
+        self._needs_reset = done
+        return (self._true if done else self._false).copy(), self._false.copy()

@@ -17,6 +17,12 @@ from gymnasium.envs.classic_control import utils
 from gymnasium.vector.utils import batch_space
 
 from pbrl.envs.copy_memory import reseed
+from pbrl.envs.lockstep import LockstepEpisodes, check_begin
+
+try:  # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping
+    from numpy._core.umath import clip as _clip
+except ImportError:  # numpy < 2
+    from numpy.core.umath import clip as _clip
 
 MAX_SPEED = 8.0
 MAX_TORQUE = 2.0
@@ -34,26 +40,23 @@ _INV_INERTIA = 3.0 / (M * L**2)
 _TWO_PI = 2 * np.pi
 
 
-def pendulum_step(
-    th: np.ndarray, thdot: np.ndarray, u: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One Pendulum-v1 step for a batch, in gymnasium's order of operations.
+def pendulum_reward(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Pendulum-v1's reward -cost of the state before an update, elementwise, in gymnasium's order
+    of operations: -((angle_normalize(th)**2 + 0.1*thdot**2) + 0.001*u**2), negated term by term
+    (exact).
 
     Args:
-        th, thdot: angle and angular velocity, shape (N,) float64.
-        u: torque, shape (N,); clipped to [-2, 2], kept in its own dtype (float32 for float32 actions)
-            as gymnasium does.
+        th, thdot: angle and angular velocity before the update, float64, any (equal) shape.
+        u: the torque as applied (already clipped to [-2, 2]), same shape, in its own dtype.
 
     Returns:
-        New th and thdot, shape (N,) float64, and the reward -cost of the state before the update,
-        shape (N,) float64.
+        The reward, float64, same shape.
 
     θ² and θ̇² go through libm ``pow`` (``np.float_power``) like gymnasium's numpy-scalar ``x**2``,
     since ``x*x`` differs from it in the last bit now and then. For float32 u, gymnasium's ``u**2``
-    is libm ``powf``; see `_powf_square` for how it is matched without a Python loop.
+    is libm ``powf``; see `_powf_square` for how it is matched without a Python loop over all
+    elements. Elementwise only, so a whole episode's rewards can be computed in one call.
     """
-    u = np.minimum(np.maximum(u, -MAX_TORQUE), MAX_TORQUE)
-    # reward = -((angle_normalize(th)**2 + 0.1*thdot**2) + 0.001*u**2), negated term by term (exact)
     a = th + np.pi
     a %= _TWO_PI
     a -= np.pi
@@ -64,16 +67,66 @@ def pendulum_step(
     u2 = _powf_square(u) if u.dtype == np.float32 else np.float_power(u, 2.0)
     u2 *= -0.001
     reward += u2
+    return reward
 
-    newthdot = np.sin(th)
-    newthdot *= _GRAVITY
+
+def clip_torque(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """u clipped to [-2, 2] in its own dtype, as gymnasium's ``np.clip(u, -max, max)``."""
+    return _clip(u, -MAX_TORQUE, MAX_TORQUE, out=out)
+
+
+def pendulum_dynamics(
+    th: np.ndarray,
+    thdot: np.ndarray,
+    u: np.ndarray,
+    sin_th: np.ndarray | None = None,
+    out_th: np.ndarray | None = None,
+    out_thdot: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One Pendulum-v1 state update for a batch, in gymnasium's order of operations.
+
+    Args:
+        th, thdot: angle and angular velocity, shape (N,) float64.
+        u: torque as applied (clipped), shape (N,), in its own dtype (float32 for float32 actions,
+            as in gymnasium: ``3/(m l^2) * u`` is then a float32 product).
+        sin_th: ``np.sin(th)`` if the caller has it already (float64), else computed here.
+        out_th, out_thdot: (N,) float64 arrays to write the new state into (new arrays if None).
+
+    Returns:
+        The new th and thdot, shape (N,) float64.
+    """
+    if sin_th is None:
+        newthdot = np.sin(th, out=out_thdot)
+        newthdot *= _GRAVITY
+    else:
+        newthdot = np.multiply(sin_th, _GRAVITY, out=out_thdot)
     newthdot += _INV_INERTIA * u
     newthdot *= DT
     newthdot += thdot
-    np.maximum(newthdot, -MAX_SPEED, out=newthdot)
-    np.minimum(newthdot, MAX_SPEED, out=newthdot)
-    newth = newthdot * DT
+    _clip(newthdot, -MAX_SPEED, MAX_SPEED, out=newthdot)
+    newth = np.multiply(newthdot, DT, out=out_th)
     newth += th
+    return newth, newthdot
+
+
+def pendulum_step(
+    th: np.ndarray, thdot: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One Pendulum-v1 step for a batch: `clip_torque`, `pendulum_reward` of the state before the
+    update, `pendulum_dynamics`.
+
+    Args:
+        th, thdot: angle and angular velocity, shape (N,) float64.
+        u: torque, shape (N,); clipped to [-2, 2], kept in its own dtype (float32 for float32 actions)
+            as gymnasium does.
+
+    Returns:
+        New th and thdot, shape (N,) float64, and the reward -cost of the state before the update,
+        shape (N,) float64.
+    """
+    u = clip_torque(u)
+    reward = pendulum_reward(th, thdot, u)
+    newth, newthdot = pendulum_dynamics(th, thdot, u)
     return newth, newthdot, reward
 
 
@@ -83,7 +136,7 @@ _libm.powf.argtypes = (ctypes.c_float, ctypes.c_float)
 
 
 def _powf_square(u: np.ndarray) -> np.ndarray:
-    """libm ``powf(u, 2)`` for a float32 array (N,), bit for bit, vectorised.
+    """libm ``powf(u, 2)`` for a float32 array (any shape), bit for bit, vectorised.
 
     u² is exact in float64 (a 24-bit mantissa squared fits in 53 bits), so rounding it to float32
     gives the correctly rounded square. libm's powf computes it with a tiny error before rounding,
@@ -91,23 +144,25 @@ def _powf_square(u: np.ndarray) -> np.ndarray:
     midpoint: when the 29 mantissa bits that rounding drops are close to 1000...0. Those rare
     elements are recomputed with libm's powf itself.
     """
-    exact = u.astype(np.float64)
-    exact *= exact
-    dropped = exact.view(np.int64) & _DROPPED_BITS
-    dropped -= _MIDPOINT
+    exact = np.multiply(u, u, dtype=np.float64)  # exact: both factors are widened first (any memory order)
+    dropped = np.bitwise_and(exact.view(np.int64), _DROPPED_BITS)
     # Measured on 2.5·10^6 random u: powf rounds differently only within 0.0032·2^28 of the
     # midpoint; 2^23 = 0.03·2^28 leaves a tenfold margin and sends ~3 % of elements to libm.
-    risky = np.abs(dropped, out=dropped) <= _NEAR
-    out = exact.astype(np.float32)
-    if risky.any():
-        for i in np.flatnonzero(risky):
-            out[i] = _libm.powf(float(u[i]), 2.0)
+    # |dropped - midpoint| <= near, as one unsigned comparison: dropped - (midpoint - near) in [0, 2 near].
+    dropped -= _MIDPOINT - _NEAR
+    risky = np.flatnonzero(dropped.view(np.uint64) <= _TWO_NEAR)
+    out = exact.astype(np.float32, order="C")  # C order: flatnonzero's indices, and a view below
+    if risky.size:
+        flat_u, flat_out = u.reshape(-1), out.reshape(-1)
+        for i in risky.tolist():
+            flat_out[i] = _libm.powf(float(flat_u[i]), 2.0)
     return out
 
 
 _DROPPED_BITS = np.int64(2**29 - 1)
 _MIDPOINT = np.int64(2**28)
 _NEAR = np.int64(2**23)
+_TWO_NEAR = np.uint64(2**24)
 
 
 def _observe(th: np.ndarray) -> np.ndarray:
@@ -163,12 +218,13 @@ class PendulumXYEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return _observe(th)[0], float(reward[0]), False, False, {}
 
 
-class PendulumXYVecEnv(gymnasium.vector.VectorEnv):
+class PendulumXYVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
     """Batched Pendulum-xy with next-step autoreset; sub-env i matches a ``PendulumXYEnv`` (with its
     200-step ``TimeLimit``) seeded alike.
 
     Observations (num_envs, 2) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep and are truncated after ``max_episode_steps`` steps.
+    ``begin``/``advance``/``end`` (`pbrl.envs.lockstep`) play one episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -242,3 +298,42 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv):
         self._needs_reset = done
         truncated = (self._true if done else self._false).copy()
         return _observe(self._th), reward, self._false.copy(), truncated, {}
+
+    # Lockstep episodes (pbrl.envs.lockstep): the arithmetic of `step`, with the state kept in
+    # preallocated per-step rows, sin θ computed once per step for the observation and the next
+    # update, and the rewards (which nothing in the episode reads) computed in one call at the end.
+    # The action space is [-2, 2], so actions inside it are torques as `step` clips them.
+    def begin(self, steps: int) -> None:
+        check_begin(self._needs_reset, self._t, steps, self.max_episode_steps)
+        n = self.num_envs
+        if getattr(self, "_rows", None) != steps:
+            self._rows = steps
+            self._hist_th = np.empty((steps + 1, n))  # row k: the state before step k
+            self._hist_thdot = np.empty((steps + 1, n))
+            self._cos_sin = np.empty((2, n))  # cos θ, sin θ of the current state, float64
+        self._hist_th[0] = self._th
+        self._hist_thdot[0] = self._thdot
+        np.sin(self._hist_th[0], out=self._cos_sin[1])
+        self._k = 0
+
+    def advance(self, actions: np.ndarray, obs_out: np.ndarray) -> None:
+        k = self._k
+        th, thdot = self._hist_th, self._hist_thdot
+        cos_sin = self._cos_sin
+        pendulum_dynamics(th[k], thdot[k], actions[:, 0], sin_th=cos_sin[1], out_th=th[k + 1], out_thdot=thdot[k + 1])
+        np.cos(th[k + 1], out=cos_sin[0])
+        np.sin(th[k + 1], out=cos_sin[1])
+        obs_out[...] = cos_sin.T  # rounded to float32, as `_observe`
+        self._k = k + 1
+
+    def end(self, actions: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        steps = self._k
+        if steps != self._rows or actions.shape[:2] != (self.num_envs, steps):
+            raise RuntimeError(f"end() after {steps} of {self._rows} steps, with actions {actions.shape}")
+        u = clip_torque(np.ascontiguousarray(actions[:, :, 0].T))  # (steps, N); a no-op inside the action space
+        rewards_out[...] = pendulum_reward(self._hist_th[:steps], self._hist_thdot[:steps], u).T
+        self._th, self._thdot = self._hist_th[steps].copy(), self._hist_thdot[steps].copy()
+        self._t += steps
+        done = self._t >= self.max_episode_steps
+        self._needs_reset = done
+        return self._false.copy(), (self._true if done else self._false).copy()

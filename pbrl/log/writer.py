@@ -16,6 +16,49 @@ from mcap_protobuf.writer import Writer
 from pbrl.log import schema
 from pbrl.log.reader import iter_log
 
+def _field_numbers() -> dict[str, int]:
+    _, fields = schema.TOPICS["/episode"]
+    return {name: number for number, (name, _) in enumerate(fields, start=1)}
+
+
+_NUMBERS = _field_numbers()
+_OBSERVATIONS, _ACTIONS, _REWARDS = (_NUMBERS[f] for f in ("observations", "actions", "rewards"))
+# Serialization splices the arrays between the fields before and after them, in field order.
+assert list(_NUMBERS.values()) == list(range(1, len(_NUMBERS) + 1))
+assert (_OBSERVATIONS, _ACTIONS, _REWARDS) == (_NUMBERS["act_dim"] + 1, _NUMBERS["act_dim"] + 2, _NUMBERS["act_dim"] + 3)
+assert _NUMBERS["true_return"] == _REWARDS + 1 and len(_NUMBERS) == _REWARDS + 3
+
+
+def _float32_rows(x: np.ndarray, n: int) -> np.ndarray:
+    """(N, ...) -> (N, -1) little-endian float32, C-contiguous (no copy when it already is)."""
+    return np.ascontiguousarray(x, dtype="<f4").reshape(n, -1)
+
+
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while value > 0x7F:
+        out.append((value & 0x7F) | 0x80)
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def _packed_floats(field_number: int, values: np.ndarray) -> bytes:
+    """A packed repeated float field as protobuf writes it: tag (wire type 2), byte length, the
+    little-endian float32 values; nothing for an empty array (proto3 omits it)."""
+    if values.size == 0:
+        return b""
+    data = values.tobytes()
+    key = (field_number, len(data))
+    prefix = _PREFIXES.get(key)
+    if prefix is None:
+        prefix = _PREFIXES[key] = _varint((field_number << 3) | 2) + _varint(len(data))
+    return prefix + data
+
+
+_PREFIXES: dict[tuple[int, int], bytes] = {}
+
+
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
 
@@ -48,31 +91,38 @@ class RunLog:
         signal: np.ndarray,
     ) -> None:
         """One /episode message per row. obs (N, T, obs_dim), actions (N, T, act_dim), rewards (N, T),
-        the rest (N,)."""
+        the rest (N,).
+
+        Each message is the bytes ``schema.Episode(...).SerializeToString()`` gives, built without
+        turning the arrays into Python floats: the scalar fields go through protobuf, the three
+        packed float arrays are spliced in as their little-endian float32 bytes (`_packed_floats`).
+        """
         n, steps, obs_dim = obs.shape
         act_dim = actions.shape[2]
-        obs, actions, rewards = obs.reshape(n, -1), actions.reshape(n, -1), rewards.reshape(n, -1)
-        for i in range(n):
-            self._write(
-                "/episode",
-                schema.Episode(
-                    episode=first_index + i,
-                    generation=generation,
-                    role=role,
-                    policy_id=int(policy_ids[i]),
-                    parent_id=int(parent_ids[i]),
-                    reset_seed=int(seeds[i]),
-                    steps=steps,
-                    obs_dim=obs_dim,
-                    act_dim=act_dim,
-                    observations=obs[i].tolist(),
-                    actions=actions[i].tolist(),
-                    rewards=rewards[i].tolist(),
-                    true_return=float(returns[i]),
-                    predicted_return=float(predicted[i]),
-                    selection_signal=float(signal[i]),
-                ),
-            )
+        obs, actions, rewards = (_float32_rows(x, n) for x in (obs, actions, rewards))
+        # Two messages reused for every row: setting a field costs far less than building one.
+        head = schema.Episode(generation=generation, role=role, steps=steps, obs_dim=obs_dim, act_dim=act_dim)
+        tail = schema.Episode()
+        ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (policy_ids, parent_ids, seeds)]
+        floats = [[float(x) for x in np.asarray(a)[:n].tolist()] for a in (returns, predicted, signal)]
+        for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(zip(*ints, *floats)):
+            head.episode, head.policy_id, head.parent_id, head.reset_seed = first_index + i, policy_id, parent_id, seed
+            tail.true_return, tail.predicted_return, tail.selection_signal = true_return, predicted_return, selection_signal
+            data = b"".join((
+                head.SerializeToString(), _packed_floats(_OBSERVATIONS, obs[i]), _packed_floats(_ACTIONS, actions[i]),
+                _packed_floats(_REWARDS, rewards[i]), tail.SerializeToString(),
+            ))  # fmt: skip
+            self._write_serialized("/episode", data, schema.Episode)
+
+    def _write_serialized(self, topic: str, data: bytes, message_class: type) -> None:
+        """`_write` for a message already serialized (its class registers the channel on first use)."""
+        channel = self._writer._channels.get(topic)  # mcap_protobuf's Writer keeps topic -> channel id
+        if channel is None:
+            self._write(topic, message_class.FromString(data))
+            return
+        now = time.time_ns()
+        self._writer._writer.add_message(channel_id=channel, log_time=now, data=data, publish_time=now, sequence=self.counts[topic])
+        self.counts[topic] += 1
 
     def copy_prefix(self, source: Path, before_generation: int) -> None:
         """Copy the messages of generations < before_generation from another log (a resume)."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 from torch.nn.utils.parametrizations import weight_norm
 
 
@@ -38,15 +39,31 @@ class TCNSpec:
 
 
 class CausalConv1d(nn.Module):
-    """Dilated convolution padded on the left only, so output t sees inputs <= t. Weight-normed."""
+    """Dilated convolution padded on the left only, so output t sees inputs <= t. Weight-normed.
+
+    The forward pass computes the weight-normed weight with the very op weight_norm's
+    parametrization uses (``torch._weight_norm(v, g, 0)``) and calls the convolution directly:
+    the same numbers, without the parametrization and module-call overhead per step.
+    """
 
     def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int):
         super().__init__()
         self.pad = (kernel_size - 1) * dilation
         self.conv = weight_norm(nn.Conv1d(c_in, c_out, kernel_size, dilation=dilation))
 
+    def weight(self) -> torch.Tensor:
+        p = self.conv.parametrizations.weight
+        return torch._weight_norm(p.original1, p.original0, 0)  # g = original0, v = original1
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # (B, C_in, T) -> (B, C_out, T)
-        return self.conv(nn.functional.pad(x, (self.pad, 0)))
+        conv = self.conv
+        return F.conv1d(F.pad(x, (self.pad, 0)), self.weight(), conv.bias, conv.stride, 0, conv.dilation)
+
+    def forward_folded(self, x: torch.Tensor) -> torch.Tensor:  # (1, C_in, B, T) -> (1, C_out, B, T), channels last
+        conv = self.conv
+        x = F.pad(x, (self.pad, 0)).contiguous(memory_format=torch.channels_last)
+        weight = self.weight().unsqueeze(2).contiguous(memory_format=torch.channels_last)
+        return F.conv2d(x, weight, conv.bias, 1, 0, (1, conv.dilation[0]))
 
 
 class TemporalBlock(nn.Module):
@@ -62,18 +79,42 @@ class TemporalBlock(nn.Module):
         self.downsample = nn.Conv1d(c_in, c_out, 1) if c_in != c_out else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        out = torch.relu(self.conv1(x))
-        out = torch.relu(self.conv2(out))
-        res = x if self.downsample is None else self.downsample(x)
+        out = torch.relu(self.conv1.forward(x))
+        out = torch.relu(self.conv2.forward(out))
+        res = x if self.downsample is None else F.conv1d(x, self.downsample.weight, self.downsample.bias)
+        return torch.relu(out + res)
+
+    def forward_folded(self, x: torch.Tensor) -> torch.Tensor:  # (1, C_in, B, T) -> (1, C_out, B, T)
+        out = torch.relu(self.conv1.forward_folded(x))
+        out = torch.relu(self.conv2.forward_folded(out))
+        if self.downsample is None:
+            res = x
+        else:
+            weight = self.downsample.weight.unsqueeze(2).contiguous(memory_format=torch.channels_last)
+            res = F.conv2d(x, weight, self.downsample.bias)
         return torch.relu(out + res)
 
 
-class TCN(nn.Module):
-    """Stacked temporal blocks with dilation 2^i and a linear head C -> 1 at every step."""
+# Batch-folded convolutions (the default): the same function as per-episode conv1d, about twice
+# as fast on one CPU core for Table 1's sizes (benchmarks/speed.py), rounded differently (output
+# differences ~1e-8). FOLDED = False gives the per-episode conv1d path, whose numbers are those of
+# pbrl before the change bit for bit.
+FOLDED = True
 
-    def __init__(self, spec: TCNSpec, generator: torch.Generator | None = None):
+
+class TCN(nn.Module):
+    """Stacked temporal blocks with dilation 2^i and a linear head C -> 1 at every step.
+
+    folded (default `FOLDED`): run each convolution once over the whole batch, as a (1, K) conv2d
+    over a (1, C, B, T) tensor in channels-last memory (which is the (B, T, C) input's own layout),
+    instead of conv1d over (B, C, T), which oneDNN computes episode by episode at a fixed cost
+    each. Same parameters and state dict, same function, different rounding.
+    """
+
+    def __init__(self, spec: TCNSpec, generator: torch.Generator | None = None, folded: bool | None = None):
         super().__init__()
         self.spec = spec
+        self.folded = FOLDED if folded is None else folded
         blocks, c_in = [], spec.in_channels
         for i in range(spec.levels):
             blocks.append(TemporalBlock(c_in, spec.channels, spec.kernel_size, 2**i))
@@ -99,8 +140,17 @@ class TCN(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """x (B, T, C_in) -> per-step outputs (B, T)."""
-        h = self.blocks(x.transpose(1, 2))
-        return self.head(h.transpose(1, 2)).squeeze(-1)
+        if self.folded:
+            h = x.unsqueeze(0).permute(0, 3, 1, 2)  # (1, C_in, B, T), channels-last strides: no copy
+            for block in self.blocks:
+                h = block.forward_folded(h)
+            h = h[0].permute(1, 2, 0)  # (B, T, C)
+        else:
+            h = x.transpose(1, 2)  # (B, C_in, T)
+            for block in self.blocks:
+                h = block.forward(h)
+            h = h.transpose(1, 2)
+        return F.linear(h, self.head.weight, self.head.bias).squeeze(-1)
 
     def predict_returns(self, x: torch.Tensor) -> torch.Tensor:
         """x (B, T, C_in) -> predicted returns (B,): the per-step outputs summed."""

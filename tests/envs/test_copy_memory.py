@@ -122,3 +122,37 @@ def test_vec_matches_single_envs() -> None:
             obs, rew, term, trunc, _ = venv.step(np.zeros((n, 1), np.float32))
             np.testing.assert_array_equal(obs, np.stack([e.reset()[0] for e in singles]))
             assert (rew == 0).all() and not term.any() and not trunc.any()
+
+
+@pytest.mark.parametrize("steps", [7, 4])
+def test_lockstep_episode_matches_step(steps: int) -> None:
+    seeds = [3, 1, 4, 1, 5]
+    n = len(seeds)
+    actions = np.random.default_rng(steps).normal(0.5, 0.5, size=(n, steps, 1)).astype(np.float32)
+    fast, slow = CopyMemoryVecEnv(n), CopyMemoryVecEnv(n)
+    np.testing.assert_array_equal(fast.reset(seed=seeds)[0], slow.reset(seed=seeds)[0])
+    fast.begin(steps)
+    got = np.full((n, steps, 1), np.nan, np.float32)
+    ref_rewards = []
+    for t in range(steps):
+        fast.advance(actions[:, t], got[:, t])
+        obs, rew, term_s, trunc_s, _ = slow.step(actions[:, t])
+        np.testing.assert_array_equal(got[:, t], obs)
+        ref_rewards.append(rew)
+    rewards = np.empty((n, steps))
+    term_f, trunc_f = fast.end(actions, rewards)
+    np.testing.assert_array_equal(rewards, np.stack(ref_rewards, axis=1))
+    np.testing.assert_array_equal(term_f, term_s)
+    np.testing.assert_array_equal(trunc_f, trunc_s)
+    a = np.zeros((n, 1), np.float32)
+    for f, s in zip(fast.step(a), slow.step(a)):  # autoreset after 7 steps, a plain step after 4
+        np.testing.assert_array_equal(f, s)
+
+
+def test_lockstep_needs_a_fresh_episode() -> None:
+    venv = CopyMemoryVecEnv(2)
+    with pytest.raises(RuntimeError):
+        venv.begin(7)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError):
+        venv.begin(8)

@@ -66,6 +66,10 @@ def test_torque_square_is_libm_powf_bit_for_bit() -> None:
     naive = (u.astype(np.float64) ** 2).astype(np.float32)
     assert (naive != ref).sum() > 50  # the case this guards against does occur
     np.testing.assert_array_equal(_powf_square(u).view(np.int32), ref.view(np.int32))
+    # any shape and memory order (a lockstep episode squares a (steps, N) block at once)
+    block = u[:96_000].reshape(-1, 32)
+    for arr, want in ((block, ref[:96_000].reshape(-1, 32)), (block.T, ref[:96_000].reshape(-1, 32).T)):
+        np.testing.assert_array_equal(_powf_square(arr).view(np.int32), want.view(np.int32))
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # Pendulum-v1's own [-2, 2]
@@ -127,3 +131,75 @@ def test_vec_matches_single_envs() -> None:
             obs, rew, term, trunc, _ = venv.step(np.zeros((n, 1), np.float32))
             np.testing.assert_array_equal(obs, np.stack([e.reset()[0] for e in singles]))
             assert (rew == 0).all() and not term.any() and not trunc.any()
+
+
+def _lockstep_vs_step(seeds: list[int], steps: int, actions: np.ndarray) -> None:
+    """Lockstep episodes (begin/advance/end) give step()'s numbers bit for bit, and leave the env
+    in step()'s state (next-step autoreset included)."""
+    fast, slow = PendulumXYVecEnv(len(seeds)), PendulumXYVecEnv(len(seeds))
+    obs_f, _ = fast.reset(seed=seeds)
+    obs_s, _ = slow.reset(seed=seeds)
+    np.testing.assert_array_equal(obs_f, obs_s)
+    fast.begin(steps)
+    got = np.full((len(seeds), steps, 2), np.nan, np.float32)
+    for t in range(steps):
+        fast.advance(actions[:, t], got[:, t])
+        obs_s, rew_s, term_s, trunc_s, _ = slow.step(actions[:, t])
+        np.testing.assert_array_equal(got[:, t], obs_s)
+    rewards = np.empty((len(seeds), steps))
+    term_f, trunc_f = fast.end(actions, rewards)
+    # the last step's rewards via step(): compare all of them by replaying
+    replay = PendulumXYVecEnv(len(seeds))
+    replay.reset(seed=seeds)
+    ref = np.stack([replay.step(actions[:, t])[1] for t in range(steps)], axis=1)
+    np.testing.assert_array_equal(rewards, ref)
+    np.testing.assert_array_equal(term_f, term_s)
+    np.testing.assert_array_equal(trunc_f, trunc_s)
+    np.testing.assert_array_equal(fast.state, slow.state)
+    a = np.zeros((len(seeds), 1), np.float32)
+    for f, s in zip(fast.step(a), slow.step(a)):  # autoreset (after 200 steps) or a plain step
+        np.testing.assert_array_equal(f, s)
+
+
+@pytest.mark.parametrize("steps", [200, 37])
+def test_lockstep_episode_matches_step(steps: int) -> None:
+    seeds = [0, 1, 2, 7, 12345, 99, 4, 5]
+    rng = np.random.default_rng(steps)
+    actions = rng.uniform(-2, 2, size=(len(seeds), steps, 1)).astype(np.float32)
+    actions[0, :4, 0] = [2.0, -2.0, 2.0, -2.0]  # the action space's bounds exactly
+    _lockstep_vs_step(seeds, steps, actions)
+
+
+def test_lockstep_episode_matches_gymnasium_pendulum() -> None:
+    venv = PendulumXYVecEnv(len(SEEDS))
+    obs, _ = venv.reset(seed=SEEDS)
+    actions = np.stack([np.clip(_actions(s, 200), -2, 2) for s in SEEDS])  # (N, 200, 1) in the action space
+    got = np.empty((len(SEEDS), 201, 2), np.float32)
+    got[:, 0] = obs
+    venv.begin(200)
+    for t in range(200):
+        venv.advance(actions[:, t], got[:, t + 1])
+    rewards = np.empty((len(SEEDS), 200))
+    _, truncated = venv.end(actions, rewards)
+    assert truncated.all()
+    for i, seed in enumerate(SEEDS):
+        ref = gymnasium.make("Pendulum-v1")
+        ref_obs, _ = ref.reset(seed=seed)
+        np.testing.assert_array_equal(got[i, 0], ref_obs[:2])
+        for t in range(200):
+            ref_obs, ref_r, *_ = ref.step(actions[i, t])
+            np.testing.assert_array_equal(got[i, t + 1], ref_obs[:2])
+            assert rewards[i, t] == ref_r
+
+
+def test_lockstep_needs_a_fresh_episode() -> None:
+    venv = PendulumXYVecEnv(2)
+    with pytest.raises(RuntimeError):
+        venv.begin(200)  # before reset
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 1), np.float32))
+    with pytest.raises(RuntimeError):
+        venv.begin(200)  # mid-episode
+    venv.reset(seed=0)
+    with pytest.raises(ValueError):
+        venv.begin(201)  # past the time limit

@@ -1,0 +1,47 @@
+"""RunLog.episodes writes the very bytes protobuf would serialize for each /episode message."""
+
+import math
+
+import numpy as np
+from mcap.reader import make_reader
+
+from pbrl.log import schema
+from pbrl.log.writer import RunLog
+
+
+def _reference(first, generation, role, obs, actions, rewards, returns, seeds, policy_ids, parent_ids, predicted, signal):
+    n, steps, obs_dim = obs.shape
+    return [
+        schema.Episode(
+            episode=first + i, generation=generation, role=role, policy_id=int(policy_ids[i]), parent_id=int(parent_ids[i]),
+            reset_seed=int(seeds[i]), steps=steps, obs_dim=obs_dim, act_dim=actions.shape[2],
+            observations=obs[i].reshape(-1).tolist(), actions=actions[i].reshape(-1).tolist(), rewards=rewards[i].tolist(),
+            true_return=float(returns[i]), predicted_return=float(predicted[i]), selection_signal=float(signal[i]),
+        ).SerializeToString()
+        for i in range(n)
+    ]  # fmt: skip
+
+
+def test_episode_bytes_equal_protobuf_serialization(tmp_path):
+    rng = np.random.default_rng(0)
+    calls = []
+    for steps, obs_dim in ((200, 2), (7, 1), (0, 1), (1, 3)):
+        n = 5
+        obs = rng.standard_normal((n, steps, obs_dim)).astype(np.float32)
+        actions = rng.uniform(-2, 2, (n, steps, 1)).astype(np.float32)
+        rewards = rng.standard_normal((n, steps)).astype(np.float32)
+        if steps:
+            obs[0, 0, 0], rewards[1, 0], actions[2, 0, 0] = -0.0, np.inf, np.nan
+        returns = np.array([0.0, -0.0, -1.5, math.inf, 1e300])
+        predicted = np.array([math.nan, 0.0, 2.5, -3.0, 0.0])
+        calls.append((7 * len(calls), len(calls), ("child", "parent", "eval", "")[len(calls)], obs, actions, rewards, returns,
+                      np.array([0, 1, 2**31 - 1, 5, 6]), np.array([0, 17, 2**40, 3, 4]), np.array([-1, 0, 5, -1, 2**40]),
+                      predicted, predicted[::-1].copy()))  # fmt: skip
+    log = RunLog(tmp_path / "a.mcap", {})
+    for args in calls:
+        log.episodes(*args)
+    log.close("complete")
+    with open(tmp_path / "a.mcap", "rb") as f:
+        written = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/episode"])]
+    expected = [data for args in calls for data in _reference(*args)]
+    assert written == expected
