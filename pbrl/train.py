@@ -95,7 +95,7 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
         m = cfg.model_spec
         tcn_spec = TCNSpec(task.obs_dim + task.act_dim, m.channels, m.levels, m.kernel_size)
         model = TCN(tcn_spec, generator=rngs.torch_generator(rng["model_init"]))
-        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.train.lr)
+        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.train.lr, foreach=True)  # same numbers, less overhead
         buffer = PreferenceBuffer(task.steps, tcn_spec.in_channels)
 
     if job.payload is not None:
@@ -237,14 +237,24 @@ def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimiz
 
 
 def _snapshot(state, rng, model, optimizer, buffer):
-    """What a checkpoint of this generation boundary needs, should the generation fail."""
+    """What a checkpoint of this generation boundary needs, should the generation fail.
+
+    Taken every generation, so tensors are cloned rather than deep-copied (copy.deepcopy of a
+    state dict costs ~10x more: Python-level work per tensor)."""
     return (
         state,
         {k: g.bit_generator.state for k, g in rng.items()},
-        None if model is None else copy.deepcopy(model.state_dict()),
-        None if optimizer is None else copy.deepcopy(optimizer.state_dict()),
+        None if model is None else {k: v.clone() for k, v in model.state_dict().items()},
+        None if optimizer is None else _clone_optimizer_state(optimizer.state_dict()),
         None if buffer is None else buffer.size,
     )
+
+
+def _clone_optimizer_state(state: dict) -> dict:
+    return {
+        "state": {i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()},
+        "param_groups": copy.deepcopy(state["param_groups"]),
+    }
 
 
 def _restore_snapshot(snapshot, rng, model, optimizer, buffer) -> None:
