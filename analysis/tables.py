@@ -91,7 +91,8 @@ def _sort_key(text: str):
 
 
 def table1_markdown(table: pd.DataFrame, titles: Callable[[str], str] = str) -> str:
-    """Table 1 as the paper prints it: one column per task, "return model (reward model)" where they differ."""
+    """Table 1 as the paper prints it: one column per task; the model rows as "return model (reward
+    model)", other rows so only where the two differ."""
     tasks = list(dict.fromkeys(table.columns.get_level_values("task")))
     lines = ["| | " + " | ".join(titles(t) for t in tasks) + " |", "|---|" + "---|" * len(tasks)]
     section = None
@@ -102,7 +103,8 @@ def table1_markdown(table: pd.DataFrame, titles: Callable[[str], str] = str) -> 
         cells = []
         for t in tasks:
             a, b = row[(t, VARIANTS[0])], row[(t, VARIANTS[1])]
-            cells.append(a if a == b else f"{a or '–'} ({b or '–'})")
+            both = sec == "Return (reward) model" or a != b
+            cells.append(f"{a or '–'} ({b or '–'})" if both else a)
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -87,7 +87,7 @@ def test_table1_is_read_from_the_metadata(produced):
     assert t1.loc[("Return (reward) model", "Parameters")].astype(int).tolist() == [441, 441, 5497, 5761]
     assert t1.loc[("Return (reward) model", "Kernel size K")].astype(int).tolist() == [7, 1, 7, 1]
     md = tables.table1_markdown(tables.table1(load_dir(runs / "copy_memory", progress=False).runs))
-    assert "| Neurons per layer | 4 (10) |" in md and "| Number of layers L | 2 |" in md
+    assert "| Neurons per layer | 4 (10) |" in md and "| Number of layers L | 2 (2) |" in md and "| Parameters | 441 (441) |" in md
 
 
 def test_report_lists_runs_seeds_and_bad_logs(produced):
