@@ -28,7 +28,8 @@ _SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
 _TRAINING: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Training (not in Table 1)", "Learning rate (Adam)", lambda c, m: c["train"]["lr"]),
     ("Training (not in Table 1)", "Minibatch size", lambda c, m: c["train"]["batch_size"]),
-    ("Training (not in Table 1)", "Gradient steps per generation", lambda c, m: c["train"]["steps_per_generation"]),
+    ("Training (not in Table 1)", "Gradient steps per preference", lambda c, m: c["train"].get("steps_per_preference", 0)),
+    ("Training (not in Table 1)", "Gradient steps per generation (fixed part)", lambda c, m: c["train"]["steps_per_generation"]),
     ("Training (not in Table 1)", "Schedule patience", lambda c, m: c["schedule"]["patience"]),
     ("Training (not in Table 1)", "Queries per generation at most", lambda c, m: c["schedule"]["max_per_generation"]),
     ("Training (not in Table 1)", "Eval policies (mean-of-best-n)", lambda c, m: c["eval"]["n_best"]),
