@@ -48,23 +48,17 @@ def init_population(spec: PolicySpec, n: int, rng: np.random.Generator) -> np.nd
 
 
 def forward(spec: PolicySpec, params: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """params (P, D), x (P, obs_dim * H) -> actions (P, act_dim); ReLU hidden layers, linear output."""
-    h = x[:, None, :]
-    last = len(spec.layout) - 1
-    for i, (w, b, fan_in, fan_out) in enumerate(spec.layout):
-        weight = params[:, w:b].reshape(-1, fan_in, fan_out)
-        h = np.matmul(h, weight) + params[:, None, b : b + fan_out]
-        if i < last:
-            np.maximum(h, 0.0, out=h)
-    return h[:, 0, :]
+    """params (P, D), x (P, obs_dim * H) -> actions (P, act_dim); ReLU hidden layers, linear output.
+
+    One call; the rollout keeps a `BatchForward` for the whole episode instead."""
+    return BatchForward(spec, params)(x[:, None, :])[:, 0].copy()
 
 
 class BatchForward:
-    """`forward` for one population, with the layer views and outputs set up once.
+    """The policies' forward pass for one population, with the layer views and outputs set up once.
 
-    The same arithmetic as `forward` (one batched ``np.matmul`` per layer on the same weight
-    views, the bias added, ReLU), bit for bit; only the per-call slicing and allocation is gone,
-    and the biases are contiguous copies (an add over a strided view costs twice as much). Call it
+    One batched ``np.matmul`` per layer on views into the parameter rows, the bias added, ReLU;
+    the biases are contiguous copies (an add over a strided view costs twice as much). Call it
     with x (P, 1, obs_dim * H) (a view is fine); it returns its own (P, 1, act_dim) output buffer,
     overwritten by the next call. `params` must not change while it is in use.
     """
