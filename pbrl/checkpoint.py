@@ -52,6 +52,7 @@ def save(path: Path, config: dict, state: LoopState, rngs: dict[str, np.random.G
         "state": {k: torch.from_numpy(v.copy()) if isinstance(v, np.ndarray) else v for k, v in asdict(state).items()},
         "rng": {name: json.dumps(g.bit_generator.state) for name, g in rngs.items()},
         "model": None if model is None else model.state_dict(),
+        "dropout_rng": None if model is None else model.dropout_generator.get_state(),
         "optimizer": None if optimizer is None else optimizer.state_dict(),
         "buffer": None if buffer is None else buffer.state_dict(),
     }
@@ -89,6 +90,7 @@ def restore(payload: dict, rngs: dict[str, np.random.Generator], model, optimize
         g.bit_generator.state = json.loads(payload["rng"][name])
     if model is not None:
         model.load_state_dict(payload["model"])
+        model.dropout_generator.set_state(payload["dropout_rng"])
         optimizer.load_state_dict(payload["optimizer"])
         buffer.load_state_dict(payload["buffer"])
     s = {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in payload["state"].items()}

@@ -9,6 +9,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Optional
 
+INITS = ("normal_0.01", "cited_code")  # pbrl.models.tcn.INITS, without importing torch here
 TASKS = ("copy_memory", "pendulum_xy")
 CONDITIONS = ("return_model", "reward_model", "true_return", "no_memory")
 SELECTIONS = ("model", "true_return")
@@ -55,6 +56,19 @@ class ConditionConfig:
     selection: str = "model"
     model: Optional[str] = "return_model"
     history: Optional[int] = None
+
+
+@dataclass
+class ModelConfig:
+    """How the task's TCN starts and trains (README, "Choices"; the sizes are in the task).
+
+    init: `normal_0.01` (every convolution and head weight N(0, 0.01)) or `cited_code` (what Bai et
+    al.'s code effectively does: PyTorch's default for the weight-normed convolutions, N(0, 0.01)
+    for the 1x1 downsample and the head). dropout: after each ReLU of a block, training only.
+    """
+
+    init: str = "normal_0.01"
+    dropout: float = 0.0
 
 
 @dataclass
@@ -108,6 +122,7 @@ class RunConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     condition: ConditionConfig = field(default_factory=ConditionConfig)
     budget: BudgetConfig = field(default_factory=BudgetConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
     train: ModelTrainConfig = field(default_factory=ModelTrainConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
@@ -159,6 +174,8 @@ def validate(cfg: RunConfig) -> RunConfig:
     else:
         _check(c.model is None, "condition.model", c.model, "null when condition.selection is true_return")
     _check(c.history is None or c.history >= 1, "condition.history", c.history, "null or an integer >= 1")
+    _check(cfg.model.init in INITS, "model.init", cfg.model.init, ", ".join(INITS))
+    _check(0.0 <= cfg.model.dropout < 1.0, "model.dropout", cfg.model.dropout, "a number in [0, 1)")
     _check(cfg.budget.episodes > 0, "budget.episodes", cfg.budget.episodes, "an integer > 0")
     _check(
         cfg.budget.episodes >= cfg.episodes_per_generation,

@@ -41,7 +41,8 @@ CHOICES = {
     "policy_init": "PyTorch nn.Linear default: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases",
     "history_order": "oldest to newest observation, zero-padded at episode start",
     "actions": "clipped to the action space before the env, the model and the log see them",
-    "model_init": "Bai et al.: conv and head weights N(0, 0.01); biases PyTorch default; no dropout",
+    "model_init": "model.init: normal_0.01 = conv and head weights N(0, 0.01); cited_code = PyTorch default for weight-normed convs, N(0, 0.01) for downsample and head; biases PyTorch default",
+    "dropout": "model.dropout after each ReLU of a block, training steps only; masks from the run's dropout stream",
     "model_input": "per step the observation O_t and the action A_t chosen on it",
     "optimizer": "Adam",
     "ties": "teacher labels equal returns a tie (target 0.5); ties are left out of accuracy",
@@ -94,7 +95,11 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
     if cfg.model_spec is not None:
         m = cfg.model_spec
         tcn_spec = TCNSpec(task.obs_dim + task.act_dim, m.channels, m.levels, m.kernel_size)
-        model = TCN(tcn_spec, generator=rngs.torch_generator(rng["model_init"]))
+        model = TCN(
+            tcn_spec, generator=rngs.torch_generator(rng["model_init"]), init=cfg.model.init,
+            dropout=cfg.model.dropout, dropout_generator=rngs.torch_generator(rng["dropout"]),
+        )  # fmt: skip
+        model.eval()  # dropout (if any) only inside training rounds
         optimizer = torch.optim.Adam(model.parameters(), lr=cfg.train.lr, foreach=True)  # same numbers, less overhead
         buffer = PreferenceBuffer(task.steps, tcn_spec.in_channels)
 
@@ -247,6 +252,7 @@ def _snapshot(state, rng, model, optimizer, buffer):
         None if model is None else {k: v.clone() for k, v in model.state_dict().items()},
         None if optimizer is None else _clone_optimizer_state(optimizer.state_dict()),
         None if buffer is None else buffer.size,
+        None if model is None else model.dropout_generator.get_state(),
     )
 
 
@@ -258,18 +264,20 @@ def _clone_optimizer_state(state: dict) -> dict:
 
 
 def _restore_snapshot(snapshot, rng, model, optimizer, buffer) -> None:
-    _, rng_states, model_state, optimizer_state, buffer_size = snapshot
+    _, rng_states, model_state, optimizer_state, buffer_size, dropout_state = snapshot
     for k, g in rng.items():
         g.bit_generator.state = rng_states[k]
     if model is not None:
         model.load_state_dict(model_state)
         optimizer.load_state_dict(optimizer_state)
         buffer.size = buffer_size
+        model.dropout_generator.set_state(dropout_state)
 
 
 def _train_round(model, optimizer, buffer, cfg: RunConfig, steps: int, rng: np.random.Generator, generation: int):
     """`steps` Adam steps on uniform minibatches of the buffer."""
     losses, accuracies = [], []
+    model.train()
     for _ in range(steps):
         pairs, targets = buffer.sample(rng, cfg.train.batch_size)
         b = pairs.shape[0]
@@ -284,6 +292,7 @@ def _train_round(model, optimizer, buffer, cfg: RunConfig, steps: int, rng: np.r
             p = bt.prob_first(returns[:, 0], returns[:, 1]).double().numpy()
         losses.append(float(loss.detach()))
         accuracies.append(_nanmean(bt.correct(p, targets.numpy())))
+    model.eval()
     return np.array(losses), np.array(accuracies)
 
 

@@ -69,24 +69,35 @@ class CausalConv1d(nn.Module):
 class TemporalBlock(nn.Module):
     """Two causal convolutions with ReLU and a residual connection (1x1 conv where widths differ).
 
-    Bai et al.'s block also has dropout; the paper does not mention it, so it is left out.
+    Dropout after each ReLU as in Bai et al.'s block, with probability `dropout` (default 0: the
+    paper does not mention it), only in training mode. Masks are drawn from `generator`, the
+    run's own stream, never from torch's global generator.
     """
 
-    def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int):
+    def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int, dropout: float = 0.0,
+                 generator: torch.Generator | None = None):  # fmt: skip
         super().__init__()
         self.conv1 = CausalConv1d(c_in, c_out, kernel_size, dilation)
         self.conv2 = CausalConv1d(c_out, c_out, kernel_size, dilation)
         self.downsample = nn.Conv1d(c_in, c_out, 1) if c_in != c_out else None
+        self.dropout = dropout
+        self.generator = generator
+
+    def _drop(self, h: torch.Tensor) -> torch.Tensor:
+        if not self.training or self.dropout == 0.0:
+            return h
+        keep = torch.rand(h.shape, generator=self.generator) >= self.dropout
+        return h * keep / (1.0 - self.dropout)  # inverted dropout: the expectation is unchanged
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        out = torch.relu(self.conv1.forward(x))
-        out = torch.relu(self.conv2.forward(out))
+        out = self._drop(torch.relu(self.conv1.forward(x)))
+        out = self._drop(torch.relu(self.conv2.forward(out)))
         res = x if self.downsample is None else F.conv1d(x, self.downsample.weight, self.downsample.bias)
         return torch.relu(out + res)
 
     def forward_folded(self, x: torch.Tensor) -> torch.Tensor:  # (1, C_in, B, T) -> (1, C_out, B, T)
-        out = torch.relu(self.conv1.forward_folded(x))
-        out = torch.relu(self.conv2.forward_folded(out))
+        out = self._drop(torch.relu(self.conv1.forward_folded(x)))
+        out = self._drop(torch.relu(self.conv2.forward_folded(out)))
         if self.downsample is None:
             res = x
         else:
@@ -94,6 +105,8 @@ class TemporalBlock(nn.Module):
             res = F.conv2d(x, weight, self.downsample.bias)
         return torch.relu(out + res)
 
+
+INITS = ("normal_0.01", "cited_code")
 
 # Batch-folded convolutions (the default): the same function as per-episode conv1d, about twice
 # as fast on one CPU core for Table 1's sizes (benchmarks/speed.py), rounded differently (output
@@ -111,29 +124,49 @@ class TCN(nn.Module):
     each. Same parameters and state dict, same function, different rounding.
     """
 
-    def __init__(self, spec: TCNSpec, generator: torch.Generator | None = None, folded: bool | None = None):
+    def __init__(
+        self,
+        spec: TCNSpec,
+        generator: torch.Generator | None = None,
+        folded: bool | None = None,
+        init: str = "normal_0.01",
+        dropout: float = 0.0,
+        dropout_generator: torch.Generator | None = None,
+    ):
         super().__init__()
+        if init not in INITS:
+            raise ValueError(f"init={init!r}; allowed: {', '.join(INITS)}")
         self.spec = spec
         self.folded = FOLDED if folded is None else folded
+        self.dropout_generator = dropout_generator
         blocks, c_in = [], spec.in_channels
         for i in range(spec.levels):
-            blocks.append(TemporalBlock(c_in, spec.channels, spec.kernel_size, 2**i))
+            blocks.append(TemporalBlock(c_in, spec.channels, spec.kernel_size, 2**i, dropout, dropout_generator))
             c_in = spec.channels
         self.blocks = nn.Sequential(*blocks)
         self.head = nn.Linear(spec.channels, 1)
-        self._init(generator)
+        self._init(generator, init)
 
     @torch.no_grad()
-    def _init(self, generator: torch.Generator | None) -> None:
-        # Bai et al.'s initialisation: N(0, 0.01) for convolution and head weights; biases keep
-        # PyTorch's default. Drawn from the run's model generator so one seed fixes the net.
+    def _init(self, generator: torch.Generator | None, init: str) -> None:
+        # Drawn from the run's model generator so one seed fixes the net; biases always keep
+        # PyTorch's default U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
+        # normal_0.01: every convolution and head weight N(0, 0.01), as Bai et al.'s code intends.
+        # cited_code: what that code really does. It calls weight.normal_(0, 0.01) on convolutions
+        #   wrapped in weight norm, whose forward recomputes the weight from g and v, so the call has
+        #   no effect: their v keeps PyTorch's default U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (kaiming
+        #   uniform with a = sqrt(5)), g = ||v||; only the 1x1 downsample and the head get N(0, 0.01).
         for module in self.modules():
             if isinstance(module, (nn.Conv1d, nn.Linear)):
-                weight = module.parametrizations.weight.original1 if hasattr(module, "parametrizations") else module.weight
-                weight.normal_(0.0, 0.01, generator=generator)
+                normed = hasattr(module, "parametrizations")
+                weight = module.parametrizations.weight.original1 if normed else module.weight
                 bound = 1.0 / (weight[0].numel() ** 0.5)
+                if init == "cited_code" and normed:
+                    weight.uniform_(-bound, bound, generator=generator)
+                else:
+                    weight.normal_(0.0, 0.01, generator=generator)
                 module.bias.uniform_(-bound, bound, generator=generator)
-                if hasattr(module, "parametrizations"):
+                if normed:
                     # weight norm's gain g = ||v|| per output channel reproduces the drawn weight.
                     v = module.parametrizations.weight.original1
                     module.parametrizations.weight.original0.copy_(v.norm(dim=(1, 2), keepdim=True))
