@@ -11,20 +11,24 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.patches  # noqa: F401
 
 matplotlib.use("Agg")
+matplotlib.rcParams["text.parse_math"] = False  # labels come from logs: `$...$` in them is text, not mathtext
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from analysis.conditions import Style, ordered  # noqa: E402
+from pbrl.tasks import BUILTIN  # noqa: E402
 
-TASK_TITLES = {"copy_memory": "Copy Memory", "pendulum_xy": "Pendulum-xy"}
+TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks.py)
 PANEL = (5.0, 3.6)  # inches per panel
 
 
 def task_title(task: str) -> str:
+    """The registry's title of a built-in task; a gymnasium task's name as its runs logged it."""
     return TASK_TITLES.get(task, task)
 
 
@@ -35,6 +39,16 @@ def _panels(n_rows: int, n_cols: int, **kw) -> tuple[Figure, np.ndarray]:
 
 def _runs(n: int) -> str:
     return f"{n} run" + "s" * (n != 1)
+
+
+def _legend_below(ax, shaded: str | None = None) -> None:
+    """The panel's legend under its axes, where it cannot cover a curve; `shaded` names the band."""
+    handles, labels = ax.get_legend_handles_labels()
+    if shaded:
+        handles.append(matplotlib.patches.Patch(color="0.5", alpha=0.25, lw=0))
+        labels.append(f"shaded: {shaded}")
+    if handles:
+        ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1, frameon=False)
 
 
 def _empty(ax, text: str) -> None:
@@ -66,7 +80,7 @@ def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: st
         ax.set_xlabel("training episodes")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best", framealpha=0.7)
+        _legend_below(ax, shaded="interquartile range between runs")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -85,15 +99,17 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
         for condition in ordered(sub["condition"]):
             c = sub[sub["condition"] == condition]
             st = styles[(task, condition)]
+            n_lo, n_hi = int(c["n"].min()), int(c["n"].max())
+            per_bin = f"{n_lo}" if n_lo == n_hi else f"{n_lo}-{n_hi}"
             ax.plot(c["confidence"], c["accuracy"], marker="o", ms=3, color=st.colour, lw=1.2,
-                    label=f"{st.label}: {int(c['n'].sum())} predictions, {_runs(int(c['runs'].iloc[0]))}")  # fmt: skip
+                    label=f"{st.label}: {int(c['n'].sum())} predictions, {len(c)} bins of {per_bin}, {_runs(int(c['runs'].iloc[0]))}")  # fmt: skip
         ax.set_xlim(0.49, 1.01)
         ax.set_ylim(0.0, 1.02)
         ax.set_title(task_title(task))
         ax.set_xlabel("confidence max(p, 1 - p)")
         ax.set_ylabel("fraction correct")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best", framealpha=0.7)
+        _legend_below(ax)
     n_bins = int(calibration.groupby(["task", "condition"]).size().max()) if len(calibration) else 0
     fig.suptitle(f"Figure 3: calibration ({n_bins} equal-count bins, all runs of a condition)", fontsize=10)
     fig.tight_layout()
@@ -120,12 +136,18 @@ def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -
                 row = sub[sub["condition"] == condition].iloc[0]
                 st = styles[(task, condition)]
                 ax.bar(k, row["mean"], width=0.6, color=st.colour, alpha=0.85, label=st.label)
-                ax.bar(k, row["q75"] - row["q25"], bottom=row["q25"], width=0.15, color="none", edgecolor="black", lw=1)
-                ax.text(k + 0.1, row["mean"], f"{row['mean']:.3f}", ha="left", va="bottom", fontsize=7)
+                if row["runs"] > 1 and np.isfinite(row["q25"]):
+                    err = [[max(row["mean"] - row["q25"], 0.0)], [max(row["q75"] - row["mean"], 0.0)]]
+                    ax.errorbar(k, row["mean"], yerr=err, fmt="none", ecolor="black", elinewidth=1, capsize=4)
+                ax.annotate(f"{row['mean']:.3f}", (k + 0.3, row["mean"]), xytext=(2, 0), textcoords="offset points", ha="left", va="center", fontsize=7)
             ax.set_xticks(range(len(conditions)), [styles[(task, c)].short for c in conditions], fontsize=8)
             ax.set_title(f"{task_title(task)}: {METRIC_TITLES[metric]}", fontsize=9)
+            ax.set_xlabel("condition")
+            ax.set_ylabel(METRIC_TITLES[metric])
+            ax.set_xlim(-0.6, len(conditions) - 0.1)  # room right of the last bar for its value label
+            ax.margins(y=0.18)  # room for the value labels under the title
             ax.grid(alpha=0.3, axis="y")
-    fig.suptitle("Figure 4: mean over all records (bars), IQR between runs (narrow bars)", fontsize=10)
+    fig.suptitle("Figure 4: mean over all records (bars); error bars: interquartile range of the runs' means (2+ runs)", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -137,7 +159,7 @@ def save(fig: Figure, out_dir: Path, name: str, formats: tuple[str, ...] = ("png
     paths = []
     for fmt in formats:
         path = out_dir / f"{name}.{fmt}"
-        fig.savefig(path, dpi=dpi)
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")  # legends sit below the axes
         paths.append(path)
     plt.close(fig)
     return paths

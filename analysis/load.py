@@ -32,12 +32,14 @@ from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
 from pbrl.log import schema
+from pbrl.joblock import lock_holder
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
 
 LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
 # The metadata keys the analysis reads; a log without them is not one it understands.
+READABLE_VERSIONS = ("1", schema.SCHEMA_VERSION)  # version 1 (before issue 9) lacks /preference's feedback fields
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
 
 
@@ -86,10 +88,22 @@ class Run:
     complete: bool  # the file reached its footer (not truncated)
     error: str  # why reading stopped, for a truncated log
     tables: dict[str, pd.DataFrame]
+    damage: str = ""  # for a damaged log (CRC or structure check failed): where and what was lost
+    running: str = ""  # the live process holding the run's job directory (pbrl.jobdir.lock_holder)
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
 
     @property
     def status(self) -> str:
-        """complete | interrupted | failed (from `pbrl_end`), truncated (no end), or unknown."""
+        """running (its job directory is locked by a live process), damaged (bytes failed the CRC or
+        structure checks; the records before the damage were read), complete | interrupted | failed
+        (from `pbrl_end`), truncated (no end), or unknown."""
+        if self.running:
+            return "running"
+        if self.damage:
+            return "damaged"
         if not self.complete:
             return "truncated"
         return self.end.get("status", "unknown")
@@ -195,7 +209,9 @@ def load_run(
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     wanted = {TABLES[t]: t for t in tables}
-    getters = {topic: operator.attrgetter(*scalar_fields(topic)) for topic in wanted}
+    missing = schema.V1_DEFAULTS if metadata["schema_version"] == "1" else {}  # fields a version-1 log lacks
+    stored = {topic: [f for f in scalar_fields(topic) if f not in missing.get(topic, {})] for topic in wanted}
+    getters = {topic: operator.attrgetter(*stored[topic]) for topic in wanted}
     rows: dict[str, list[tuple]] = {topic: [] for topic in wanted}
     arrays_of: list[tuple] = []
     scan = LogScan(path)
@@ -220,7 +236,10 @@ def load_run(
         progress(since)
     frames = {}
     for topic, name in wanted.items():
-        frame = pd.DataFrame.from_records(rows[topic], columns=scalar_fields(topic)).astype(scalar_dtypes(topic))
+        frame = pd.DataFrame.from_records(rows[topic], columns=stored[topic])
+        for col, default in missing.get(topic, {}).items():  # version 1: oracle_label = label, the rest constant
+            frame[col] = frame["label"] if col == "oracle_label" else default
+        frame = frame[scalar_fields(topic)].astype(scalar_dtypes(topic))
         if "role" in frame:
             frame["role"] = frame["role"].astype("category")
         frames[name] = frame
@@ -237,11 +256,15 @@ def load_run(
         complete=scan.complete,
         error=scan.error,
         tables=frames,
+        damage=scan.damage,
+        running=holder.describe() if (holder := lock_holder(path.parent)) is not None else "",
     )
     if not run.complete:
         warnings.warn(
-            f"{path}: truncated log; recovered {run.records} records "
-            f"({', '.join(f'{len(f)} {n}' for n, f in frames.items())}) up to its last complete chunk",
+            f"{path}: {'running (' + run.running + '); ' if run.running else ''}"
+            f"{'damaged' if run.damaged else 'truncated'} log; recovered {run.records} records "
+            f"({', '.join(f'{len(f)} {n}' for n, f in frames.items())}) "
+            + (f"before the damage ({scan.damage})" if run.damaged else "up to its last complete chunk"),
             TruncatedLogWarning,
             stacklevel=2,
         )
@@ -329,9 +352,9 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
     missing = [k for k in REQUIRED_METADATA if k not in metadata]
     if missing:
         raise LogError(f"{path}: pbrl metadata lacks {', '.join(missing)}; schema mismatch")
-    if metadata["schema_version"] != schema.SCHEMA_VERSION:
+    if metadata["schema_version"] not in READABLE_VERSIONS:
         raise LogError(
-            f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {schema.SCHEMA_VERSION!r}; schema mismatch"
+            f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {', '.join(map(repr, READABLE_VERSIONS))}; schema mismatch"
         )
     try:
         int(metadata["seed"]), int(metadata["history"]), int(metadata["kernel_size"] or 0)

@@ -24,14 +24,14 @@ GROUP = ["task", "condition"]
 
 
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
-    """The preferences with `target` (1 first, 0 second, 0.5 tie), `correct` (1, 0, 0.5 at p = 0.5,
-    NaN for ties: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
+    """The preferences with `target` (1 first, 0 second, 0.5 tie, NaN skip), `correct` (1, 0, 0.5 at p = 0.5,
+    NaN for ties and skips: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
     from pbrl.models.bradley_terry import LABELS, correct  # here: the module imports torch (1.5 s), not needed for --help
 
     out = preferences.copy()
     p = out["prob_first"].to_numpy(dtype=np.float64)
     out["target"] = out["label"].map(LABELS).astype(np.float64)
-    out["correct"] = correct(p, out["target"].to_numpy())
+    out["correct"] = np.where(out["label"] == "skip", np.nan, correct(p, out["target"].to_numpy()))  # a skip: no label
     out["confidence"] = np.maximum(p, 1.0 - p)
     return out
 

@@ -1,9 +1,11 @@
 """`python -m analysis.replay LOG_OR_RUNS_DIR -o OUT`: a Rerun recording (.rrd) per run.
 
-Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`):
+Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`); the entities and the
+blueprint are `pbrl.viewer`'s, shared with the live view (`log.live=rerun`):
     metrics/mean_best8, metrics/loss, metrics/accuracy, metrics/preference_rate
-        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics`),
-        on the timelines `generation`, `training_episodes` (Figure 2's x axis) and `episode` (the
+        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics`;
+        preference_rate = training episodes per preference over the last 50 generations, as in the
+        report), on the timelines `generation`, `training_episodes` (Figure 2's x axis) and `episode` (the
         log's index of the generation's last episode)
     eval/gen<G>/ep<i>
         the eval episodes of each selected generation (i = 0 for the highest-ranked policy), one row
@@ -11,13 +13,18 @@ Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`):
         Pendulum-xy: the pendulum, a line strip from the pivot (0, 0) to the bob, and the bob, from
             the logged [cos θ, sin θ]: drawn as gymnasium renders it, bob at (-sin θ, cos θ) with y
             up, i.e. (-sin θ, -cos θ) in Rerun's 2-D view whose y axis points down (θ = 0 upright
-            shows upright); the episodes side by side 2.5 apart;
+            shows upright); four pendulums per row, 2.5 apart;
         Copy Memory: the observation and action traces up to the step, as line strips (x = step,
             y = value, larger values higher), the episodes stacked 1.5 apart (ep0 on top)
+        a generic gymnasium task (`task.env_id`, `pbrl.viewer_gym`): observation, action and reward
+            traces per step (a scalar plot each), and episode 0 as the env's own rgb_array frames,
+            re-played from its reset seed and logged actions, when the env has a renderer
+            (`--no-frames`: traces only)
     preferences
         TextLog, one entry per preference: the two episodes, the teacher's label, the returns it
         compared and the model's P(first) when asked (level WARN where the model was wrong)
-A default blueprint lays out the metric plots, one tab per selected generation, and the preferences.
+A default blueprint lays out the metric plots (x axis over the whole run), one tab per selected
+generation (the newest shown), and the preferences; labels show on hover only.
 """
 
 from __future__ import annotations
@@ -30,27 +37,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import rerun as rr
-import rerun.blueprint as rrb
 from tqdm.auto import tqdm
 
+from analysis.cli import HelpFormatter
 from analysis import metrics, selection
 from analysis.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
+from pbrl import viewer, viewer_gym
+from pbrl.tasks import BUILTIN
 from pbrl.log.reader import read_metadata
-
-APP_ID = "pbrl"
-SERIES = {  # entity -> (per_generation column, name, colour)
-    "metrics/mean_best8": ("mean_best8", "mean-of-best-8 return", (230, 120, 20)),
-    "metrics/loss": ("loss", "training loss", (200, 40, 40)),
-    "metrics/accuracy": ("accuracy", "preference accuracy (fresh queries)", (40, 120, 200)),
-    "metrics/preference_rate": ("preference_rate", "training episodes per preference", (60, 160, 60)),
-}
-PENDULUM_SPACING = 2.5
-TRACE_SPACING = 1.5
+from pbrl.viewer import APP_ID, SERIES, blueprint  # noqa: F401  (one definition for the replay and the live view)
 
 
 def recording_id(run: Run) -> str:
     m = run.metadata
-    return f"{m['task']}-{m['condition']}-seed{m['seed']}"
+    return viewer.recording_id(m["task"], m["condition"], m["seed"])
 
 
 def read_run(path: Path, root: Path | None, spec: str | None, count: int, progress: bool) -> tuple[Run, list[int]]:
@@ -76,18 +76,23 @@ def _load(path: Path, root: Path | None, chosen: set[int], progress: bool) -> Ru
         return load_run(path, root, arrays=True, want_arrays=lambda g, role: role == "eval" and g in chosen, progress=bar.update)
 
 
-def write_recording(run: Run, generations: list[int], out: Path, timeline: str = "generation") -> Path:
-    """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path."""
+def write_recording(run: Run, generations: list[int], out: Path, timeline: str = "generation", frames: bool = True) -> Path:
+    """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path.
+    frames: for a generic gymnasium task, episode 0 of each drawn generation also as the env's own
+    rgb_array frames (`pbrl.viewer_gym.replay_frames`), where it has a renderer."""
     out.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))
     task = run.metadata["task"]
     episodes = run.tables["episodes"]
     evals = episodes[(episodes["role"] == "eval") & episodes["generation"].isin(generations)]
     gens = metrics.per_generation(concat([run], "episodes"), concat([run], "preferences"), concat([run], "models"))
+    rate = metrics.preference_rate(gens, viewer.WINDOW)  # the report's "training episodes per preference"
+    gens = gens.merge(rate[["run", "generation", "rate_window"]], on=["run", "generation"], how="left") if len(rate) else gens.assign(rate_window=np.nan)
     has = [e for e, (col, _, _) in SERIES.items() if gens[col].notna().any()]
     n_eval = int(evals.groupby("generation").size().max()) if len(evals) else 8
     steps = int(run.metadata.get("steps_per_episode") or (evals["steps"].max() if len(evals) else 1))
-    rec.save(out, default_blueprint=blueprint(task, generations, has, timeline, steps, n_eval))
+    last = int(gens["generation"].max()) if len(gens) else 0
+    rec.save(out, default_blueprint=blueprint(task, generations, has, timeline, steps, n_eval, last_generation=last))
     rec.send_recording_name(f"{task} / {run.metadata['condition']} / seed {run.metadata['seed']}")
     rec.send_property("run", rr.AnyValues(
         task=task, condition=run.metadata["condition"], seed=int(run.metadata["seed"]), path=str(run.path),
@@ -97,6 +102,10 @@ def write_recording(run: Run, generations: list[int], out: Path, timeline: str =
     for g, group in evals.groupby("generation", sort=True):
         for slot, ep in enumerate(group.sort_values("episode").itertuples(index=False)):
             _episode(rec, task, int(g), slot, ep)
+            if frames and slot == 0 and task not in BUILTIN:
+                pictures = viewer_gym.replay_frames(json.loads(run.metadata["config"]), ep.reset_seed, ep.observations, ep.actions)
+                if pictures:
+                    viewer_gym.send_frames(rec, viewer.episode_entity(int(g), 0), pictures, int(g), int(ep.episode))
     _preferences(rec, run.tables["preferences"])
     rec.flush()
     rec.disconnect()
@@ -105,52 +114,18 @@ def write_recording(run: Run, generations: list[int], out: Path, timeline: str =
 
 def _scalars(rec: rr.RecordingStream, gens: pd.DataFrame, episodes: pd.DataFrame) -> None:
     last_episode = episodes.groupby("generation")["episode"].max()
-    for entity, (col, name, colour) in SERIES.items():
+    for entity, (col, _, _) in SERIES.items():
         rows = gens[gens[col].notna()]
         if rows.empty:
             continue
-        rec.log(entity, rr.SeriesLines(colors=[colour], names=[name]), static=True)
-        rec.send_columns(
-            entity,
-            indexes=[
-                rr.TimeColumn("generation", sequence=rows["generation"].to_numpy()),
-                rr.TimeColumn("training_episodes", sequence=rows["episodes"].to_numpy()),
-                rr.TimeColumn("episode", sequence=last_episode.reindex(rows["generation"]).to_numpy()),
-            ],
-            columns=rr.Scalars.columns(scalars=rows[col].to_numpy(dtype=np.float64)),
-        )
+        viewer.series_styles(rec, [entity])
+        viewer.send_scalars(rec, entity, rows["generation"].to_numpy(), rows["episodes"].to_numpy(),
+                            last_episode.reindex(rows["generation"]).to_numpy(), rows[col].to_numpy(dtype=np.float64))  # fmt: skip
 
 
 def _episode(rec: rr.RecordingStream, task: str, generation: int, slot: int, ep) -> None:
-    """One eval episode, a row per step. ep: an episodes row with observations (T, obs_dim), actions (T, act_dim)."""
-    obs, act = ep.observations, ep.actions
-    steps = obs.shape[0]
-    entity = f"eval/gen{generation:05d}/ep{slot}"
-    indexes = [
-        rr.TimeColumn("step", sequence=np.arange(steps)),
-        rr.TimeColumn("generation", sequence=np.full(steps, generation)),
-        rr.TimeColumn("episode", sequence=np.full(steps, int(ep.episode))),
-    ]
-    label = f"episode {ep.episode}: return {ep.true_return:.4g}"
-    if task == "pendulum_xy":
-        x0 = slot * PENDULUM_SPACING
-        cos, sin = obs[:, 0].astype(np.float64), obs[:, 1].astype(np.float64)
-        strips = np.zeros((steps, 2, 2))
-        strips[:, 0, 0] = x0
-        strips[:, 1, 0] = x0 - sin
-        strips[:, 1, 1] = -cos
-        rec.log(entity, rr.LineStrips2D.from_fields(radii=[0.04], colors=[(90, 140, 220)], labels=[label], show_labels=True), static=True)
-        rec.send_columns(entity, indexes=indexes, columns=rr.LineStrips2D.columns(strips=list(strips)))
-        rec.log(f"{entity}/bob", rr.Points2D.from_fields(radii=[0.12], colors=[(230, 120, 20)]), static=True)
-        rec.send_columns(f"{entity}/bob", indexes=indexes, columns=rr.Points2D.columns(positions=strips[:, 1, :]))
-    else:
-        y0 = slot * TRACE_SPACING
-        t = np.arange(steps, dtype=np.float64)
-        for name, values, colour in (("observation", obs[:, 0], (90, 140, 220)), ("action", act[:, 0], (230, 120, 20))):
-            trace = np.stack([t, y0 - values.astype(np.float64)], axis=1)  # (T, 2); y points down
-            rec.log(f"{entity}/{name}", rr.LineStrips2D.from_fields(radii=[0.03], colors=[colour], labels=[f"{name}, {label}" if name == "observation" else name]), static=True)  # fmt: skip
-            # The strip at step t holds the trace up to t, so the `step` timeline draws it growing.
-            rec.send_columns(f"{entity}/{name}", indexes=indexes, columns=rr.LineStrips2D.columns(strips=[trace[: k + 1] for k in range(steps)]))
+    """One eval episode (an episodes row with observations (T, obs_dim), actions (T, act_dim))."""
+    viewer.send_episode(rec, task, generation, slot, ep.observations, ep.actions, int(ep.episode), float(ep.true_return), ep.rewards)
 
 
 def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
@@ -174,28 +149,6 @@ def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
     )
 
 
-def blueprint(task: str, generations: list[int], series: list[str], timeline: str, steps: int = 200, n_eval: int = 8) -> rrb.Blueprint:
-    """Metric plots on the left; one tab per drawn generation (n_eval episodes of `steps` steps each)
-    and the preference log on the right."""
-    plots = [rrb.TimeSeriesView(origin=e, name=SERIES[e][1]) for e in series]
-    tabs = []
-    for g in generations:
-        origin = f"eval/gen{g:05d}"
-        if task == "pendulum_xy":
-            tabs.append(rrb.Spatial2DView(origin=origin, name=f"generation {g}",
-                                          visual_bounds=rrb.VisualBounds2D(x_range=[-1.5, (n_eval - 1) * PENDULUM_SPACING + 1.5], y_range=[-1.5, 1.5])))  # fmt: skip
-        else:
-            tabs.append(rrb.Spatial2DView(origin=origin, name=f"generation {g}",
-                                          visual_bounds=rrb.VisualBounds2D(x_range=[-0.5, steps - 0.5], y_range=[-1.5, n_eval * TRACE_SPACING])))  # fmt: skip
-    right = [rrb.Tabs(*tabs, active_tab=len(tabs) - 1, name="eval episodes")] if tabs else []
-    right.append(rrb.TextLogView(origin="preferences", name="preferences"))
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*plots, name="metrics") if plots else rrb.TextLogView(origin="preferences"), rrb.Vertical(*right, row_shares=[3, 1][: len(right)])),
-        rrb.TimePanel(timeline=timeline),
-        collapse_panels=False,
-    )
-
-
 def outputs(runs: list[Run], out: Path) -> list[Path]:
     """Where each run's .rrd goes: `out` itself for one run when it ends in .rrd, else
     `out/<recording id>.rrd` (a run folder's path is appended when two runs share an id)."""
@@ -203,13 +156,25 @@ def outputs(runs: list[Run], out: Path) -> list[Path]:
         return [out]
     if out.suffix == ".rrd":
         raise ValueError(f"-o {out}: {len(runs)} runs need a folder for -o, not a .rrd file")
-    names = [recording_id(r) for r in runs]
+    names = [safe_file_name(recording_id(r)) for r in runs]
     paths = []
     for run, name in zip(runs, names):
         if names.count(name) > 1:
-            name += "--" + run.run.replace("/", "_")
-        paths.append(out / f"{name}.rrd")
+            name += "--" + safe_file_name(run.run)
+        path = out / f"{name}.rrd"
+        assert path.resolve().parent == out.resolve(), path  # names from logs never leave -o
+        paths.append(path)
     return paths
+
+
+def safe_file_name(text: str, limit: int = 150) -> str:
+    """A log's strings (task, condition, run folder) as one file-name component: letters, digits and
+    `.-_+=` kept, anything else (`/`, `..` at the start, control characters) replaced by `_`."""
+    name = "".join(c if c.isascii() and (c.isalnum() or c in "._-+=") else "_" for c in str(text))
+    while ".." in name:
+        name = name.replace("..", ".")
+    name = name.lstrip(".") or "_"
+    return name[:limit]
 
 
 def parser() -> argparse.ArgumentParser:
@@ -230,7 +195,7 @@ def parser() -> argparse.ArgumentParser:
             "for Pendulum-xy (8 episodes x 200 steps) and 0.1 MB for Copy Memory, so the default stays small and "
             "`all` on a long Pendulum-xy run does not (3125 generations: about 500 MB)."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument("path", type=Path, help="a log.mcap, or a folder searched recursively for log.mcap files")
     p.add_argument("-o", "--out", type=Path, required=True, help="FILE.rrd (one run) or a folder (any number of runs)")
@@ -239,12 +204,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--timeline", default="generation", choices=["generation", "step", "episode", "training_episodes"],
                    help="the timeline the viewer opens on")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-frames", action="store_true",
+                   help="generic gymnasium tasks: traces only, no rgb_array frames of episode 0 re-played through the env")  # fmt: skip
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    progress = not args.no_progress
+    progress = not args.no_progress and sys.stderr.isatty()  # bars redraw; into a file they only clutter it
     logs = find_logs(args.path)
     if not logs:
         print(f"no log.mcap under {args.path}", file=sys.stderr)
@@ -270,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         print(err, file=sys.stderr)
         return 2
     for run, generations, path in zip(runs, picks, paths):
-        write_recording(run, generations, path, args.timeline)
+        write_recording(run, generations, path, args.timeline, frames=not args.no_frames)
         size = path.stat().st_size / 1e6
         print(f"{run.run}: {len(generations)} generations drawn -> {path} ({size:.1f} MB)")
     return 1 if failed and not runs else 0

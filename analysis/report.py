@@ -7,6 +7,9 @@ Written into OUT_DIR:
     figure4.{png,pdf}          error rate and training loss per model condition
     preference_rate.{png,pdf}  training episodes per preference over training
     figure2.csv, figure3.csv, figure4.csv, preference_rate.csv   the data drawn
+    eval_predictions.{png,pdf}, rank_correlation.{png,pdf}, accuracy_curves.{png,pdf}, loss_curves.{png,pdf}
+                               the return model on held-out eval episodes; fresh accuracy and loss over
+                               training (analysis.diagnostics; CSVs of the same names)
     generations.csv            every run's recomputed per-generation metrics
     table1.csv                 hyperparameters and parameter counts per task and model
     runs.csv, seeds.csv, bad_logs.csv
@@ -23,7 +26,8 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from analysis import figures, markdown, metrics, tables
+from analysis.cli import HelpFormatter
+from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, tables
 from analysis.conditions import styles as condition_styles
 from analysis.load import TABLES, Dataset, concat, find_logs, load_dir, warning_lines
 
@@ -43,18 +47,22 @@ class Results:
     runs: pd.DataFrame
     seeds: pd.DataFrame
     bad: pd.DataFrame
+    claims: pd.DataFrame
+    diagnostics: dict = None  # analysis.diagnostics.compute: held-out predictions, accuracy and loss curves
+    smooth: int = 1
 
 
-def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000) -> Results:
-    """All metric tables of a loaded Dataset."""
+def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, smooth: int = 1) -> Results:
+    """All metric tables of a loaded Dataset (curves smoothed by a per-run rolling mean over `smooth` generations)."""
     gens = metrics.per_generation(ds.episodes, ds.preferences, ds.models)
     summary = metrics.run_summary(gens, ds.preferences, ds.models)
     rate = metrics.preference_rate(gens, window)
+    calibration = metrics.calibration(ds.preferences, bins)
     return Results(
         generations=gens,
         summary=summary,
-        figure2=metrics.curves(gens, "mean_best8", points=points),
-        figure3=metrics.calibration(ds.preferences, bins),
+        figure2=metrics.curves(diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points),
+        figure3=calibration,
         figure4=metrics.model_metrics(ds.preferences, ds.models),
         preference_rate=rate,
         preference_rate_curves=metrics.curves(rate, "rate_window", points=points),
@@ -62,12 +70,15 @@ def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000) -
         runs=tables.runs_table(ds.runs, summary),
         seeds=tables.seeds_table(ds.runs),
         bad=tables.bad_table(ds.bad, ds.truncated),
+        claims=paper_claims.claims(ds.episodes, summary, gens, calibration, paper_claims.table1_rows(ds.runs)),
+        diagnostics=diagnostics.compute(ds.episodes, gens, smooth, points),
+        smooth=smooth,
     )
 
 
 def preference_rate_figure(curves: pd.DataFrame, styles, window: int):
     return figures.lines(
-        curves, styles, f"episodes per preference\n(last {window} generations)", "Preference rate over training (mean over runs, IQR shaded)"
+        curves, styles, f"training episodes per preference\n(last {window} generations)", "Preference rate over training (mean over runs, IQR shaded)"
     )
 
 
@@ -92,18 +103,21 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
         "runs.csv": res.runs,
         "seeds.csv": res.seeds,
         "bad_logs.csv": res.bad,
+        "claims.csv": res.claims,
     }
     for name, frame in csvs.items():
         frame.to_csv(out / name, index=False)
     res.table1.to_csv(out / "table1.csv")
     path = out / "report.md"
-    path.write_text(report_markdown(ds, res, formats, window))
+    held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth) if res.diagnostics is not None else []
+    sweep = feedback.section(ds, out, formats, dpi, gens=res.generations)  # feedback_*.csv and figures too
+    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *human.section(ds, out)]))  # human.csv too
     return path
 
 
-def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window: int) -> str:
+def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window: int, extra: list[str] = ()) -> str:
     image = "png" if "png" in formats else formats[0]
-    tasks = ", ".join(figures.task_title(t) for t in sorted(ds.identity["task"].unique())) or "none"
+    tasks = ", ".join(markdown.escape(figures.task_title(t)) for t in sorted(ds.identity["task"].unique())) or "none"
     s = res.summary
     rate = (
         s[s["preferences"] > 0]
@@ -119,9 +133,17 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
     lines = [
         "# pbrl analysis report",
         "",
-        f"Logs under `{ds.root}`: {len(ds.runs) + len(ds.bad)} found, {len(ds.runs)} runs loaded "
+        f"Logs under {markdown.code(ds.root)}: {len(ds.runs) + len(ds.bad)} found, {len(ds.runs)} runs loaded "
         f"({len(ds.truncated)} truncated, read up to their last complete chunk), {len(ds.bad)} unreadable and left out. "
         f"Tasks: {tasks}. Every number is recomputed from the logs' raw records.",
+        "",
+        "## The paper's claims beside ours",
+        "",
+        f"Each claim of sections 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
+        f"\"Final\": each run's mean-of-best-8 averaged over its last {paper_claims.FINAL_GENERATIONS} generations, "
+        "then mean ± sd over its condition's seeds. \"holds\": n/a where the runs it needs are missing. Data: `claims.csv`.",
+        "",
+        markdown.table(res.claims),
         "",
         "## Figure 2: return over training",
         "",
@@ -166,6 +188,7 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "",
         tables.table1_markdown(res.table1, figures.task_title) if len(res.table1.columns) else "_(no runs)_",
         "",
+        *extra,  # sections of other modules (analysis/human.py)
         "## Runs",
         "",
         markdown.table(res.runs[[c for c in runs_cols if c in res.runs.columns]]) if len(res.runs) else "_(none)_",
@@ -183,16 +206,16 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
     if len(missing):
         for row in missing.itertuples():
             what = "no runs" if row.runs == 0 else f"seeds {row.missing_seeds} missing"
-            lines.append(f"- missing: {row.task} / {row.condition}: {what}")
+            lines.append(f"- missing: {markdown.escape(row.task)} / {markdown.escape(row.condition)}: {markdown.escape(what)}")
     for b in ds.bad:
-        lines.append(f"- bad (left out): {b.reason}")
+        lines.append(f"- bad (left out): {markdown.escape(b.reason)}")
     for r in ds.truncated:
-        lines.append(f"- truncated (read in part): `{r.path}`: {r.records} records recovered ({r.error})")
+        lines.append(f"- {'damaged' if r.damaged else 'truncated'} (read in part): {markdown.code(r.path)}: {r.records} records recovered ({markdown.escape(r.error)})")
     for other in ds.others:
-        lines.append(f"- not analysed (not named log.mcap): `{other}`")
+        lines.append(f"- not analysed (not named log.mcap): {markdown.code(other)}")
     for r in ds.runs:
         if r.complete and r.status != "complete":
-            lines.append(f"- ended {r.status}: `{r.path}`: " + "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"))
+            lines.append(f"- ended {markdown.escape(r.status)}: {markdown.code(r.path)}: " + "; ".join(markdown.escape(f"{k}={v}") for k, v in r.end.items() if k != "status"))
     if lines[-1] == "":
         lines.append("None.")
     return "\n".join(lines) + "\n"
@@ -204,7 +227,7 @@ def parser() -> argparse.ArgumentParser:
         description="Recompute the paper's metrics from every pbrl log (log.mcap) under RUNS_DIR and write "
         "Figures 2-4, Table 1, CSV tables and report.md into OUT_DIR. Truncated logs are read up to their "
         "last complete chunk; unreadable ones are left out and listed in the report.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument("runs_dir", type=Path, help="folder searched recursively for log.mcap files (or one log file)")
     p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT_DIR", help="output folder (created; files in it are overwritten)")
@@ -213,6 +236,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=2000, help="at most about this many x values per curve of Figure 2")
     p.add_argument("--formats", default="png,pdf", help="comma-separated figure formats (matplotlib savefig)")
     p.add_argument("--dpi", type=int, default=150, help="resolution of raster figures")
+    p.add_argument("--smooth", type=int, default=1, metavar="N", help="curves: rolling mean over N generations per run (1: none)")
     p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -221,16 +245,17 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
+    progress = not args.no_progress and sys.stderr.isatty()  # bars redraw; into a file they only clutter it
     if not find_logs(args.runs_dir):
         print(f"no {args.runs_dir / 'log.mcap'} nor any log.mcap under {args.runs_dir}", file=sys.stderr)
     with warning_lines():
-        ds = load_dir(args.runs_dir, progress=not args.no_progress)
+        ds = load_dir(args.runs_dir, progress=progress)
     if args.exclude_truncated and ds.truncated:
         keep = [r for r in ds.runs if r.complete]
         ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})
         ds.tables = {name: concat(keep, name) for name in TABLES}
-    res = compute(ds, args.bins, args.window, args.points)
-    path = write(ds, res, args.out, formats, args.window, args.dpi, not args.no_progress)
+    res = compute(ds, args.bins, args.window, args.points, args.smooth)
+    path = write(ds, res, args.out, formats, args.window, args.dpi, progress)
     print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path.resolve()}")
     for b in ds.bad:
         print(f"bad log: {b.reason}", file=sys.stderr)

@@ -47,8 +47,10 @@ from collections import deque
 from pathlib import Path
 from unittest import mock
 
+from pbrl.tasks import BUILTIN  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
-TASKS = ("pendulum_xy", "copy_memory")
+TASKS = tuple(BUILTIN)[::-1]  # the task registry's built-in tasks (pbrl/tasks.py), Pendulum-xy first
 CONDITIONS = ("return_model", "reward_model", "true_return", "no_memory")
 GENERATIONS = {"pendulum_xy": 200, "copy_memory": 600}
 QUICK_GENERATIONS = {"pendulum_xy": 40, "copy_memory": 200}
@@ -62,7 +64,7 @@ PER_100K = 100_000
 # Runs
 
 
-def compose(task: str, condition: str, episodes: int, seed: int = 0):
+def compose(task: str, condition: str, episodes: int, seed: int = 0, extra: tuple[str, ...] = ()):
     """The RunConfig that `python -m pipelines.train task=... condition=... budget.episodes=...` runs."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
@@ -71,7 +73,7 @@ def compose(task: str, condition: str, episodes: int, seed: int = 0):
     from pipelines.train import to_run_config
 
     register()
-    overrides = [f"task={task}", f"condition={condition}", f"budget.episodes={episodes}", f"seed={seed}", "log.progress=false"]
+    overrides = [f"task={task}", f"condition={condition}", f"budget.episodes={episodes}", f"seed={seed}", "log.progress=false", *extra]
     with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
         return to_run_config(hydra_compose(config_name="train", overrides=overrides))
 
@@ -126,12 +128,12 @@ def _timed_run_log():
     return TimedRunLog
 
 
-def timed_run(task: str, condition: str, generations: int, logging: bool = True, seed: int = 0) -> dict:
+def timed_run(task: str, condition: str, generations: int, logging: bool = True, seed: int = 0, extra: tuple[str, ...] = ()) -> dict:
     """One run of `generations` generations in a fresh job directory; wall and CPU seconds, and the
     wall seconds spent inside the log's methods."""
     import pbrl.train
 
-    cfg = compose(task, condition, generations * EPISODES_PER_GENERATION, seed)
+    cfg = compose(task, condition, generations * EPISODES_PER_GENERATION, seed, extra)
     log_class = _timed_run_log() if logging else NullRunLog
     with tempfile.TemporaryDirectory(prefix="pbrl-bench-") as tmp, mock.patch.object(pbrl.train, "RunLog", log_class):
         job = Path(tmp) / "job"
@@ -382,6 +384,38 @@ def _schedule(runs: list[dict]) -> str:
     return f"{steps} Adam steps per generation on minibatches of {t['batch_size']} pairs"
 
 
+def ensemble_costs(tasks: list[str], generations: dict[str, int], sizes: list[int], repeats: int = 2) -> dict:
+    """Cost per generation of the return model as an ensemble of K members (`model.ensemble`, one
+    batched net), K = 1 being today's single model (the same numbers as before the ensemble). The
+    same seed for every K; the fastest of `repeats` runs is kept. Preferences per generation are
+    printed beside it: a better or worse model asks more or fewer, and each costs one Adam step."""
+    rows = []
+    for task in tasks:
+        timed_run(task, "return_model", 1, extra=(f"model.ensemble={max(sizes)}",))  # warm-up
+        for k in sizes:
+            best = min((timed_run(task, "return_model", generations[task], extra=(f"model.ensemble={k}",)) for _ in range(repeats)),
+                       key=lambda r: r["wall_s"])  # fmt: skip
+            rows.append({"task": task, "ensemble": k, **{key: best[key] for key in (
+                "generations", "ms_per_generation", "cpu_ms_per_generation", "preferences_per_generation", "s_per_100k_train_episodes")}})  # fmt: skip
+            print(f"{task:12s} K={k}  {best['ms_per_generation']:7.2f} ms/gen ({best['cpu_ms_per_generation']:6.2f} CPU)  "
+                  f"{best['preferences_per_generation']:.2f} preferences/gen", flush=True)  # fmt: skip
+    for r in rows:
+        one = next(x for x in rows if x["task"] == r["task"] and x["ensemble"] == 1) if 1 in sizes else None
+        r["cpu_vs_single"] = r["cpu_ms_per_generation"] / one["cpu_ms_per_generation"] if one else None
+    return {"ensembles": rows}
+
+
+def ensemble_markdown(result: dict) -> str:
+    lines = ["| task | K | generations | ms per generation | CPU ms per generation | CPU vs K = 1 | preferences per generation |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for r in result["ensembles"]:
+        ratio = f"{r['cpu_vs_single']:.2f}x" if r["cpu_vs_single"] else "–"
+        lines.append(f"| {r['task']} | {r['ensemble']} | {r['generations']} | {r['ms_per_generation']:.1f} | {r['cpu_ms_per_generation']:.1f} | {ratio} | {r['preferences_per_generation']:.2f} |")
+    m = result["machine"]
+    lines += ["", f"One process pinned to one CPU; {m.get('cpu', '')}; load average (1, 5, 15 min) at the start {m.get('loadavg_start', '')}, at the end {result['loadavg_end']}; CPU times are this process's own."]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.speed", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -395,6 +429,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cpus", default="1", help="'1': pin to one CPU (default); 'all': no pinning; or a CPU list like '0' or '0,1'")
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory subprocess runs")
     parser.add_argument("--tcn-per-episode", action="store_true", help="measure the TCN with per-episode conv1d (pbrl.models.tcn.FOLDED = False: the numbers of pbrl before batch folding, bit for bit)")
+    parser.add_argument("--ensembles", nargs="+", type=int, metavar="K", help="only the ensemble table: the return model's cost per generation for each K (e.g. 1 3 5), into ensemble.json/.md beside --json")
     parser.add_argument("--child-run", nargs=3, metavar=("TASK", "CONDITION", "EPISODES"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
@@ -419,6 +454,20 @@ def main(argv: list[str] | None = None) -> int:
     result = {"command": " ".join(["python -m benchmarks.speed", *(argv if argv is not None else sys.argv[1:])]), "quick": args.quick}
     result["machine"] = machine()
     t_start = time.perf_counter()
+
+    if args.ensembles:
+        gens_e = {t: g // 4 for t, g in gens.items()} if not args.generations else gens
+        result.update(ensemble_costs(args.tasks, gens_e, args.ensembles, repeats=1 if args.quick else 2))
+        result["loadavg_end"] = os.getloadavg()
+        table = ensemble_markdown(result)
+        print()
+        print(table)
+        out = args.json.with_name("ensemble.json")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result, indent=2, default=float) + "\n")
+        out.with_suffix(".md").write_text(table)
+        print(f"written: {out} and {out.with_suffix('.md')} ({time.perf_counter() - t_start:.0f} s)")
+        return 0
 
     for task in args.tasks:  # warm-up: imports and first-call costs stay out of the timings
         timed_run(task, "return_model", 1)

@@ -5,6 +5,9 @@ defaults:
   - run_config
   - task: copy_memory
   - condition: return_model
+  - teacher: oracle
+  - query: uniform
+  - schedule: early_stopping
   - _self_
 
 seed: 0

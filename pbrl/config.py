@@ -6,11 +6,18 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from pbrl.tasks import BUILTIN
+
 INITS = ("normal_0.01", "cited_code")  # pbrl.models.tcn.INITS, without importing torch here
-TASKS = ("copy_memory", "pendulum_xy")
+TEACHERS = ("oracle", "stochastic", "myopic", "mistake", "skip", "equal", "human")  # conf/teacher/ presets
+QUERIES = ("uniform", "disagreement", "entropy")
+SCHEDULES = ("early_stopping", "fixed_rate", "anneal")
+TASKS = tuple(BUILTIN)  # the built-in tasks of the registry; any other name needs task.env_id (task=gym)
+VECTOR_MODES = ("sync", "async")
 CONDITIONS = ("return_model", "reward_model", "true_return", "no_memory")
 SELECTIONS = ("model", "true_return")
 MODEL_VARIANTS = ("return_model", "reward_model")
@@ -31,9 +38,20 @@ class ModelSpecConfig:
 
 @dataclass
 class TaskConfig:
-    """One task with its Table 1 hyperparameters."""
+    """One task with its Table 1 hyperparameters (or, for a gymnasium env, our own).
+
+    name: a built-in task (`pbrl.tasks.BUILTIN`), or, with env_id set, the task's name in logs,
+    run folders and figures. env_id: any registered gymnasium id (`task=gym`; "" for the built-ins).
+    observe: the indices of the env's observation vector the agent and the model see (null = all).
+    max_steps: the episode's time limit (null: the env's registered one). vector: gymnasium's
+    SyncVectorEnv (`sync`) or AsyncVectorEnv (`async`, one process per sub-env).
+    """
 
     name: str = "copy_memory"
+    env_id: str = ""
+    observe: Optional[list[int]] = None
+    max_steps: Optional[int] = None
+    vector: str = "sync"
     history: int = 4  # policy history length H
     hidden: list[int] = field(default_factory=lambda: [16, 16])
     sigma: float = 0.03  # mutation standard deviation
@@ -41,6 +59,9 @@ class TaskConfig:
     children: int = 16
     return_model: ModelSpecConfig = field(default_factory=ModelSpecConfig)
     reward_model: ModelSpecConfig = field(default_factory=lambda: ModelSpecConfig(10, 2, 1))
+    return_scale: float = 1.0  # typical spread of returns within a generation (teacher.return_scale's default)
+    skip_below: Optional[float] = None  # the skip teacher's threshold for this task (conf/teacher/skip.yaml)
+    question: str = "Which episode is better?"  # what a person labelling by hand is asked (teacher=human, analysis.label)
 
 
 @dataclass
@@ -69,6 +90,7 @@ class ModelConfig:
 
     init: str = "normal_0.01"
     dropout: float = 0.0
+    ensemble: int = 1  # K members run as one batched model; selection uses their mean predicted return
 
 
 @dataclass
@@ -84,18 +106,56 @@ class ModelTrainConfig:
     batch_size: int = 16  # preference pairs per minibatch, drawn uniformly with replacement
     steps_per_generation: int = 0  # gradient steps in the training round after each generation ...
     steps_per_preference: int = 1  # ... plus this many per preference asked in that generation
+    label_noise: float = 0.0  # eps_n: P(a > b) = eps_n / 2 + (1 - eps_n) sigmoid(G_a - G_b)
+
+
+@dataclass
+class TeacherConfig:
+    """The synthetic teacher's B-Pref knobs (pbrl/teacher.py), applied in this order:
+    gamma (G = sum_t gamma^(T-t) r_t), skip_below, beta (inf: the higher G wins), eps_mistake,
+    eps_equal (a tie if |G_a - G_b| < eps_equal * return_scale). return_scale null: task.return_scale.
+    name `human` plugs in pbrl.human instead (issue 10)."""
+
+    name: str = "oracle"
+    gamma: float = 1.0
+    skip_below: Optional[float] = None
+    beta: float = float("inf")
+    return_scale: Optional[float] = None
+    eps_mistake: float = 0.0
+    eps_equal: float = 0.0
+    # teacher=human (pbrl/human): where the labelling page is served, how long a query may wait
+    # unanswered before it counts as skip (null: forever), and who labels when the page gives no name.
+    host: str = "127.0.0.1"
+    port: int = 0  # 0: any free port
+    timeout_s: Optional[float] = None
+    labeler: str = ""
+
+
+@dataclass
+class QueryConfig:
+    """Which pairs are asked (pbrl/query.py): uniform, disagreement or entropy over `candidates`
+    distinct pairs of the generation's training episodes (null: all of them)."""
+
+    name: str = "uniform"
+    candidates: Optional[int] = None
 
 
 @dataclass
 class ScheduleConfig:
-    """Early-stopping query schedule (README, "Query schedule").
+    """How many preferences are asked (pbrl/schedule.py; README, "Query schedule").
 
-    Each generation asks preferences one at a time and stops once the model has predicted
+    early_stopping: each generation asks one at a time and stops once the model has predicted
     `patience` fresh ones in a row correctly, or after `max_per_generation`.
+    fixed_rate: one preference per `episodes_per_preference` training episodes.
+    anneal: rl-teacher's label annealer, `total` preferences over the budget, `pretrain` of them at once.
     """
 
+    name: str = "early_stopping"
     patience: int = 2
     max_per_generation: int = 16
+    episodes_per_preference: float = 14.0
+    total: int = 1000
+    pretrain: int = 32
 
 
 @dataclass
@@ -108,6 +168,9 @@ class LogConfig:
     chunk_size: int = 1 << 20  # bytes per MCAP chunk before it is closed (also closed every generation)
     compression: str = "zstd"
     progress: bool = True
+    live: str = "off"  # `rerun`: stream metrics and eval episodes to a Rerun viewer while training (pbrl.live)
+    live_addr: str = "spawn"  # spawn | rerun+http://HOST:PORT/proxy | PATH.rrd
+    artifacts: bool = True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.artifacts)
 
 
 @dataclass
@@ -124,6 +187,8 @@ class RunConfig:
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     train: ModelTrainConfig = field(default_factory=ModelTrainConfig)
+    teacher: TeacherConfig = field(default_factory=TeacherConfig)
+    query: QueryConfig = field(default_factory=QueryConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     log: LogConfig = field(default_factory=LogConfig)
@@ -136,6 +201,11 @@ class RunConfig:
     @property
     def model_spec(self) -> Optional[ModelSpecConfig]:
         return None if self.condition.model is None else getattr(self.task, self.condition.model)
+
+    @property
+    def return_scale(self) -> float:
+        """The teacher's s: teacher.return_scale, or the task's when null."""
+        return self.teacher.return_scale if self.teacher.return_scale is not None else self.task.return_scale
 
     @property
     def episodes_per_generation(self) -> int:
@@ -151,12 +221,43 @@ def _check(ok: bool, key: str, value, allowed: str) -> None:
         raise ConfigError(f"invalid config: {key}={value!r}; allowed: {allowed}")
 
 
+# Float keys where +inf is a meaningful value (NaN never is, nor -inf anywhere).
+INFINITE_OK = {"teacher.beta": "inf: the teacher always prefers the higher return"}
+
+
+def _check_finite(node, prefix: str = "") -> None:
+    """Every float anywhere in the config (lists included) is finite, except +inf where INFINITE_OK says."""
+    items = ((f.name, getattr(node, f.name)) for f in dataclasses.fields(node)) if dataclasses.is_dataclass(node) else ()
+    for name, value in items:
+        key = f"{prefix}{name}"
+        if dataclasses.is_dataclass(value):
+            _check_finite(value, f"{key}.")
+            continue
+        for i, v in enumerate(value if isinstance(value, (list, tuple)) else [value]):
+            if isinstance(v, float) and not math.isfinite(v) and not (v == math.inf and key in INFINITE_OK):
+                where = f"{key}[{i}]" if isinstance(value, (list, tuple)) else key
+                allowed = "a finite number" + (", or inf" if key in INFINITE_OK else "")
+                raise ConfigError(f"invalid config: {where}={v!r}; allowed: {allowed}")
+
+
 def validate(cfg: RunConfig) -> RunConfig:
     """Raise ConfigError naming the first bad key; return cfg unchanged when all is well."""
+    _check_finite(cfg)
     t, c = cfg.task, cfg.condition
     _check(isinstance(cfg.seed, int) and cfg.seed >= 0, "seed", cfg.seed, "an integer >= 0")
     _check(cfg.threads >= 1, "threads", cfg.threads, "an integer >= 1")
-    _check(t.name in TASKS, "task.name", t.name, ", ".join(TASKS))
+    _check(t.env_id != "???", "task.env_id", t.env_id, "a registered gymnasium id (task=gym needs task.env_id=...)")
+    if not t.env_id:
+        _check(t.name in TASKS, "task.name", t.name, ", ".join(TASKS) + ", or any name with task.env_id set (task=gym)")
+        for key in ("observe", "max_steps"):
+            _check(getattr(t, key) is None, f"task.{key}", getattr(t, key), "null for a built-in task (set task.env_id: task=gym)")
+    else:
+        _check(t.name not in TASKS and bool(t.name), "task.name", t.name, f"a name other than {', '.join(TASKS)} for a gymnasium env")
+        obs = t.observe
+        ok = obs is None or (len(obs) >= 1 and all(isinstance(i, int) and i >= 0 for i in obs) and len(set(obs)) == len(obs))
+        _check(ok, "task.observe", obs, "null (all) or a non-empty list of distinct indices >= 0")
+        _check(t.max_steps is None or t.max_steps >= 1, "task.max_steps", t.max_steps, "null or an integer >= 1")
+    _check(t.vector in VECTOR_MODES, "task.vector", t.vector, ", ".join(VECTOR_MODES))
     _check(t.history >= 1, "task.history", t.history, "an integer >= 1")
     _check(len(t.hidden) >= 1 and all(h >= 1 for h in t.hidden), "task.hidden", t.hidden, "a non-empty list of integers >= 1")
     _check(t.sigma > 0, "task.sigma", t.sigma, "a number > 0")
@@ -194,13 +295,70 @@ def validate(cfg: RunConfig) -> RunConfig:
         cfg.schedule.max_per_generation,
         f"an integer >= schedule.patience ({cfg.schedule.patience})",
     )
+    _validate_feedback(cfg)
+    _validate_human(cfg.teacher)
     _check(
         1 <= cfg.eval.n_best <= t.population, "eval.n_best", cfg.eval.n_best, f"an integer in [1, task.population={t.population}]"
     )
     _check(cfg.checkpoint.every >= 1, "checkpoint.every", cfg.checkpoint.every, "an integer >= 1")
     _check(cfg.log.chunk_size >= 1024, "log.chunk_size", cfg.log.chunk_size, "an integer >= 1024")
     _check(cfg.log.compression in ("zstd", "lz4", "none"), "log.compression", cfg.log.compression, "zstd, lz4, none")
+    _check(cfg.log.live in ("off", "rerun"), "log.live", cfg.log.live, "off, rerun")
+    _check(
+        cfg.log.live_addr == "spawn" or cfg.log.live_addr.endswith(".rrd") or cfg.log.live_addr.startswith(("rerun://", "rerun+http://", "rerun+https://")),
+        "log.live_addr", cfg.log.live_addr, "spawn, rerun+http://HOST:PORT/proxy, or a path ending in .rrd",
+    )  # fmt: skip
     return cfg
+
+
+def _validate_feedback(cfg: RunConfig) -> None:
+    """The teacher, the noise-aware loss, the ensemble, the query method and the schedule (issue 9)."""
+    tc, q, s, m = cfg.teacher, cfg.query, cfg.schedule, cfg.model
+    _check(tc.name in TEACHERS, "teacher.name", tc.name, ", ".join(TEACHERS))
+    _check(0.0 < tc.gamma <= 1.0, "teacher.gamma", tc.gamma, "a number in (0, 1]")
+    _check(tc.beta > 0, "teacher.beta", tc.beta, "a number > 0, or inf")
+    _check(0.0 <= tc.eps_mistake <= 1.0, "teacher.eps_mistake", tc.eps_mistake, "a number in [0, 1]")
+    _check(tc.eps_equal >= 0.0, "teacher.eps_equal", tc.eps_equal, "a number >= 0")
+    _check(tc.return_scale is None or tc.return_scale > 0, "teacher.return_scale", tc.return_scale, "null or a number > 0")
+    _check(cfg.task.return_scale > 0, "task.return_scale", cfg.task.return_scale, "a number > 0")
+    _check(tc.skip_below is None or math.isfinite(tc.skip_below), "teacher.skip_below", tc.skip_below, "null or a finite number")
+    if cfg.condition.selection != "model":
+        default = TeacherConfig()
+        changed = [f"teacher.{k}" for k in dataclasses.asdict(default) if getattr(tc, k) != getattr(default, k)]
+        _check(
+            not changed, ", ".join(changed), [getattr(tc, k.split(".")[1]) for k in changed],
+            f"the oracle teacher's defaults: condition={cfg.condition.name} asks no preferences",
+        )  # fmt: skip
+    _check(0.0 <= cfg.train.label_noise < 1.0, "train.label_noise", cfg.train.label_noise, "a number in [0, 1)")
+    _check(m.ensemble >= 1, "model.ensemble", m.ensemble, "an integer >= 1")
+    _check(q.name in QUERIES, "query.name", q.name, ", ".join(QUERIES))
+    if q.name != "uniform":
+        _check(m.ensemble >= 2, "query.name, model.ensemble", f"{q.name}, {m.ensemble}", f"model.ensemble >= 2 for query={q.name}")
+    n = cfg.episodes_per_generation
+    _check(
+        q.candidates is None or 1 <= q.candidates <= n * (n - 1) // 2, "query.candidates", q.candidates,
+        f"null (all) or an integer in [1, {n * (n - 1) // 2}] (distinct pairs of {n} training episodes)",
+    )  # fmt: skip
+    _check(s.name in SCHEDULES, "schedule.name", s.name, ", ".join(SCHEDULES))
+    _check(s.episodes_per_preference > 0, "schedule.episodes_per_preference", s.episodes_per_preference, "a number > 0")
+    _check(s.total >= 1, "schedule.total", s.total, "an integer >= 1")
+    _check(0 <= s.pretrain <= s.total, "schedule.pretrain", s.pretrain, f"an integer in [0, schedule.total={s.total}]")
+
+
+def _validate_human(tc: TeacherConfig) -> None:
+    """The labelling page's keys (teacher=human, pbrl/human); checked for every teacher."""
+    _check(isinstance(tc.host, str) and bool(tc.host.strip()), "teacher.host", tc.host, "a host name or IP address to serve the labelling page on")
+    _check(0 <= tc.port <= 65535, "teacher.port", tc.port, "an integer in [0, 65535] (0: any free port)")
+    ok = tc.timeout_s is None or (math.isfinite(tc.timeout_s) and tc.timeout_s > 0)
+    _check(ok, "teacher.timeout_s", tc.timeout_s, "null (wait forever) or a number of seconds > 0")
+    _check(len(tc.labeler) <= 200, "teacher.labeler", tc.labeler, "a name of at most 200 characters")
+    if tc.name == "human":  # the page's socket must be bindable now, not after the log is opened
+        from pbrl.human.net import BindError, check
+
+        try:
+            check(tc.host, tc.port)
+        except BindError as err:
+            raise ConfigError(f"invalid config: {err}") from err
 
 
 def to_dict(cfg: RunConfig) -> dict:

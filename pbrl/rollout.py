@@ -5,6 +5,13 @@ forward pass is one batched matmul per layer. Per-step arrays are float32, retur
 
 Envs of `pbrl.envs` also offer lockstep episodes (`pbrl.envs.lockstep`): the same numbers as
 ``env.step`` with far fewer numpy calls per step; any other vector env goes through ``env.step``.
+
+Any other env (gymnasium's vector envs over `pbrl.envs.gym_task` envs): episodes may end early.
+Each episode's arrays stop at its own last step (`Episodes.lengths`), the rest of the T rows is
+zero padding; a finished sub-env is still stepped with the others (gymnasium autoresets it), but
+nothing it does afterwards is kept, and the loop ends when the last episode has ended. A Discrete
+action space: the policy outputs one logit per action, the env gets the argmax, and `actions`
+holds it one-hot.
 """
 
 from __future__ import annotations
@@ -24,9 +31,14 @@ class Episodes:
     """N episodes of T steps."""
 
     obs: np.ndarray  # (N, T, obs_dim) float32: O_t, the observation A_t was chosen on
-    actions: np.ndarray  # (N, T, act_dim) float32, clipped to the action space as the env applies them
+    actions: np.ndarray  # (N, T, act_dim) float32, clipped to the action space as the env applies them (Discrete: one-hot)
     rewards: np.ndarray  # (N, T) float32: R_{t+1}
     seeds: np.ndarray  # (N,) int64 reset seeds
+    lengths: np.ndarray | None = None  # (N,) int64 steps of each episode (None: all T); rows past it are zeros
+
+    def __post_init__(self):
+        if self.lengths is None:
+            self.lengths = np.full(self.obs.shape[0], self.obs.shape[1], dtype=np.int64)
 
     @property
     def returns(self) -> np.ndarray:
@@ -42,7 +54,10 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
     """Run policy i (params[i], (N, D)) for one episode from reset seed seeds[i] in sub-env i."""
     n, h, d = params.shape[0], spec.history, spec.obs_dim
     assert env.num_envs == n, f"vector env has {env.num_envs} sub-envs, population batch is {n}"
-    low, high = env.single_action_space.low, env.single_action_space.high
+    space = env.single_action_space
+    if isinstance(space, gym.spaces.Discrete):
+        return _rollout_discrete(env, spec, params, seeds, steps)
+    low, high = space.low, space.high
     bounded = bool(np.isfinite(low).all() and np.isfinite(high).all())
     # Observation history, zero-padded so that the window at step t is padded[:, t : t + H].
     padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
@@ -63,15 +78,59 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
             env.advance(a, padded[:, t + h] if t + 1 < steps else last)
         terminated, truncated = env.end(actions, rewards)
     else:
-        for t in range(steps):
-            if t:
-                padded[:, t + h - 1] = obs
-            a = _act(policy(windows[t]), actions[:, t], bounded, low, high)
-            obs, r, terminated, truncated, _ = env.step(a)
-            rewards[:, t] = r
+        return _step_loop(env, padded, actions, rewards, seeds, steps, h,
+                          lambda t: _act(policy(windows[t]), actions[:, t], bounded, low, high))  # fmt: skip
     done = np.logical_or(terminated, truncated)
     assert done.all(), f"episodes did not end after {steps} steps"
     return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64))
+
+
+def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) -> Episodes:
+    """The plain ``env.step`` loop; act(t) writes the episodes' actions at step t into actions[:, t]
+    and returns what the env gets. Episodes may end before `steps`: lengths, zero padding."""
+    n = padded.shape[0]
+    active = np.ones(n, dtype=bool)
+    lengths = np.full(n, steps, dtype=np.int64)
+    for t in range(steps):
+        a = act(t)
+        obs, r, terminated, truncated, _ = env.step(a)
+        rewards[:, t] = np.where(active, r, 0.0)
+        actions[~active, t] = 0.0
+        ended = active & np.logical_or(terminated, truncated)
+        lengths[ended] = t + 1
+        active &= ~ended
+        if not active.any():
+            actions[:, t + 1 :] = 0.0
+            rewards[:, t + 1 :] = 0.0
+            break
+        if t + 1 < steps:
+            padded[:, t + h] = np.where(active[:, None], obs, 0.0)
+    assert not active.any(), f"episodes did not end after {steps} steps"
+    return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64), lengths)
+
+
+def _rollout_discrete(env, spec: PolicySpec, params: np.ndarray, seeds: np.ndarray, steps: int) -> Episodes:
+    """As `rollout`, for a Discrete(n) action space: act_dim = n logits, argmax, one-hot in `actions`."""
+    n, h, d = params.shape[0], spec.history, spec.obs_dim
+    space = env.single_action_space
+    assert spec.act_dim == space.n, f"policy has {spec.act_dim} outputs, the action space {space}"
+    padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
+    s_n, s_t, s_x = padded.strides
+    windows = as_strided(padded, shape=(steps, n, 1, h * d), strides=(s_t, s_n, 0, s_x), writeable=False)
+    actions = np.zeros((n, steps, spec.act_dim), dtype=np.float32)
+    rewards = np.zeros((n, steps), dtype=np.float32)
+    policy = BatchForward(spec, params)
+    rows = np.arange(n)
+
+    def act(t: int) -> np.ndarray:
+        choice = policy(windows[t])[:, 0].argmax(axis=1)  # the first of equal logits
+        actions[:, t] = 0.0
+        actions[rows, t, choice] = 1.0
+        return choice + int(space.start)
+
+    obs, _ = env.reset(seed=[int(s) for s in seeds])
+    padded[:, h - 1] = obs
+    return _step_loop(env, padded, actions, rewards, seeds, steps, h, act)
 
 
 def _act(out: np.ndarray, a: np.ndarray, bounded: bool, low: np.ndarray, high: np.ndarray) -> np.ndarray:

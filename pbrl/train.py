@@ -13,10 +13,11 @@ Per generation g:
 
 from __future__ import annotations
 
-import copy
 import json
 import math
+import sys
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,16 +26,16 @@ import numpy as np
 import torch
 
 import pbrl
-from pbrl import checkpoint, ga, jobdir, rng as rngs
+from pbrl import artifacts, checkpoint, ga, jobdir, query, return_model, schedule
+from pbrl import rng as rngs
+from pbrl import teacher as teachers
 from pbrl.config import RunConfig, to_dict, validate
 from pbrl.log.writer import RunLog
 from pbrl.models import bradley_terry as bt
-from pbrl.models.tcn import TCN, TCNSpec, parameter_count
 from pbrl.policy import PolicySpec, init_population
-from pbrl.preferences import PreferenceBuffer, ask
+from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn
 from pbrl.rollout import rollout
-from pbrl.signals import StopRequest
-from pbrl.tasks import TASK_ENVS
+from pbrl.tasks import TaskEnv, make_vec, task_env
 
 # Choices the paper leaves open, written into every log's metadata (README "Choices").
 CHOICES = {
@@ -49,13 +50,11 @@ CHOICES = {
     "order": "rollout, predict, select, eval, query, train: selection uses the model from before this generation's queries",
     "query_pairs": "two distinct episodes drawn uniformly from this generation's 32 training episodes",
     "schedule": "ask one at a time until `patience` consecutive fresh predictions are correct, at most max_per_generation",
+    "hard_query_streak": "with query disagreement/entropy, early stopping alternates uniform probe pairs (first) with picks; only probes count toward the streak",
+    "ensemble": "model.ensemble members as one grouped-convolution net, a bootstrap minibatch per member per step; selection on the members' mean predicted return",
     "eval": "the n_best highest-signal policies of the kept population, fresh reset seeds, true return",
     "rewards": "float32 per step; true return = their sum accumulated in float64",
 }
-
-
-class NonFiniteError(RuntimeError):
-    """A loss or prediction became NaN or infinite."""
 
 
 class RunInterrupted(RuntimeError):
@@ -78,33 +77,50 @@ class Summary:
     resumed_from: int | None  # the generation a resumed run went on from
 
 
+@dataclass
+class Parts:
+    """What every generation uses, fixed for the run (its changing state is in LoopState)."""
+
+    cfg: RunConfig
+    spec: PolicySpec
+    task: TaskEnv
+    rng: dict[str, np.random.Generator]
+    train_env: gym.vector.VectorEnv
+    eval_env: gym.vector.VectorEnv
+    signal: ReturnModel | TrueReturn  # what the GA selects on, and what learns from preferences
+    teacher: object  # pbrl.teacher's interface: answer(Query) -> Answer, source
+    log: RunLog
+    kept_signal: np.ndarray | None = None  # the last generation's kept population's signals (for pbrl.artifacts)
+
+
+@dataclass
+class Boundary:
+    """A generation boundary to go back to, should the generation fail."""
+
+    state: checkpoint.LoopState
+    rng: dict[str, dict]
+    signal: dict
+
+
 def run(cfg: RunConfig, out_dir: Path) -> Summary:
     validate(cfg)
+    task = task_env(cfg.task)  # a gymnasium task's env is inspected here: bad input fails before anything is made
+    with jobdir.open(Path(out_dir), to_dict(cfg)) as job:  # stop handlers, the lock, then skip / resume / start
+        return _run(cfg, task, job)
+
+
+def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
+    """The run in its locked, resolved job directory (`job.stop` has caught SIGTERM / Ctrl-C since before the copy)."""
     config = to_dict(cfg)
-    job = jobdir.prepare(Path(out_dir), config)  # skip, resume or start; all before any compute
     start = time.perf_counter()
     torch.set_num_threads(cfg.threads)
-    task = TASK_ENVS[cfg.task.name]
     spec = PolicySpec(task.obs_dim, task.act_dim, cfg.history, tuple(cfg.task.hidden))
     rng = rngs.streams(cfg.seed)
     n_pop, n_children, n_best = cfg.task.population, cfg.task.children, cfg.eval.n_best
-    train_env = gym.make_vec(task.env_id, num_envs=n_children + n_pop, vectorization_mode="vector_entry_point")
-    eval_env = gym.make_vec(task.env_id, num_envs=n_best, vectorization_mode="vector_entry_point")
-
-    model = optimizer = buffer = None
-    if cfg.model_spec is not None:
-        m = cfg.model_spec
-        tcn_spec = TCNSpec(task.obs_dim + task.act_dim, m.channels, m.levels, m.kernel_size)
-        model = TCN(
-            tcn_spec, generator=rngs.torch_generator(rng["model_init"]), init=cfg.model.init,
-            dropout=cfg.model.dropout, dropout_generator=rngs.torch_generator(rng["dropout"]),
-        )  # fmt: skip
-        model.eval()  # dropout (if any) only inside training rounds
-        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.train.lr, foreach=True)  # same numbers, less overhead
-        buffer = PreferenceBuffer(task.steps, tcn_spec.in_channels)
+    signal = return_model.make(cfg, task.obs_dim, task.act_dim, task.steps, rng)
 
     if job.payload is not None:
-        state = checkpoint.restore(job.payload, rng, model, optimizer, buffer)
+        state = checkpoint.restore(job.payload, rng, signal)
     else:
         state = checkpoint.LoopState(
             generation=0,
@@ -115,36 +131,61 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
     resumed_from = state.generation if job.payload is not None else None
 
     job.dir.mkdir(parents=True, exist_ok=True)
-    log = RunLog(job.write_path, _metadata(cfg, spec, model), cfg.log.chunk_size, cfg.log.compression)
+    train_env, eval_env = make_vec(cfg.task, n_children + n_pop), make_vec(cfg.task, n_best)
+    live = _live_view(cfg, task, signal)  # log.live=rerun: before the log, so a viewer that fails to start leaves none
+    log = RunLog(job.write_path, _metadata(cfg, spec, signal, task), cfg.log.chunk_size, cfg.log.compression)
+    if live is not None:
+        log.listeners.append(live)  # it sees what is logged, and writes nothing
     if job.resume_from is not None:
         log.copy_prefix(job.resume_from, before_generation=state.generation)
 
     def save_checkpoint(at: checkpoint.LoopState) -> None:
-        checkpoint.save(job.checkpoint_path, config, at, rng, model, optimizer, buffer)
+        log.sync()  # the generations it continues after are on disk before it is (power loss, not only kills)
+        checkpoint.save(job.checkpoint_path, config, at, rng, signal)
+
+    def keep(at: checkpoint.LoopState, final: bool = False) -> None:
+        """What was learned into the log (pbrl.artifacts), before the checkpoint that would skip it on resume."""
+        if cfg.log.artifacts and parts.kept_signal is not None:
+            artifacts.save(log, at.generation - 1, final, at.parents, at.parent_ids, parts.kept_signal, cfg, spec, task, signal)
 
     bar = _progress(cfg, state.generation)
     status, reason = "failed", ""
     try:
-        with StopRequest() as stop:
+        with nullcontext(job.stop) as stop, teachers.make(cfg, rng["teacher"]) as teacher:
+            if teacher.source == "human":  # waits give up on SIGTERM / Ctrl-C; an interrupted run's answers are taken back
+                teacher.attach(lambda: stop.signal is not None, teacher.previous_logs(job), state.generation)
+            parts = Parts(cfg, spec, task, rng, train_env, eval_env, signal, teacher, log)
             while state.generation < cfg.generations:
-                boundary = _snapshot(state, rng, model, optimizer, buffer)
+                boundary = Boundary(state, {k: g.bit_generator.state for k, g in rng.items()}, signal.snapshot())
                 try:
-                    state = _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimizer, buffer, log)
+                    state = _generation(parts, state)
+                except teachers.AnswerInterrupted:  # SIGTERM / Ctrl-C while a person was asked: back to the boundary
+                    for k, g in rng.items():
+                        g.bit_generator.state = boundary.rng[k]
+                    signal.restore_snapshot(boundary.signal)
+                    save_checkpoint(boundary.state)
+                    status, reason = "interrupted", stop.signal
+                    raise RunInterrupted(f"{stop.signal} while waiting for an answer in generation {state.generation}: checkpoint written, run again to resume", stop.signal)
                 except NonFiniteError as err:
-                    _restore_snapshot(boundary, rng, model, optimizer, buffer)
-                    save_checkpoint(boundary[0])
+                    for k, g in rng.items():
+                        g.bit_generator.state = boundary.rng[k]
+                    signal.restore_snapshot(boundary.signal)
+                    save_checkpoint(boundary.state)
                     reason = str(err)
                     raise
                 log.flush()
                 if bar is not None:
                     bar.update(1)
-                    bar.set_postfix(episodes=state.train_episodes, prefs=state.preferences, best8=f"{state.mean_best8:.3f}", refresh=False)
+                    bar.set_postfix(episodes=str(state.train_episodes), prefs=str(state.preferences), best8=f"{state.mean_best8:.3f}", refresh=False)  # str: tqdm writes 1e+5
                 if stop.signal is not None and state.generation < cfg.generations:
+                    keep(state)
                     save_checkpoint(state)
                     status, reason = "interrupted", stop.signal
                     raise RunInterrupted(f"{stop.signal} at generation {state.generation}: checkpoint written, run again to resume", stop.signal)
                 if state.generation % cfg.checkpoint.every == 0 and state.generation < cfg.generations:
+                    keep(state)
                     save_checkpoint(state)
+            keep(state, final=True)
         status = "complete"
     except BaseException as err:
         reason = reason or f"{type(err).__name__}: {err}"
@@ -152,6 +193,8 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
     finally:
         if bar is not None:
             bar.close()
+        if live is not None:
+            live.close()
         log.close(status, generations=state.generation, reason=reason)
         job.commit()
         train_env.close()
@@ -163,8 +206,9 @@ def run(cfg: RunConfig, out_dir: Path) -> Summary:
     )  # fmt: skip
 
 
-def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimizer, buffer, log) -> checkpoint.LoopState:
+def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopState:
     """Run generation state.generation, log it, and return the state after it."""
+    cfg, rng, log, task, spec = parts.cfg, parts.rng, parts.log, parts.task, parts.spec
     g, n_pop, n_children, n_best = state.generation, cfg.task.population, cfg.task.children, cfg.eval.n_best
     episode, preferences = state.episode, state.preferences
 
@@ -176,61 +220,37 @@ def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimiz
     parent_of = np.concatenate([state.parent_ids[picked], np.full(n_pop, -1, dtype=np.int64)])
 
     # 2. One episode per child and per parent.
-    eps = rollout(train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
-    true_returns = eps.returns
+    eps = rollout(parts.train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
 
-    # 3. Selection on the condition's signal: the model's predicted return (one batched call) or the true return.
-    if model is not None:
-        features = eps.features()
-        with torch.no_grad():
-            predicted = model.predict_returns(torch.from_numpy(features)).double().numpy()
-        if not np.isfinite(predicted).all():
-            raise NonFiniteError(f"non-finite predicted return in generation {g}, round {g}")
-        signal = predicted
-    else:
-        predicted = np.full(n_children + n_pop, math.nan)
-        signal = true_returns
-    keep = ga.select(signal, n_pop)
-    parents, parent_ids, kept_signal = candidates[keep], ids[keep], signal[keep]
+    # 3. Selection on the condition's signal: the members' mean predicted return (one batched call) or the true return.
+    pred = parts.signal.predict(eps, g)
+    keep = ga.select(pred.signal, n_pop)
+    parents, parent_ids, kept_signal = candidates[keep], ids[keep], pred.signal[keep]
+    parts.kept_signal = kept_signal
 
     # 4. Mean-of-best-8 on fresh episodes with the true return.
-    evals = rollout(eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
+    evals = rollout(parts.eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
     mean_best8 = float(evals.returns.mean())
+    eval_predicted = parts.signal.predict(evals, g).predicted  # held out: never shown to the model or the teacher; NaN without one
 
     first_train = episode
     for role, rows in (("child", slice(0, n_children)), ("parent", slice(n_children, None))):
         log.episodes(
             episode + rows.indices(n_children + n_pop)[0], g, role,
-            eps.obs[rows], eps.actions[rows], eps.rewards[rows], true_returns[rows], eps.seeds[rows],
-            ids[rows], parent_of[rows], predicted[rows], signal[rows],
+            eps.obs[rows], eps.actions[rows], eps.rewards[rows], eps.returns[rows], eps.seeds[rows],
+            ids[rows], parent_of[rows], pred.predicted[rows], pred.signal[rows], eps.lengths[rows],
         )  # fmt: skip
     episode += n_children + n_pop
     log.episodes(
         episode, g, "eval", evals.obs, evals.actions, evals.rewards, evals.returns, evals.seeds,
-        parent_ids[:n_best], np.full(n_best, -1), np.full(n_best, math.nan), np.full(n_best, math.nan),
+        parent_ids[:n_best], np.full(n_best, -1), eval_predicted, np.full(n_best, math.nan), evals.lengths,
     )  # fmt: skip
     episode += n_best
     train_episodes = state.train_episodes + n_children + n_pop
 
     # 5. Preferences between this generation's training episodes, then a training round.
-    if model is not None:
-        q = ask(rng["query"], predicted, true_returns, cfg.schedule.patience, cfg.schedule.max_per_generation)
-        for k in range(len(q.a)):
-            log.preference(
-                preference=preferences + k, generation=g,
-                episode_a=first_train + int(q.a[k]), episode_b=first_train + int(q.b[k]),
-                label=q.labels[k], prob_first=float(q.prob_first[k]),
-                return_a=float(true_returns[q.a[k]]), return_b=float(true_returns[q.b[k]]),
-            )  # fmt: skip
-        buffer.add(features[q.a], features[q.b], q.targets)
-        preferences += len(q.a)
-        steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(q.a)
-        losses, accuracies = _train_round(model, optimizer, buffer, cfg, steps, rng["minibatch"], g)
-        log.model_round(
-            round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=len(q.a),
-            fresh_accuracy=_nanmean(q.correct), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
-            steps=len(losses), decision=q.decision, streak=q.streak,
-        )  # fmt: skip
+    if parts.signal.learns:
+        preferences = _feedback(parts, g, eps, pred, first_train, preferences, train_episodes)
 
     log.generation(
         generation=g, episodes=train_episodes, preferences=preferences, mean_best8=mean_best8,
@@ -241,59 +261,49 @@ def _generation(cfg, state, spec, task, rng, train_env, eval_env, model, optimiz
     )
 
 
-def _snapshot(state, rng, model, optimizer, buffer):
-    """What a checkpoint of this generation boundary needs, should the generation fail.
-
-    Taken every generation, so tensors are cloned rather than deep-copied (copy.deepcopy of a
-    state dict costs ~10x more: Python-level work per tensor)."""
-    return (
-        state,
-        {k: g.bit_generator.state for k, g in rng.items()},
-        None if model is None else {k: v.clone() for k, v in model.state_dict().items()},
-        None if optimizer is None else _clone_optimizer_state(optimizer.state_dict()),
-        None if buffer is None else buffer.size,
-        None if model is None else model.dropout_generator.get_state(),
-    )
-
-
-def _clone_optimizer_state(state: dict) -> dict:
-    return {
-        "state": {i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()},
-        "param_groups": copy.deepcopy(state["param_groups"]),
-    }
-
-
-def _restore_snapshot(snapshot, rng, model, optimizer, buffer) -> None:
-    _, rng_states, model_state, optimizer_state, buffer_size, dropout_state = snapshot
-    for k, g in rng.items():
-        g.bit_generator.state = rng_states[k]
-    if model is not None:
-        model.load_state_dict(model_state)
-        optimizer.load_state_dict(optimizer_state)
-        buffer.size = buffer_size
-        model.dropout_generator.set_state(dropout_state)
-
-
-def _train_round(model, optimizer, buffer, cfg: RunConfig, steps: int, rng: np.random.Generator, generation: int):
-    """`steps` Adam steps on uniform minibatches of the buffer."""
-    losses, accuracies = [], []
-    model.train()
-    for _ in range(steps):
-        pairs, targets = buffer.sample(rng, cfg.train.batch_size)
-        b = pairs.shape[0]
-        returns = model.predict_returns(pairs.flatten(0, 1)).view(b, 2)  # one batched forward for both sides
-        loss = bt.loss(returns[:, 0], returns[:, 1], targets)
-        if not torch.isfinite(loss):
-            raise NonFiniteError(f"non-finite training loss in generation {generation}, round {generation}")
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        with torch.no_grad():
-            p = bt.prob_first(returns[:, 0], returns[:, 1]).double().numpy()
-        losses.append(float(loss.detach()))
-        accuracies.append(_nanmean(bt.correct(p, targets.numpy())))
-    model.eval()
-    return np.array(losses), np.array(accuracies)
+def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: int, train_episodes: int) -> int:
+    """Ask this generation's preferences (schedule, query, teacher), log each, train on the answered
+    ones; returns the preferences asked so far in the run."""
+    cfg, rng, log, model = parts.cfg, parts.rng, parts.log, parts.signal
+    n, predicted, true_returns = eps.returns.shape[0], pred.predicted, eps.returns
+    plan = schedule.Plan(cfg, preferences, train_episodes)
+    selector = query.Selector(cfg.query.name, cfg.query.candidates, rng["query"], pred.members, n)
+    first = preferences
+    answered_a, answered_b, targets, hits = [], [], [], []
+    while plan.more():
+        probe = plan.probe()
+        i, j, score = (*query.uniform_pair(rng["query"], n), math.nan) if probe else selector.next()
+        ti, tj = int(eps.lengths[i]), int(eps.lengths[j])  # each episode's real steps, without the padding
+        ask = teachers.Query(
+            cfg.task.name, g, preferences, first_train + i, first_train + j, eps.obs[i, :ti], eps.obs[j, :tj],
+            eps.actions[i, :ti], eps.actions[j, :tj], eps.rewards[i, :ti], eps.rewards[j, :tj], float(true_returns[i]), float(true_returns[j]),
+        )  # fmt: skip
+        answer = parts.teacher.answer(ask)
+        p = 1.0 / (1.0 + np.exp(predicted[j] - predicted[i]))  # equation (2) on predicted returns
+        hit = math.nan if answer.label == "skip" else float(bt.correct(np.array([p]), np.array([bt.LABELS[answer.label]]))[0])
+        plan.record(hit, probe)
+        log.preference(
+            preference=preferences, generation=g, episode_a=ask.episode_a, episode_b=ask.episode_b,
+            label=answer.label, prob_first=float(p), return_a=ask.return_a, return_b=ask.return_b,
+            oracle_label=teachers.oracle_labels(true_returns[i : i + 1], true_returns[j : j + 1])[0],
+            source=parts.teacher.source, query_score=score, response_s=answer.response_s, labeler=answer.labeler,
+        )  # fmt: skip
+        if parts.teacher.source == "human":
+            log.flush()  # a person's answer is on disk the moment it arrives
+        preferences += 1
+        hits.append(hit)
+        if answer.label != "skip":  # a skipped pair is logged, never trained on
+            answered_a.append(i), answered_b.append(j), targets.append(bt.LABELS[answer.label])
+    a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
+    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b])
+    steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(targets)
+    losses, accuracies = model.train_round(steps, rng["minibatch"], g)
+    log.model_round(
+        round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
+        fresh_accuracy=_nanmean(hits), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
+        steps=len(losses), decision=plan.decision, streak=plan.streak,
+    )  # fmt: skip
+    return preferences
 
 
 def _nanmean(x) -> float:
@@ -301,7 +311,7 @@ def _nanmean(x) -> float:
     return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
 
 
-def _metadata(cfg: RunConfig, spec: PolicySpec, model: TCN | None) -> dict[str, str]:
+def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv | None = None) -> dict[str, str]:
     m = cfg.model_spec
     return {
         "pbrl_version": pbrl.__version__,
@@ -316,16 +326,25 @@ def _metadata(cfg: RunConfig, spec: PolicySpec, model: TCN | None) -> dict[str, 
         "model_channels": str(m.channels) if m else "",
         "model_levels": str(m.levels) if m else "",
         "policy_params": str(spec.n_params),
-        "model_params": str(parameter_count(model)) if model else "",
-        "receptive_field": str(model.spec.receptive_field) if model else "",
-        "receptive_field_table1": str(model.spec.receptive_field_table1) if model else "",
-        "steps_per_episode": str(TASK_ENVS[cfg.task.name].steps),
+        **signal.metadata(),  # model_params (one member), receptive_field, receptive_field_table1, ensemble
+        "teacher": cfg.teacher.name,
+        "query": cfg.query.name,
+        "schedule": cfg.schedule.name,
+        "steps_per_episode": str((task or task_env(cfg.task)).steps),  # the longest episode (a gymnasium task's may end earlier)
         "choices": json.dumps(CHOICES, sort_keys=True),
     }
 
 
+def _live_view(cfg: RunConfig, task, signal):
+    if cfg.log.live != "rerun":
+        return None
+    from pbrl.live import LiveView
+
+    return LiveView(cfg.log.live_addr, cfg.task.name, cfg.condition.name, cfg.seed, cfg.generations, task.steps, cfg.eval.n_best, signal.learns)
+
+
 def _progress(cfg: RunConfig, initial: int):
-    if not cfg.log.progress:
+    if not cfg.log.progress or not sys.stderr.isatty():  # into a file, a bar's redraws are only clutter
         return None
     from tqdm.auto import tqdm
 

@@ -1,41 +1,8 @@
+"""The preference buffer."""
+
 import numpy as np
 
-from pbrl.preferences import PreferenceBuffer, ask, teacher_labels
-
-
-def test_teacher_prefers_higher_true_return():
-    assert teacher_labels(np.array([1.0, -2.0, 0.5]), np.array([0.0, 3.0, 0.5])) == ["first", "second", "tie"]
-
-
-def test_perfect_model_costs_exactly_patience_queries():
-    true = np.random.default_rng(0).standard_normal(32)
-    q = ask(np.random.default_rng(1), predicted=true * 3, true_returns=true, patience=2, max_queries=16)
-    assert len(q.a) == 2 and q.decision == "patience" and q.streak == 2
-    assert np.all(q.correct == 1) and np.all(q.a != q.b)
-
-
-def test_wrong_model_asks_until_the_cap():
-    true = np.random.default_rng(0).standard_normal(32)
-    q = ask(np.random.default_rng(1), predicted=-true, true_returns=true, patience=2, max_queries=9)
-    assert len(q.a) == 9 and q.decision == "max_per_generation" and np.all(q.correct == 0)
-
-
-def test_probabilities_are_bradley_terry_of_predictions():
-    pred = np.array([0.0, 1.0, 2.0, 3.0])
-    q = ask(np.random.default_rng(4), pred, pred, patience=3, max_queries=10)
-    np.testing.assert_allclose(q.prob_first, 1 / (1 + np.exp(pred[q.b] - pred[q.a])))
-    assert q.targets.tolist() == [1.0 if pred[a] > pred[b] else 0.0 for a, b in zip(q.a, q.b)]
-
-
-def test_pairs_are_uniform_over_distinct_episodes():
-    pred = np.zeros(4)
-    true = np.arange(4.0)
-    q = ask(np.random.default_rng(0), pred + 0.5 * np.arange(4), true, patience=10_000, max_queries=12_000)
-    counts = np.zeros((4, 4))
-    np.add.at(counts, (q.a, q.b), 1)
-    assert np.all(np.diag(counts) == 0)
-    off = counts[~np.eye(4, dtype=bool)]
-    assert off.min() > 0.8 * off.mean()
+from pbrl.preferences import PreferenceBuffer
 
 
 def test_buffer_grows_and_samples_what_was_added():
@@ -47,3 +14,33 @@ def test_buffer_grows_and_samples_what_was_added():
     pairs, targets = buf.sample(np.random.default_rng(0), 64)
     assert pairs.shape == (64, 2, 3, 2) and set(pairs[:, 0, 0, 0].tolist()) <= {0.0, 1.0, 2.0, 3.0, 4.0}
     assert (pairs[:, 1] == -pairs[:, 0]).all() and (targets == 1).all()
+
+
+def test_member_minibatches_are_row_major_draws():
+    buf = PreferenceBuffer(steps=1, channels=1)
+    buf.add(np.arange(10, dtype=np.float32).reshape(10, 1, 1), np.zeros((10, 1, 1), np.float32), np.ones(10, np.float32))
+    one, _ = buf.sample(np.random.default_rng(3), 5)
+    members, _ = buf.sample(np.random.default_rng(3), (2, 5))
+    assert members.shape == (2, 5, 2, 1, 1)
+    assert np.array_equal(members[0, :, 0, 0, 0].numpy(), one[:, 0, 0, 0].numpy())  # K = 1 draws what batch draws
+    expected = np.random.default_rng(3).integers(0, 10, size=(2, 5))
+    assert np.array_equal(members[:, :, 0, 0, 0].numpy(), expected.astype(np.float32))
+
+
+def test_lengths_are_kept_sampled_with_the_pairs_and_checkpointed():
+    buf = PreferenceBuffer(steps=4, channels=1, capacity=1)
+    buf.add(np.zeros((1, 4, 1), np.float32), np.zeros((1, 4, 1), np.float32), np.ones(1, np.float32))  # full length
+    assert not buf.variable
+    x = np.arange(3, dtype=np.float32).reshape(3, 1, 1) * np.ones((1, 4, 1), np.float32)
+    buf.add(x, x, np.ones(3, np.float32), np.array([1, 2, 3]), np.array([4, 4, 2]))
+    assert buf.variable and buf.size == 4
+    pairs, targets, lengths = buf.sample_with_lengths(np.random.default_rng(5), 32)
+    same, _ = buf.sample(np.random.default_rng(5), 32)
+    assert np.array_equal(pairs.numpy(), same.numpy())  # the same draws as sample
+    for p, (la, lb) in zip(pairs[:, 0, 0, 0].tolist(), lengths.tolist()):
+        # rows 0 and 1 both hold zeros
+        assert (la, lb) in ({(4, 4), (1, 4)} if p == 0.0 else {(2, 4)} if p == 1.0 else {(3, 2)})
+    copy = PreferenceBuffer(steps=4, channels=1)
+    copy.load_state_dict(buf.state_dict())
+    assert copy.variable and np.array_equal(copy.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy(),
+                                            buf.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy())  # fmt: skip

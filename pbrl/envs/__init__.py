@@ -6,12 +6,13 @@ vectorization_mode="vector_entry_point")`` the batched numpy implementation.
 
 import gymnasium
 
+from pbrl.tasks import BUILTIN
 from pbrl.envs.copy_memory import CopyMemoryEnv, CopyMemoryVecEnv
 from pbrl.envs.pendulum_xy import PendulumXYEnv, PendulumXYVecEnv
 
 __all__ = ["ENV_IDS", "CopyMemoryEnv", "CopyMemoryVecEnv", "PendulumXYEnv", "PendulumXYVecEnv"]
 
-ENV_IDS = {"copy_memory": "pbrl/CopyMemory-v0", "pendulum_xy": "pbrl/PendulumXY-v0"}
+ENV_IDS = {name: task.env_id for name, task in BUILTIN.items()}  # from the task registry (pbrl/tasks.py)
 
 if ENV_IDS["copy_memory"] not in gymnasium.registry:
     gymnasium.register(
@@ -24,5 +25,5 @@ if ENV_IDS["pendulum_xy"] not in gymnasium.registry:
         id=ENV_IDS["pendulum_xy"],
         entry_point="pbrl.envs.pendulum_xy:PendulumXYEnv",
         vector_entry_point="pbrl.envs.pendulum_xy:PendulumXYVecEnv",
-        max_episode_steps=200,
+        max_episode_steps=BUILTIN["pendulum_xy"].steps,
     )

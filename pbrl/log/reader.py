@@ -1,26 +1,68 @@
-"""Read a run's MCAP log in one pass, decoding with the schemas stored in the file.
+"""Read a run's MCAP log in one pass, decoding with the schemas stored in the file, validating
+every chunk's CRC and the file's structure as it goes.
 
 A complete log ends with a footer. A log cut short (a killed run) is read up to its last
-complete chunk and reported as truncated; a file that is not MCAP raises LogError naming it.
+complete chunk and reported as truncated (`LogScan.error`). A log whose bytes are damaged (a chunk
+that fails its CRC or does not decompress, an unknown record opcode, message indexes or summary
+statistics that disagree with the chunks) is read up to the damage and reported as damaged
+(`LogScan.damage` names the byte offset and the records lost); it is never `complete`. A file
+that is not MCAP raises LogError naming it.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import (
+    AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, MessageIndex, Metadata, MetadataIndex, Schema,
+    Statistics, SummaryOffset,
+)  # fmt: skip
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
+_RECORD_LIMIT = 1 << 30
+_SUMMARY_ONLY = (ChunkIndex, MetadataIndex, AttachmentIndex, Statistics, SummaryOffset)  # never in the data section
+_READ_ERRORS = (McapError, EOFError, ValueError, OSError, KeyError, struct.error, MemoryError)
+
+
+SEAL = "pbrl_sha256"  # a metadata record's digest of its other entries (metadata sit outside chunks: no CRC)
+
+
+def seal(name: str, metadata: dict[str, str]) -> dict[str, str]:
+    """Record `name`'s metadata with its digest added (over the name and the entries). pbrl's writer
+    seals every record; readers check the digest and drop it. In a log with a sealed record, an
+    unsealed one is damage (a damaged name or length field)."""
+    return {**metadata, SEAL: _digest(name, metadata)}
+
+
+def _digest(name: str, metadata: dict[str, str]) -> str:
+    body = json.dumps([name, sorted((k, v) for k, v in metadata.items() if k != SEAL)], ensure_ascii=False)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def _unsealed(record: Metadata, offset: int) -> dict[str, str]:
+    """The record's entries without the seal; damage if the seal does not match (unsealed: older logs)."""
+    entries = dict(record.metadata)
+    digest = entries.pop(SEAL, None)
+    if digest is not None and digest != _digest(record.name, entries):
+        raise _Damage(f"metadata record {record.name!r} at byte {offset} does not match its digest")
+    return entries
 
 
 class LogError(ValueError):
     """A file that cannot be read as a pbrl log; the message names it."""
+
+
+class _Damage(Exception):
+    """Bytes that are present but wrong."""
 
 
 @dataclass
@@ -31,7 +73,55 @@ class LogScan:
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     complete: bool = False
-    error: str = ""  # why reading stopped early, for a truncated log
+    error: str = ""  # why reading stopped early, for a truncated or damaged log
+    damage: str = ""  # for a damaged log: where, why, and the records lost; never complete then
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
+
+
+class _Records(StreamReader):
+    """mcap's StreamReader (chunk records emitted whole, CRCs checked), refusing unknown opcodes
+    (the spec says skip them, which would let a chunk with a flipped opcode vanish silently) and
+    remembering where each record starts."""
+
+    def __init__(self, f):
+        super().__init__(f, emit_chunks=True, validate_crcs=True, record_size_limit=_RECORD_LIMIT)
+        self.offset = 0  # byte offset of the record last read
+        self.length = 0  # its length field
+
+    def _read_record(self, opcode: int, length: int):
+        self.offset, self.length = self._stream.count - 9, length
+        record = super()._read_record(opcode, length)
+        if record is None:
+            raise _Damage(f"unknown record opcode 0x{opcode:02x} at byte {self.offset}")
+        used = self._stream.count - self.offset - 9
+        if used != length and self.record_whole:  # the writer pads nothing: a field's length was damaged
+            raise _Damage(f"{type(record).__name__} record at byte {self.offset}: its fields take {used} bytes, its length says {length}")
+        return record
+
+    @property
+    def record_whole(self) -> bool:
+        """The last record's bytes were all there (so a failure inside it is damage, not a cut)."""
+        return self._stream.count >= self.offset + 9 + self.length
+
+
+def _ends_with_magic(f) -> bool:
+    f.seek(0, 2)
+    size = f.tell()
+    if size < 2 * len(MAGIC):
+        return False
+    f.seek(size - len(MAGIC))
+    ok = f.read(len(MAGIC)) == MAGIC
+    f.seek(0)
+    return ok
+
+
+def _lost(counts: dict[int, int], channels: dict) -> str:
+    names = {cid: topic for cid, (topic, _) in channels.items()}
+    parts = [f"{n} {names.get(cid, f'channel {cid}')}" for cid, n in sorted(counts.items())]
+    return ", ".join(parts) if parts else "records the file does not index"
 
 
 def iter_log(
@@ -42,47 +132,183 @@ def iter_log(
     Messages are decoded with the schemas stored in the file, or with `classes` (topic -> message
     class) where given.
 
-    Fills `scan` (if given) as it goes: metadata, message counts per topic (all topics), and at the end
-    whether the footer was reached. Truncation ends the iteration quietly with scan.complete False.
+    Fills `scan` (if given) as it goes: metadata, message counts per topic (all topics), and at the
+    end whether the footer was reached. Truncation or damage ends the iteration quietly with
+    scan.complete False (and scan.error, plus scan.damage for damage, saying why).
     """
     path = Path(path)
     scan = scan if scan is not None else LogScan(path)
     with open(path, "rb") as f:
         if f.read(len(MAGIC)) != MAGIC:
             raise LogError(f"{path}: not an MCAP file (bad magic)")
-        f.seek(0)
+        whole_file = _ends_with_magic(f)  # a finished file: a read error in it is damage, not a cut
         factory = DecoderFactory()
         schemas: dict[int, Schema] = {}
         channels: dict[int, tuple[str, Callable[[bytes], Any]]] = {}
-        records = StreamReader(f, record_size_limit=1 << 30).records
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as err:
+        reader = _Records(f)
+        records = reader.records
+        chunk_counts: dict[int, int] | None = None  # messages per channel of the chunk just read ...
+        index_counts: dict[int, int] = {}  # ... and what the message indexes after it say
+        chunk_at = 0
+        total = 0
+        footer = data_end = False
+        sealed: list[tuple[str, int]] = []
+        unsealed: list[tuple[str, int]] = []
+
+        def check_index() -> None:
+            nonlocal chunk_counts
+            if chunk_counts is not None and index_counts != chunk_counts:
+                raise _Damage(
+                    f"chunk at byte {chunk_at}: its message indexes list {_lost(index_counts, channels)} "
+                    f"but it holds {_lost(chunk_counts, channels)}"
+                )
+            chunk_counts = None
+
+        try:
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    break
+                if isinstance(record, MessageIndex):
+                    if chunk_counts is None:
+                        raise _Damage(f"message index without its chunk at byte {reader.offset}")
+                    index_counts[record.channel_id] = len(record.records)
+                    continue
+                check_index()
+                if isinstance(record, _SUMMARY_ONLY) and not data_end:
+                    raise _Damage(f"{type(record).__name__} record in the data section at byte {reader.offset}")
+                if isinstance(record, (Chunk, Message, Metadata)) and data_end:
+                    raise _Damage(f"{type(record).__name__} record after the data section at byte {reader.offset}")
+                if isinstance(record, DataEnd):
+                    data_end = True
+                elif isinstance(record, MetadataIndex) and record.name not in scan.metadata:
+                    raise _Damage(f"the summary indexes a metadata record {record.name!r} at byte {record.offset} that was not read")
+                if isinstance(record, Chunk):
+                    chunk_at, whole = reader.offset, reader.record_whole
+                    try:
+                        inner = breakup_chunk(record, validate_crc=True)
+                    except Exception as err:  # CRC mismatch, zstd/lz4 errors, a garbled record inside
+                        if not whole:
+                            raise  # a chunk cut short by a kill: truncation
+                        raise _Damage(f"chunk at byte {chunk_at}: {type(err).__name__}: {err}") from None
+                    chunk_counts, index_counts = {}, {}
+                    for sub in inner:
+                        if isinstance(sub, Message):
+                            topic, decode = channels[sub.channel_id]
+                            chunk_counts[sub.channel_id] = chunk_counts.get(sub.channel_id, 0) + 1
+                            scan.counts[topic] = scan.counts.get(topic, 0) + 1
+                            total += 1
+                            if topics is None or topic in topics:
+                                yield topic, decode(sub.data), sub.log_time
+                        elif isinstance(sub, Schema):
+                            schemas[sub.id] = sub
+                        elif isinstance(sub, Channel):
+                            channels[sub.id] = (sub.topic, _decoder(path, sub, schemas, classes, factory))
+                elif isinstance(record, Message):  # pbrl writes none outside chunks; other writers may
+                    topic, decode = channels[record.channel_id]
+                    scan.counts[topic] = scan.counts.get(topic, 0) + 1
+                    total += 1
+                    if topics is None or topic in topics:
+                        yield topic, decode(record.data), record.log_time
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    if record.id not in channels:
+                        channels[record.id] = (record.topic, _decoder(path, record, schemas, classes, factory))
+                elif isinstance(record, Metadata):
+                    scan.metadata.setdefault(record.name, _unsealed(record, reader.offset))
+                    (sealed if SEAL in record.metadata else unsealed).append((record.name, reader.offset))
+                    if sealed and unsealed:
+                        name, at = unsealed[0]
+                        raise _Damage(f"metadata record {name!r} at byte {at} has no digest in a log whose records are sealed")
+                elif isinstance(record, Statistics) and record.message_count != total:
+                    raise _Damage(
+                        f"the summary counts {record.message_count} messages but the chunks hold {total}: "
+                        f"{record.message_count - total} records lost"
+                    )
+                elif isinstance(record, Footer):
+                    _check_summary(f, record, reader.offset)
+                    footer = True
+            check_index()
+            scan.complete = footer
+        except _Damage as err:
+            scan.damage = str(err)
+        except LogError:
+            raise
+        except _READ_ERRORS as err:
+            if whole_file or footer:
+                scan.damage = f"{type(err).__name__}: {err} (in the record at byte {reader.offset})"
+            else:
                 scan.error = f"{type(err).__name__}: {err}"
-                return
-            if isinstance(record, Message):
-                topic, decode = channels[record.channel_id]
-                scan.counts[topic] = scan.counts.get(topic, 0) + 1
-                if topics is None or topic in topics:
-                    yield topic, decode(record.data), record.log_time
-            elif isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                if classes is not None and record.topic in classes:
-                    decoder = classes[record.topic].FromString
-                else:
-                    decoder = factory.decoder_for(record.message_encoding, schemas.get(record.schema_id))
-                if decoder is None:
-                    raise LogError(f"{path}: channel {record.topic} has no protobuf schema")
-                channels[record.id] = (record.topic, decoder)
-            elif isinstance(record, Metadata):
-                scan.metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, Footer):
-                scan.complete = True
-                return
+        if scan.damage:
+            scan.complete = False
+            lost = []
+            if scan.damage.startswith("chunk at byte") and " holds " not in scan.damage:
+                lost.append(f"the damaged chunk held {_lost(_indexed_after(f, reader), channels)}")
+            unread = _unread(f, channels, scan.counts) if whole_file else None
+            lost.append(f"records not read: {unread}" if unread else "nothing after it was read")
+            scan.damage = scan.error = f"damaged: {scan.damage}; {'; '.join(lost)}"
+
+
+def _unread(f, channels: dict, counts: dict[str, int]) -> str:
+    """For a finished file, what its summary counts beyond what was read, per topic ('' if unknown)."""
+    try:
+        from mcap.reader import make_reader
+
+        f.seek(0)
+        summary = make_reader(f).get_summary()
+        per_channel = summary.statistics.channel_message_counts
+        topics = {cid: ch.topic for cid, ch in summary.channels.items()}
+    except Exception:  # the summary is damaged too: nothing to count with
+        return ""
+    diff: dict[str, int] = {}
+    for cid, n in per_channel.items():
+        topic = topics.get(cid, f"channel {cid}")
+        diff[topic] = diff.get(topic, 0) + n
+    for topic, n in counts.items():
+        diff[topic] = diff.get(topic, 0) - n
+    return ", ".join(f"{n} {t}" for t, n in sorted(diff.items()) if n > 0)
+
+
+def _check_summary(f, footer: Footer, footer_at: int) -> None:
+    """The summary section's CRC (the footer's summary_crc: summary start to the footer's own crc field)."""
+    if footer.summary_crc == 0 or footer.summary_start == 0:
+        return
+    here = f.tell()
+    f.seek(footer.summary_start)
+    data = f.read(footer_at + 1 + 8 + 8 + 8 - footer.summary_start)
+    f.seek(here)
+    if zlib.crc32(data) != footer.summary_crc:
+        raise _Damage(f"the summary section (from byte {footer.summary_start}) fails its CRC check")
+
+
+def _indexed_after(f, reader: _Records) -> dict[int, int]:
+    """Messages per channel that the message indexes right after a damaged chunk list."""
+    counts: dict[int, int] = {}
+    try:
+        f.seek(reader.offset + 9 + reader.length)
+        while True:
+            head = f.read(9)
+            if len(head) < 9 or head[0] != 0x07:  # MessageIndex opcode
+                break
+            (length,) = struct.unpack("<Q", head[1:])
+            body = f.read(length)
+            (channel_id,) = struct.unpack("<H", body[:2])
+            (array_len,) = struct.unpack("<I", body[2:6])
+            counts[channel_id] = array_len // 16  # (log_time u64, offset u64) per message
+    except (OSError, struct.error):
+        pass
+    return counts
+
+
+def _decoder(path, channel: Channel, schemas, classes, factory):
+    if classes is not None and channel.topic in classes:
+        return classes[channel.topic].FromString
+    decoder = factory.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))
+    if decoder is None:
+        raise LogError(f"{path}: channel {channel.topic} has no protobuf schema")
+    return decoder
 
 
 def scan_log(path: Path) -> LogScan:
@@ -109,11 +335,11 @@ def read_metadata(path: Path) -> dict[str, str]:
             raise LogError(f"{path}: not an MCAP file (bad magic)")
         f.seek(0)
         try:
-            for record in StreamReader(f, record_size_limit=1 << 30).records:
+            for record in _Records(f).records:
                 if isinstance(record, Metadata) and record.name == "pbrl":
-                    return dict(record.metadata)
-                if isinstance(record, (Message, DataEnd)):
+                    return _unsealed(record, 0)
+                if isinstance(record, (Chunk, Message, DataEnd)):
                     break
-        except (McapError, EOFError, ValueError, OSError, struct.error) as err:
+        except (*_READ_ERRORS, _Damage) as err:
             raise LogError(f"{path}: unreadable before its metadata ({err})") from err
     raise LogError(f"{path}: no pbrl metadata record; not a pbrl log")

@@ -10,7 +10,11 @@ from __future__ import annotations
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 PACKAGE = "pbrl.log"
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler
+# What a version-1 log lacks, and the value analysis reads for it (analysis/load.py).
+V1_DEFAULTS: dict[str, dict[str, object]] = {
+    "/preference": {"oracle_label": None, "source": "synthetic", "query_score": float("nan"), "response_s": float("nan"), "labeler": ""},
+}  # oracle_label None: the same as label (version 1 had only the perfect teacher)
 
 _F = descriptor_pb2.FieldDescriptorProto
 _TYPES = {
@@ -52,10 +56,15 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("generation", "uint64"),
             ("episode_a", "uint64"),
             ("episode_b", "uint64"),
-            ("label", "string"),  # first | second | tie
-            ("prob_first", "double"),  # the model's P(a > b) at the moment of asking
-            ("return_a", "double"),  # true returns the synthetic teacher compared
+            ("label", "string"),  # what the teacher said: first | second | tie | skip (skip: never trained on)
+            ("prob_first", "double"),  # the model's P(a > b) at the moment of asking (members' mean returns)
+            ("return_a", "double"),  # true returns of the two episodes
             ("return_b", "double"),
+            ("oracle_label", "string"),  # what the perfect teacher says from the true returns: first | second | tie
+            ("source", "string"),  # synthetic | human
+            ("query_score", "double"),  # the query method's score for the pair; NaN for a uniform draw
+            ("response_s", "double"),  # seconds a person took to answer; NaN for synthetic
+            ("labeler", "string"),  # who answered (human teacher); "" for synthetic
         ],
     ),
     "/model": (
@@ -64,13 +73,13 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("round", "uint64"),  # one round per generation: the queries, then the training steps
             ("generation", "uint64"),
             ("episodes", "uint64"),  # training episodes so far
-            ("preferences", "uint64"),  # preferences so far (= buffer size)
-            ("queries", "uint32"),  # preferences asked this round
+            ("preferences", "uint64"),  # preferences asked so far (= buffer size + skipped)
+            ("queries", "uint32"),  # preferences asked this round (skips included)
             ("fresh_accuracy", "double"),  # accuracy on this round's queries before training on them
             ("loss", "double"),  # mean Bradley-Terry loss over this round's minibatches
             ("train_accuracy", "double"),  # accuracy on this round's minibatches from the buffer
             ("steps", "uint32"),  # gradient steps this round
-            ("decision", "string"),  # why the schedule stopped asking: patience | max_per_generation
+            ("decision", "string"),  # why asking stopped: patience | max_per_generation (early_stopping), fixed_rate | anneal
             ("streak", "uint32"),  # consecutive correct fresh predictions when it stopped
         ],
     ),

@@ -6,6 +6,7 @@ in progress; the loop calls it once per generation, so a killed run leaves a rea
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from mcap.writer import CompressionType
 from mcap_protobuf.writer import Writer
 
 from pbrl.log import schema
-from pbrl.log.reader import iter_log
+from pbrl.log.reader import LogError, iter_log, seal
 
 def _field_numbers() -> dict[str, int]:
     _, fields = schema.TOPICS["/episode"]
@@ -67,8 +68,9 @@ class RunLog:
         self.path = Path(path)
         self._file = open(self.path, "xb")  # FileExistsError rather than overwrite
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
-        self._writer.add_metadata("pbrl", metadata)
+        self._writer.add_metadata("pbrl", seal("pbrl", metadata))  # a digest: metadata records carry no CRC
         self.counts = dict.fromkeys(schema.TOPICS, 0)
+        self.listeners: list = []  # e.g. pbrl.live.LiveView: told of eval episodes, model rounds, generations as written
 
     def _write(self, topic: str, message) -> None:
         now = time.time_ns()
@@ -89,9 +91,11 @@ class RunLog:
         parent_ids: np.ndarray,
         predicted: np.ndarray,
         signal: np.ndarray,
+        lengths: np.ndarray | None = None,
     ) -> None:
         """One /episode message per row. obs (N, T, obs_dim), actions (N, T, act_dim), rewards (N, T),
-        the rest (N,).
+        the rest (N,). lengths (N,): episode i's real steps (its rows past them are padding, not
+        logged; None: all T).
 
         Each message is the bytes ``schema.Episode(...).SerializeToString()`` gives, built without
         turning the arrays into Python floats: the scalar fields go through protobuf, the three
@@ -105,14 +109,25 @@ class RunLog:
         tail = schema.Episode()
         ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (policy_ids, parent_ids, seeds)]
         floats = [[float(x) for x in np.asarray(a)[:n].tolist()] for a in (returns, predicted, signal)]
+        full = lengths is None or bool((np.asarray(lengths)[:n] == steps).all())
         for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(zip(*ints, *floats)):
             head.episode, head.policy_id, head.parent_id, head.reset_seed = first_index + i, policy_id, parent_id, seed
             tail.true_return, tail.predicted_return, tail.selection_signal = true_return, predicted_return, selection_signal
+            if full:
+                o, a, r = obs[i], actions[i], rewards[i]
+            else:
+                t = head.steps = int(lengths[i])
+                o, a, r = obs[i, : t * obs_dim], actions[i, : t * act_dim], rewards[i, :t]
             data = b"".join((
-                head.SerializeToString(), _packed_floats(_OBSERVATIONS, obs[i]), _packed_floats(_ACTIONS, actions[i]),
-                _packed_floats(_REWARDS, rewards[i]), tail.SerializeToString(),
+                head.SerializeToString(), _packed_floats(_OBSERVATIONS, o), _packed_floats(_ACTIONS, a),
+                _packed_floats(_REWARDS, r), tail.SerializeToString(),
             ))  # fmt: skip
             self._write_serialized("/episode", data, schema.Episode)
+        if self.listeners and role == "eval":  # the first eval episode: the top policy's
+            t = steps if full else int(lengths[0])
+            for listener in self.listeners:
+                listener.on_eval(generation, first_index, n, obs[0, : t * obs_dim].reshape(t, obs_dim),
+                                 actions[0, : t * act_dim].reshape(t, act_dim), floats[0][0], rewards[0, :t])  # fmt: skip
 
     def _write_serialized(self, topic: str, data: bytes, message_class: type) -> None:
         """`_write` for a message already serialized (its class registers the channel on first use)."""
@@ -125,28 +140,53 @@ class RunLog:
         self.counts[topic] += 1
 
     def copy_prefix(self, source: Path, before_generation: int) -> None:
-        """Copy the messages of generations < before_generation from another log (a resume)."""
+        """Copy the messages of generations < before_generation from another log (a resume).
+
+        The source is read with CRC validation and in generation order, so reading stops at the first
+        later message; LogError naming it if it holds fewer generations (cut or damaged before)."""
         for topic, message, log_time in iter_log(source, classes=schema.MESSAGES):
-            if message.generation < before_generation:
-                self._writer.write_message(topic, message, log_time=log_time, publish_time=log_time, sequence=self.counts[topic])
-                self.counts[topic] += 1
+            if message.generation >= before_generation:
+                break
+            self._writer.write_message(topic, message, log_time=log_time, publish_time=log_time, sequence=self.counts[topic])
+            self.counts[topic] += 1
+        if self.counts["/generation"] != before_generation:
+            raise LogError(f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy")
+        from pbrl import artifacts  # the saved policies and models of the checkpoints before it
+
+        for name, data in artifacts.iter_attachments(source):
+            if artifacts.generation_of(name) < before_generation:
+                self.attach(name, data)
+
+    def attach(self, name: str, data: bytes, media_type: str = "application/x-safetensors") -> None:
+        """An MCAP attachment (`pbrl.artifacts`): the chunk in progress is closed first, the file flushed after."""
+        self._writer._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
+        self._file.flush()
 
     def preference(self, **fields) -> None:
         self._write("/preference", schema.Preference(**fields))
 
     def model_round(self, **fields) -> None:
         self._write("/model", schema.ModelRound(**fields))
+        for listener in self.listeners:
+            listener.on_model_round(fields)
 
     def generation(self, **fields) -> None:
         self._write("/generation", schema.Generation(**fields))
+        for listener in self.listeners:
+            listener.on_generation(fields)
 
     def flush(self) -> None:
         self._writer._writer.flush()  # mcap_protobuf's Writer does not expose mcap's flush
         self._file.flush()
 
+    def sync(self) -> None:
+        """`flush`, then fsync: what precedes a checkpoint survives a power loss, not only a kill."""
+        self.flush()
+        os.fsync(self._file.fileno())
+
     def close(self, status: str, **info: str) -> None:
         """Finish the file with a `pbrl_end` metadata record: status is `complete` only when the
         run did its whole budget (`interrupted` or `failed` otherwise, with a reason)."""
-        self._writer.add_metadata("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}})
+        self._writer.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}}))
         self._writer.finish()
         self._file.close()

@@ -6,6 +6,8 @@ first episode is preferred: 1 (first), 0 (second), 0.5 (tie, as in Christiano et
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -23,6 +25,22 @@ def loss(return_a: torch.Tensor, return_b: torch.Tensor, target: torch.Tensor) -
     -[y log sigmoid(d) + (1 - y) log sigmoid(-d)] (no exp overflow for large |d|).
     """
     return torch.nn.functional.binary_cross_entropy_with_logits(return_a - return_b, target)
+
+
+def member_losses(return_a: torch.Tensor, return_b: torch.Tensor, target: torch.Tensor, label_noise: float = 0.0) -> torch.Tensor:
+    """Each member's mean cross-entropy (K,) from returns and labels (K, B).
+
+    label_noise eps_n > 0 is the noise-aware model of imitation's preference model: the teacher
+    answers at random with probability eps_n, so P(a > b) = eps_n / 2 + (1 - eps_n) sigmoid(G_a - G_b).
+    Its logs are taken as logaddexp(log(eps_n / 2), log(1 - eps_n) + logsigmoid(+-d)): no overflow.
+    """
+    d = return_a - return_b
+    if label_noise == 0.0:
+        return torch.nn.functional.binary_cross_entropy_with_logits(d, target, reduction="none").mean(dim=-1)
+    floor, keep = math.log(label_noise / 2), math.log1p(-label_noise)
+    log_p = torch.logaddexp(torch.full_like(d, floor), keep + torch.nn.functional.logsigmoid(d))
+    log_q = torch.logaddexp(torch.full_like(d, floor), keep + torch.nn.functional.logsigmoid(-d))
+    return -(target * log_p + (1 - target) * log_q).mean(dim=-1)
 
 
 def correct(p_first: np.ndarray, target: np.ndarray) -> np.ndarray:

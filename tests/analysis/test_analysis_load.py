@@ -174,18 +174,21 @@ def test_bad_logs_are_named_and_the_rest_analysed(runs_dir, tmp_path):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         ds = load_dir(root, progress=False)
-    assert {r.run for r in ds.runs} == {"copy_memory/return_model/seed1", "copy_memory/true_return/seed1", "bad/killed"}
-    assert [r.run for r in ds.truncated] == ["bad/killed"]
-    assert sum(issubclass(w.category, TruncatedLogWarning) for w in caught) == 1
+    # A chunk that fails its CRC: the run is read up to it and marked damaged (issue 11), not complete.
+    assert {r.run for r in ds.runs} == {"copy_memory/return_model/seed1", "copy_memory/true_return/seed1", "bad/killed", "bad/corrupt"}
+    assert sorted(r.run for r in ds.truncated) == ["bad/corrupt", "bad/killed"]
+    corrupt = next(r for r in ds.runs if r.run == "bad/corrupt")
+    assert corrupt.status == "damaged" and not corrupt.complete and "chunk at byte" in corrupt.damage
+    assert sum(issubclass(w.category, TruncatedLogWarning) for w in caught) == 2
     reasons = {b.path: b.reason for b in ds.bad}
-    assert set(reasons) == set(bad.values())
+    assert set(reasons) == set(bad.values()) - {bad["corrupt"]}
+    bad.pop("corrupt")
     for name, path in bad.items():
         assert str(path) in reasons[path]  # every error names its file
     assert "empty" in reasons[bad["empty"]]
     assert "not an MCAP" in reasons[bad["foreign"]]
     assert "no pbrl metadata" in reasons[bad["nometa"]]
     assert "schema" in reasons[bad["version"]] and "schema mismatch" in reasons[bad["fields"]]
-    assert "corrupt" in reasons[bad["corrupt"]] or "truncated" in reasons[bad["corrupt"]]
     assert set(ds.episodes["run"]) == {r.run for r in ds.runs}
 
 

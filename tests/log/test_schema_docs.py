@@ -6,6 +6,7 @@ from pbrl.log.schema import TOPICS
 from pbrl.train import _metadata
 from helpers import compose_run
 from pbrl.policy import PolicySpec
+from pbrl.return_model import TrueReturn
 
 README = (Path(__file__).resolve().parents[2] / "README.md").read_text()
 
@@ -18,6 +19,6 @@ def test_every_topic_and_field_is_in_the_readme():
 
 
 def test_every_metadata_key_is_in_the_readme():
-    meta = _metadata(compose_run(["condition=true_return"]), PolicySpec(1, 1, 4, (16, 16)), None)
+    meta = _metadata(compose_run(["condition=true_return"]), PolicySpec(1, 1, 4, (16, 16)), TrueReturn())
     for key in meta:
         assert f"`{key}`" in README, key

@@ -1,0 +1,55 @@
+"""pipelines.evaluate: a saved policy replayed from the log alone, with a video."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from helpers import compose_run
+from pbrl import artifacts
+from pbrl.train import run
+from pipelines import evaluate
+
+
+@pytest.fixture(scope="module")
+def log_only(tmp_path_factory):
+    """A Copy Memory return-model log, alone in a folder (no .hydra, no checkpoint)."""
+    out = tmp_path_factory.mktemp("evaluate")
+    run(compose_run(["task=copy_memory", "condition=return_model", "budget.episodes=96", "seed=4"]), out / "run")
+    shutil.copy(out / "run" / "log.mcap", out / "log.mcap")
+    shutil.rmtree(out / "run")
+    return out / "log.mcap"
+
+
+def test_evaluate_prints_true_and_predicted_returns_and_writes_a_gif(log_only, tmp_path, capsys):
+    iio = pytest.importorskip("imageio.v3")
+    gif = tmp_path / "best.gif"
+    assert evaluate.main([str(log_only), "--episodes", "5", "--seed", "7", "--video", str(gif), "--video-episodes", "2", "--fps", "5"]) == 0
+    out = capsys.readouterr().out
+    # The expectation, computed here from the saved arrays: the same seeds, the batched rollout, the model.
+    art = artifacts.load(log_only)
+    eps = artifacts.policy_from(art).play(evaluate.episode_seeds(7, 5))
+    assert f"{eps.returns.mean():.4f} ± {eps.returns.std(ddof=1):.4f}" in out
+    predicted = artifacts.predict_returns(artifacts.model_from(art), eps.features())
+    assert f"{predicted.mean():.4f} ± {predicted.std(ddof=1):.4f}" in out
+    frames = iio.imread(gif, index=None)
+    assert frames.shape[0] == 2 * 7  # one frame per step of each drawn episode
+    assert frames.shape[-1] in (3, 4) and frames.std() > 0
+
+
+def test_pendulum_frames_come_from_gymnasiums_renderer(tmp_path):
+    pytest.importorskip("pygame")
+    run(compose_run(["task=pendulum_xy", "condition=true_return", "budget.episodes=32", "seed=1"]), tmp_path)
+    policy = artifacts.load_policy(tmp_path / "log.mcap")
+    eps = policy.play([11])
+    frames = evaluate.pendulum_frames(eps.actions[0][:5], 11, eps.obs[0][:5])  # checks gymnasium's pendulum is ours
+    assert len(frames) == 5 and frames[0].shape == (500, 500, 3) and frames[0].dtype == np.uint8
+
+
+def test_bad_requests(log_only, capsys):
+    assert evaluate.main([str(log_only), "--policy", "999999"]) == 2
+    assert "no policy 999999" in capsys.readouterr().err
+    assert evaluate.main([str(log_only), "--video", "x.avi"]) == 2
+    assert evaluate.main([str(log_only.parent / "missing.mcap")]) == 2

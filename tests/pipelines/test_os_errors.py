@@ -1,0 +1,103 @@
+"""Every OS error on the job directory is one line naming the path and the cause, exit code 2, no
+traceback; after the fault is gone, the same command resumes to the uninterrupted log."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from fault_server import Client
+from helpers import messages
+
+ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=1280", "seed=6", "checkpoint.every=1", "log.progress=false"]
+LEFTOVERS = ("checkpoint.pt", "checkpoint.pt.tmp", "log.resume.mcap", "log.resume.prev.mcap")
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = Client(ARGS)
+    yield s
+    s.close()
+
+
+@pytest.fixture(scope="module")
+def reference(server, tmp_path_factory):
+    d = tmp_path_factory.mktemp("reference")
+    assert server.wait(server.start(d / "job", d / "out.txt")) == 0, (d / "out.txt").read_text()
+    return messages(d / "job" / "log.mcap")[1], (d / "job" / "log.mcap").stat().st_size
+
+
+def _one_line_error(server, job: Path, out: Path, plan: dict | None = None) -> str:
+    code = server.wait(server.start(job, out, plan))
+    text = out.read_text()
+    lines = [line for line in text.splitlines() if line.strip()]
+    assert code == 2 and "Traceback" not in text, text
+    errors = [line for line in lines if line.startswith("error: ")]
+    assert len(errors) == 1, text
+    return errors[0]
+
+
+def _resumes_to_reference(server, job: Path, out: Path, reference) -> None:
+    code = server.wait(server.start(job, out))
+    assert code == 0, out.read_text()
+    scan, got = messages(job / "log.mcap")
+    assert scan.complete and got == reference[0]
+    assert not [n for n in LEFTOVERS if (job / n).exists()]
+
+
+def test_run_directory_that_is_a_file(server, tmp_path):
+    (tmp_path / "f").write_text("keep")
+    line = _one_line_error(server, tmp_path / "f", tmp_path / "out.txt")
+    assert line.startswith(f"error: {tmp_path / 'f'}: ") and "is a file, not a directory" in line
+    line = _one_line_error(server, tmp_path / "f" / "sub", tmp_path / "out2.txt")
+    assert f"{tmp_path / 'f'}" in line and "[ENOTDIR]" in line
+    assert (tmp_path / "f").read_text() == "keep"
+
+
+def test_name_too_long(server, tmp_path):
+    line = _one_line_error(server, tmp_path / ("x" * 300), tmp_path / "out.txt")
+    assert "x" * 300 in line and "[ENAMETOOLONG]" in line
+
+
+def test_file_size_limit_then_resume(server, reference, tmp_path):
+    job = tmp_path / "job"
+    line = _one_line_error(server, job, tmp_path / "out.txt", {"fsize": reference[1] // 2})
+    assert line.startswith(f"error: {job}") and "File too large [EFBIG]" in line
+    _resumes_to_reference(server, job, tmp_path / "out2.txt", reference)
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _remount(mnt: Path, options: str) -> None:
+    subprocess.run(["mount", "-o", f"remount,{options}", str(mnt)], check=True, capture_output=True)
+
+
+def test_full_disk_then_free_space_and_resume(server, reference, tmpfs, tmp_path):
+    _remount(tmpfs, f"size={max(reference[1] // 2, 64 << 10)}")
+    job = tmpfs / "job"
+    line = _one_line_error(server, job, tmp_path / "out.txt")
+    assert line.startswith(f"error: {job}") and "No space left on device [ENOSPC]" in line
+    _remount(tmpfs, "size=64m")
+    _resumes_to_reference(server, job, tmp_path / "out2.txt", reference)
+
+
+def test_read_only_directory_then_resume(server, reference, tmpfs, tmp_path):
+    job = tmpfs / "job"
+    assert server.wait(server.start(job, tmp_path / "killed.txt", {"at": "checkpoint", "nth": 5, "when": "after"})) == -9
+    before = {p.name: p.read_bytes() for p in job.iterdir() if p.is_file()}
+    _remount(tmpfs, "ro")
+    line = _one_line_error(server, job, tmp_path / "out.txt")
+    assert f"{job}" in line and "Read-only file system [EROFS]" in line
+    _remount(tmpfs, "rw")
+    assert {p.name: p.read_bytes() for p in job.iterdir() if p.is_file()} == before
+    _resumes_to_reference(server, job, tmp_path / "out2.txt", reference)
