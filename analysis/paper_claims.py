@@ -23,6 +23,15 @@ PAPER_TABLE1 = {  # (task, variant) -> (parameters, Table 1's receptive field)
     ("pendulum_xy", "reward_model"): (5761, 1),
 }
 COLUMNS = ["section", "claim", "paper", "pbrl", "holds", "note"]
+# Likely reasons, shown where a claim does not hold (measured on the committed 8-seed grid, results/paper).
+WHY_NOT = {
+    "ordering": "see the rows below for which pair differs",
+    "reward_vs_memoryless": "our Copy Memory reward-model runs end below the -1 optimum of footnote 15 (see there), level with the memoryless policy",
+    "per_step": "the mean is pulled down by runs that got stuck (compare the median in runs.csv); the paper does not say whether -0.03 is per step or per episode",
+    "local_optimum": "below -1: the GA with a reward model does not reach even that optimum in 100k episodes here; the paper gives no curve value to compare",
+    "rate": "runs that get stuck keep asking: the early-stopping rule (ours; the paper gives none) asks more while the model is wrong",
+    "calibration": "ours is the model's Bradley-Terry probability at the moment of asking, before it trains on that pair; the paper does not say how its confidences were taken",
+}
 
 
 def final_returns(generations: pd.DataFrame, last: int = FINAL_GENERATIONS) -> pd.DataFrame:
@@ -91,7 +100,7 @@ def claims(
         want = ["true_return", "return_model", "reward_model", "no_memory"]
         ok = None if len(order) < 4 else order == want
         add("Fig. 2", f"{task}: final ordering of the conditions", " > ".join(want) + " (figure 2)", text, verdict(ok),
-            "" if ok in (None, True) else "see the rows below for which pair differs")  # fmt: skip
+            "" if ok in (None, True) else WHY_NOT["ordering"])  # fmt: skip
 
         tr, _ = final(task, "true_return")
         nm, _ = final(task, "no_memory")
@@ -102,7 +111,7 @@ def claims(
         ok = None if np.isnan(rw) or np.isnan(nm) else rw > nm
         add("5.3", f"{task}: reward model with memory beats memoryless with true return",
             "reward model (memory) > no_memory (true return)", f"{_fmt(rw)} vs {_fmt(nm)}", verdict(ok),
-            "" if ok in (None, True) else "on Copy Memory the reward model's local optimum (-1, footnote 15) and the memoryless bound (-1.25) are close; see below")  # fmt: skip
+            "" if ok in (None, True) else WHY_NOT["reward_vs_memoryless"])  # fmt: skip
 
     rm, rm_sd = final("pendulum_xy", "return_model")
     tr, tr_sd = final("pendulum_xy", "true_return")
@@ -123,8 +132,8 @@ def claims(
         m, sd = final("copy_memory", cond)
         add("fn. 14", f"copy_memory {cond}: 'an average reward of ca. -0.03' (optimum 0)",
             "-0.03 per step = -0.21 per episode; or -0.03 per episode",
-            f"{_fmt(m / COPY_MEMORY_STEPS)} per step, {_fmt(m, sd)} per episode", verdict(None if np.isnan(m) else m / COPY_MEMORY_STEPS >= -0.03 - 0.01),
-            "holds means the per-step reading (-0.03 ± 0.01 or better)")  # fmt: skip
+            f"{_fmt(m / COPY_MEMORY_STEPS)} per step, {_fmt(m, sd)} per episode", verdict(ok := None if np.isnan(m) else m / COPY_MEMORY_STEPS >= -0.03 - 0.01),
+            "holds means the per-step reading (-0.03 ± 0.01 or better)" + ("" if ok in (None, True) else "; " + WHY_NOT["per_step"]))  # fmt: skip
     eval_tr = episodes[(episodes["task"] == "pendulum_xy") & (episodes["role"] == "eval")]
     for cond in ("true_return", "return_model"):
         e = eval_tr[eval_tr["condition"] == cond]
@@ -141,8 +150,8 @@ def claims(
     runs = finals[(finals["task"] == "copy_memory") & (finals["condition"] == "reward_model")]
     near = int(((runs["final"] - REWARD_MODEL_OPTIMUM).abs() <= 0.25).sum())
     add("fn. 15", "copy_memory reward model: stuck at the local optimum -1 (1/2 in the second half)",
-        "-1", f"{_fmt(rw, rw_sd)}; {near} of {len(runs)} runs within 0.25 of -1", verdict(None if np.isnan(rw) else abs(rw - REWARD_MODEL_OPTIMUM) <= 0.25),
-        "below -1 means the GA has not reached even the reward model's optimum in the budget")  # fmt: skip
+        "-1", f"{_fmt(rw, rw_sd)}; {near} of {len(runs)} runs within 0.25 of -1", verdict(ok := None if np.isnan(rw) else abs(rw - REWARD_MODEL_OPTIMUM) <= 0.25),
+        "" if ok in (None, True) else WHY_NOT["local_optimum"])  # fmt: skip
     nm, nm_sd = final("copy_memory", "no_memory")
     add("fn. 15", "copy_memory no_memory: the best a memoryless policy can do is -1.25 (0 on the random half, 1/2 on the zeros)",
         "<= -1.25 (bound; not stated in the paper)", f"{_fmt(nm, nm_sd)}", verdict(None if np.isnan(nm) else nm <= MEMORYLESS_BOUND + 0.02),
@@ -153,13 +162,13 @@ def claims(
         rate = g["episodes"].sum() / g["preferences"].sum()
         add("5.4", f"{task} {cond}: one preference per 13-15 episodes", "13-15",
             f"{rate:.1f} (pooled over {len(g)} runs; runs {g['preference_rate'].min():.1f}-{g['preference_rate'].max():.1f})",
-            verdict(12.5 <= rate <= 15.5))  # fmt: skip
+            verdict(ok := 12.5 <= rate <= 15.5), "" if ok else WHY_NOT["rate"])  # fmt: skip
     for (task, cond), g in calibration.groupby(["task", "condition"], observed=True):
         ece = float((g["n"] * (g["accuracy"] - g["confidence"]).abs()).sum() / g["n"].sum())
         worst = float((g["accuracy"] - g["confidence"]).abs().max())
         add("5.4", f"{task} {cond}: 'far from calibrated' (figure 3)", "far from calibrated",
             f"expected calibration error {ece:.3f}, worst bin {worst:.3f}", verdict(ece >= 0.05),
-            "holds means ECE >= 0.05 (bins weighted by their count)")  # fmt: skip
+            "holds means ECE >= 0.05 (bins weighted by their count)" + ("" if ece >= 0.05 else "; " + WHY_NOT["calibration"]))  # fmt: skip
 
     # Table 1 from the logs' metadata.
     for r in table1_rows:

@@ -82,7 +82,8 @@ def preference_rate_figure(curves: pd.DataFrame, styles, window: int):
     )
 
 
-def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window: int, dpi: int, progress: bool) -> Path:
+def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window: int, dpi: int, progress: bool,
+          levels: dict[str, float] | None = None) -> Path:  # fmt: skip
     """Figures, CSVs and report.md into `out`; returns the report's path."""
     out.mkdir(parents=True, exist_ok=True)
     styles = condition_styles(ds.identity)
@@ -110,7 +111,7 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
     res.table1.to_csv(out / "table1.csv")
     path = out / "report.md"
     held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth) if res.diagnostics is not None else []
-    sweep = feedback.section(ds, out, formats, dpi, gens=res.generations)  # feedback_*.csv and figures too
+    sweep = feedback.section(ds, out, formats, dpi, levels, gens=res.generations)  # feedback_*.csv and figures too
     path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *human.section(ds, out)]))  # human.csv too
     return path
 
@@ -236,6 +237,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=2000, help="at most about this many x values per curve of Figure 2")
     p.add_argument("--formats", default="png,pdf", help="comma-separated figure formats (matplotlib savefig)")
     p.add_argument("--dpi", type=int, default=150, help="resolution of raster figures")
+    p.add_argument("--level", action="append", default=[], metavar="TASK=RETURN", help="feedback section: per task, the return level for the table of preferences needed to reach it (default: the 25th percentile of the task's final returns)")
     p.add_argument("--smooth", type=int, default=1, metavar="N", help="curves: rolling mean over N generations per run (1: none)")
     p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -255,7 +257,8 @@ def main(argv: list[str] | None = None) -> int:
         ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})
         ds.tables = {name: concat(keep, name) for name in TABLES}
     res = compute(ds, args.bins, args.window, args.points, args.smooth)
-    path = write(ds, res, args.out, formats, args.window, args.dpi, progress)
+    levels = {task: float(value) for task, value in (item.split("=", 1) for item in args.level)}
+    path = write(ds, res, args.out, formats, args.window, args.dpi, progress, levels)
     print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path.resolve()}")
     for b in ds.bad:
         print(f"bad log: {b.reason}", file=sys.stderr)

@@ -48,7 +48,10 @@ class LoopState:
 def comparable_config(config: dict) -> str:
     """The config as compared on resume: everything but what cannot change a result."""
     config = json.loads(json.dumps(config))
-    config.get("log", {}).pop("progress", None)
+    for key in ("progress", "live", "live_addr"):  # the live view never changes the log (tested)
+        config.get("log", {}).pop(key, None)
+    for key in ("host", "port"):  # where the labelling page is served: a resume may use another port
+        config.get("teacher", {}).pop(key, None)
     config.pop("checkpoint", None)
     return json.dumps(config, sort_keys=True)
 
@@ -79,11 +82,11 @@ def write_atomic(path: Path, payload: dict) -> None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
-    fsync_dir(path.parent)
+    fsync(path.parent)
 
 
-def fsync_dir(path: Path) -> None:
-    """Make a rename in `path` durable (a no-op where directories cannot be opened)."""
+def fsync(path: Path) -> None:
+    """Make a file's data, or a rename in a directory, durable (a no-op where `path` cannot be opened)."""
     try:
         fd = os.open(path, os.O_RDONLY)
     except OSError:
@@ -91,7 +94,8 @@ def fsync_dir(path: Path) -> None:
     try:
         os.fsync(fd)
     except OSError:
-        pass
+        if not Path(path).is_dir():  # some filesystems cannot fsync a directory; a file's error is real
+            raise
     finally:
         os.close(fd)
 

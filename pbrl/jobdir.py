@@ -84,10 +84,10 @@ class Job:
 
     def commit(self) -> None:
         """Call after the written log is closed: a resumed log replaces the old one."""
-        _fsync(self.write_path)
+        checkpoint.fsync(self.write_path)
         if self.write_path != self.log_path:
             os.replace(self.write_path, self.log_path)
-            checkpoint.fsync_dir(self.dir)
+            checkpoint.fsync(self.dir)
             (self.dir / RESUME_PREV).unlink(missing_ok=True)  # its records up to the checkpoint are in the new log
 
 
@@ -191,13 +191,3 @@ def _aside(path: Path, notes: list[str], pattern: str = "") -> Path:
     notes.append(f"{path} -> {target}")
     return target
 
-
-def _fsync(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

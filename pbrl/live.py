@@ -32,8 +32,8 @@ import numpy as np
 from pbrl import viewer
 
 COUNT = 20  # tabs of eval episodes: about this many generations evenly spaced over the budget, as the replay's `auto`
-BUDGET = 0.02  # at most this fraction of the run's CPU time goes into streaming episodes (the tabs' aside)
-FLUSH_S = 0.5  # metrics are sent in batches, at most this many seconds apart
+BUDGET = 0.01  # at most this fraction of the run's CPU time goes into streaming episodes (the tabs' aside)
+FLUSH_S = 2.0  # metrics are sent in batches, at most this many seconds apart (each batch costs ~2 ms)
 
 
 def tab_generations(generations: int, count: int = COUNT) -> list[int]:

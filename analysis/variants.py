@@ -1,0 +1,82 @@
+"""`python -m analysis.variants DIR [DIR ...] --keys model.init,model.dropout [--episodes N] -o OUT.csv`:
+final mean-of-best-8 per task, condition and the values of any config keys, over seeds.
+
+For a one-factor-at-a-time comparison such as the TCN's start (`+experiment=tcn_start` beside the
+paper grid): each run's final return is the mean of its /generation `mean_best8` over the
+`--last` generations ending at `--episodes` training episodes (default: the run's end), so runs
+of different budgets compare at the same point. Reads only /generation records (the live-logged
+values, which the test suite checks against the ones recomputed from episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis import markdown
+from analysis.load import load_dir
+
+
+def _get(config: dict, dotted: str):
+    for part in dotted.split("."):
+        config = config[part]
+    return config
+
+
+def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = 100) -> pd.DataFrame:
+    """One row per run: task, condition, seed, the keys' values, episodes (where measured), final."""
+    rows = []
+    for d in dirs:
+        ds = load_dir(d, tables=("generations",), progress=False)
+        for run in ds.runs:
+            g = run.tables["generations"].sort_values("generation")
+            if episodes is not None:
+                g = g[g["episodes"] <= episodes]
+                if not len(g) or g["episodes"].iloc[-1] < episodes:
+                    continue  # this run never got that far
+            tail = g.tail(last)
+            row = {"task": run.metadata["task"], "condition": run.metadata["condition"], "seed": int(run.metadata["seed"])}
+            row |= {k: _get(run.config, k) for k in keys}
+            row |= {"episodes": int(tail["episodes"].iloc[-1]), "final": float(tail["mean_best8"].mean()), "run": str(run.path)}
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summarise(per_run: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Mean, sd, q25, q75 and n of `final` per task, condition and key values."""
+    by = ["task", "condition", *keys]
+    out = per_run.groupby(by, dropna=False).agg(
+        n=("final", "size"), mean=("final", "mean"), sd=("final", "std"),
+        q25=("final", lambda x: x.quantile(0.25)), q75=("final", lambda x: x.quantile(0.75)),
+        median=("final", "median"), episodes=("episodes", "max"),
+    )  # fmt: skip
+    return out.reset_index()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m analysis.variants", description=__doc__.split("\n\n")[0])
+    p.add_argument("dirs", type=Path, nargs="+", help="folders searched for log.mcap files")
+    p.add_argument("--keys", required=True, help="comma-separated dotted config keys, e.g. model.init,model.dropout")
+    p.add_argument("--episodes", type=int, default=None, help="compare at this many training episodes (default: each run's end)")
+    p.add_argument("--last", type=int, default=100, help="generations averaged for a run's final return")
+    p.add_argument("-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)")
+    args = p.parse_args(argv)
+    keys = [k.strip() for k in args.keys.split(",") if k.strip()]
+    per_run = finals(args.dirs, keys, args.episodes, args.last)
+    if per_run.empty:
+        print("no runs found (or none reached --episodes)", file=sys.stderr)
+        return 2
+    table = summarise(per_run, keys)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(args.out, index=False)
+    per_run.drop(columns="run").to_csv(args.out.with_suffix(".runs.csv"), index=False)
+    print(markdown.table(table.assign(sd=table["sd"].fillna(np.nan))))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
