@@ -35,9 +35,9 @@ def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last:
         for run in ds.runs:
             g = run.tables["generations"].sort_values("generation")
             if episodes is not None:
-                g = g[g["episodes"] <= episodes]
                 if not len(g) or g["episodes"].iloc[-1] < episodes:
                     continue  # this run never got that far
+                g = g[g["episodes"] <= episodes]
             tail = g.tail(last)
             row = {"task": run.metadata["task"], "condition": run.metadata["condition"], "seed": int(run.metadata["seed"])}
             row |= {k: _get(run.config, k) for k in keys}
