@@ -164,6 +164,23 @@ def iter_log(
                 )
             chunk_counts = None
 
+        def take(content, counts: dict[int, int], in_chunk: bool):
+            """Message, Schema and Channel records, inside a chunk or not: count and yield the messages.
+            A chunk's channel records replace earlier ones; the summary's repeat them and keep the first."""
+            nonlocal total
+            for rec in content:
+                if isinstance(rec, Message):
+                    topic, decode = channels[rec.channel_id]
+                    counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+                    scan.counts[topic] = scan.counts.get(topic, 0) + 1
+                    total += 1
+                    if topics is None or topic in topics:
+                        yield topic, decode(rec.data), rec.log_time
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel) and (in_chunk or rec.id not in channels):
+                    channels[rec.id] = (rec.topic, _decoder(path, rec, schemas, classes, factory))
+
         try:
             while True:
                 try:
@@ -193,29 +210,9 @@ def iter_log(
                             raise  # a chunk cut short by a kill: truncation
                         raise _Damage(f"chunk at byte {chunk_at}: {type(err).__name__}: {err}") from None
                     chunk_counts, index_counts = {}, {}
-                    for sub in inner:
-                        if isinstance(sub, Message):
-                            topic, decode = channels[sub.channel_id]
-                            chunk_counts[sub.channel_id] = chunk_counts.get(sub.channel_id, 0) + 1
-                            scan.counts[topic] = scan.counts.get(topic, 0) + 1
-                            total += 1
-                            if topics is None or topic in topics:
-                                yield topic, decode(sub.data), sub.log_time
-                        elif isinstance(sub, Schema):
-                            schemas[sub.id] = sub
-                        elif isinstance(sub, Channel):
-                            channels[sub.id] = (sub.topic, _decoder(path, sub, schemas, classes, factory))
-                elif isinstance(record, Message):  # pbrl writes none outside chunks; other writers may
-                    topic, decode = channels[record.channel_id]
-                    scan.counts[topic] = scan.counts.get(topic, 0) + 1
-                    total += 1
-                    if topics is None or topic in topics:
-                        yield topic, decode(record.data), record.log_time
-                elif isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    if record.id not in channels:
-                        channels[record.id] = (record.topic, _decoder(path, record, schemas, classes, factory))
+                    yield from take(inner, chunk_counts, in_chunk=True)
+                elif isinstance(record, (Message, Schema, Channel)):  # pbrl writes no messages outside chunks; other writers may
+                    yield from take((record,), {}, in_chunk=False)
                 elif isinstance(record, Metadata):
                     scan.metadata.setdefault(record.name, _unsealed(record, reader.offset))
                     (sealed if SEAL in record.metadata else unsealed).append((record.name, reader.offset))
