@@ -54,11 +54,6 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
     """Run policy i (params[i], (N, D)) for one episode from reset seed seeds[i] in sub-env i."""
     n, h, d = params.shape[0], spec.history, spec.obs_dim
     assert env.num_envs == n, f"vector env has {env.num_envs} sub-envs, population batch is {n}"
-    space = env.single_action_space
-    if isinstance(space, gym.spaces.Discrete):
-        return _rollout_discrete(env, spec, params, seeds, steps)
-    low, high = space.low, space.high
-    bounded = bool(np.isfinite(low).all() and np.isfinite(high).all())
     # Observation history, zero-padded so that the window at step t is padded[:, t : t + H].
     padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
     # windows[t] is the policies' input at step t, padded[:, t : t + H] as (N, 1, H * obs_dim):
@@ -67,22 +62,40 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
     windows = as_strided(padded, shape=(steps, n, 1, h * d), strides=(s_t, s_n, 0, s_x), writeable=False)
     actions = np.empty((n, steps, spec.act_dim), dtype=np.float32)
     rewards = np.empty((n, steps), dtype=np.float32)
-    policy = BatchForward(spec, params)
+    act = _actor(env.single_action_space, spec, BatchForward(spec, params), windows, actions)
     obs, _ = env.reset(seed=[int(s) for s in seeds])
     padded[:, h - 1] = obs
-    if isinstance(env, LockstepEpisodes):
-        env.begin(steps)
-        last = np.empty((n, d), dtype=np.float32)  # the observation after the last step is not kept
-        for t in range(steps):
-            a = _act(policy(windows[t]), actions[:, t], bounded, low, high)
-            env.advance(a, padded[:, t + h] if t + 1 < steps else last)
-        terminated, truncated = env.end(actions, rewards)
-    else:
-        return _step_loop(env, padded, actions, rewards, seeds, steps, h,
-                          lambda t: _act(policy(windows[t]), actions[:, t], bounded, low, high))  # fmt: skip
+    if not isinstance(env, LockstepEpisodes):
+        return _step_loop(env, padded, actions, rewards, seeds, steps, h, act)
+    env.begin(steps)
+    last = np.empty((n, d), dtype=np.float32)  # the observation after the last step is not kept
+    for t in range(steps):
+        env.advance(act(t), padded[:, t + h] if t + 1 < steps else last)
+    terminated, truncated = env.end(actions, rewards)
     done = np.logical_or(terminated, truncated)
     assert done.all(), f"episodes did not end after {steps} steps"
     return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64))
+
+
+def _actor(space: gym.Space, spec: PolicySpec, policy: BatchForward, windows: np.ndarray, actions: np.ndarray):
+    """act(t): the policies' actions at step t, written into actions[:, t], and what the env gets.
+
+    Box: the outputs, clipped where the space is bounded. Discrete(n): act_dim = n logits, the env
+    gets the argmax (the first of equal logits), `actions` holds it one-hot."""
+    if isinstance(space, gym.spaces.Discrete):
+        assert spec.act_dim == space.n, f"policy has {spec.act_dim} outputs, the action space {space}"
+        rows = np.arange(actions.shape[0])
+
+        def act(t: int) -> np.ndarray:
+            choice = policy(windows[t])[:, 0].argmax(axis=1)
+            actions[:, t] = 0.0
+            actions[rows, t, choice] = 1.0
+            return choice + int(space.start)
+
+        return act
+    low, high = space.low, space.high
+    bounded = bool(np.isfinite(low).all() and np.isfinite(high).all())
+    return lambda t: _act(policy(windows[t]), actions[:, t], bounded, low, high)
 
 
 def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) -> Episodes:
@@ -107,30 +120,6 @@ def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) ->
             padded[:, t + h] = np.where(active[:, None], obs, 0.0)
     assert not active.any(), f"episodes did not end after {steps} steps"
     return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64), lengths)
-
-
-def _rollout_discrete(env, spec: PolicySpec, params: np.ndarray, seeds: np.ndarray, steps: int) -> Episodes:
-    """As `rollout`, for a Discrete(n) action space: act_dim = n logits, argmax, one-hot in `actions`."""
-    n, h, d = params.shape[0], spec.history, spec.obs_dim
-    space = env.single_action_space
-    assert spec.act_dim == space.n, f"policy has {spec.act_dim} outputs, the action space {space}"
-    padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
-    s_n, s_t, s_x = padded.strides
-    windows = as_strided(padded, shape=(steps, n, 1, h * d), strides=(s_t, s_n, 0, s_x), writeable=False)
-    actions = np.zeros((n, steps, spec.act_dim), dtype=np.float32)
-    rewards = np.zeros((n, steps), dtype=np.float32)
-    policy = BatchForward(spec, params)
-    rows = np.arange(n)
-
-    def act(t: int) -> np.ndarray:
-        choice = policy(windows[t])[:, 0].argmax(axis=1)  # the first of equal logits
-        actions[:, t] = 0.0
-        actions[rows, t, choice] = 1.0
-        return choice + int(space.start)
-
-    obs, _ = env.reset(seed=[int(s) for s in seeds])
-    padded[:, h - 1] = obs
-    return _step_loop(env, padded, actions, rewards, seeds, steps, h, act)
 
 
 def _act(out: np.ndarray, a: np.ndarray, bounded: bool, low: np.ndarray, high: np.ndarray) -> np.ndarray:
