@@ -1,4 +1,4 @@
-"""Test helpers: compose the real Hydra configs; read a log's messages as plain dicts."""
+"""Test helpers: compose the real Hydra configs; read a log's messages as plain dicts; write a tiny log."""
 
 from __future__ import annotations
 
@@ -34,3 +34,25 @@ def messages(path) -> tuple[LogScan, dict[str, list[dict]]]:
         d = MessageToDict(msg, preserving_proto_field_name=True, always_print_fields_with_no_presence=True, unquote_int64_if_possible=True)
         out.setdefault(topic, []).append(d)
     return scan, out
+
+
+def write_tiny_log(path, generations: int = 3, close: bool = True):
+    """A RunLog of `generations` generations of 4 Copy-Memory-shaped child episodes, one chunk per
+    generation (chunks close at each flush only); closed as complete unless close is False."""
+    import math
+
+    import numpy as np
+
+    from pbrl.log.writer import RunLog
+
+    log = RunLog(path, {"task": "copy_memory"})
+    rng = np.random.default_rng(0)
+    for g in range(generations):
+        obs = rng.random((4, 7, 1), dtype=np.float32)
+        log.episodes(4 * g, g, "child", obs, obs, obs[..., 0], obs[..., 0].sum(1, dtype=np.float64),
+                     np.arange(4), np.arange(4), np.full(4, -1), np.full(4, math.nan), np.zeros(4))  # fmt: skip
+        log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
+        log.flush()
+    if close:
+        log.close("complete", generations=generations)
+    return log

@@ -1,31 +1,17 @@
 """Damaged bytes in a log are detected and named, never read as complete data."""
 
-import math
-
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from helpers import write_tiny_log
 from pbrl.log.reader import iter_log, is_complete, scan_log
-from pbrl.log.writer import RunLog
-
-
-def _write(path, generations=4):
-    log = RunLog(path, {"task": "copy_memory"})
-    rng = np.random.default_rng(0)
-    for g in range(generations):
-        obs = rng.random((4, 7, 1), dtype=np.float32)
-        log.episodes(4 * g, g, "child", obs, obs, obs[..., 0], obs[..., 0].sum(1, dtype=np.float64),
-                     np.arange(4), np.arange(4), np.full(4, -1), np.full(4, math.nan), np.zeros(4))  # fmt: skip
-        log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
-        log.flush()
-    log.close("complete", generations=generations)
 
 
 @pytest.fixture
 def log(tmp_path):
     path = tmp_path / "log.mcap"
-    _write(path)
+    write_tiny_log(path, generations=4)
     with open(path, "rb") as f:
         chunks = make_reader(f).get_summary().chunk_indexes
     return path, chunks

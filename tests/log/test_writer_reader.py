@@ -1,31 +1,15 @@
 """Writer and reader: round trip, truncation, exclusive open, foreign files."""
 
-import math
-
-import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from helpers import write_tiny_log
 from pbrl.log.reader import LogError, LogScan, is_complete, iter_log, read_metadata, scan_log
 from pbrl.log.writer import RunLog
 
 
-def _write(path, generations=3, close=True):
-    log = RunLog(path, {"task": "copy_memory"})  # chunks close at each flush only
-    rng = np.random.default_rng(0)
-    for g in range(generations):
-        obs = rng.random((4, 7, 1), dtype=np.float32)
-        log.episodes(4 * g, g, "child", obs, obs, obs[..., 0], obs[..., 0].sum(1, dtype=np.float64),
-                     np.arange(4), np.arange(4), np.full(4, -1), np.full(4, math.nan), np.zeros(4))  # fmt: skip
-        log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
-        log.flush()
-    if close:
-        log.close("complete", generations=generations)
-    return log
-
-
 def test_round_trip(tmp_path):
-    _write(tmp_path / "a.mcap")
+    write_tiny_log(tmp_path / "a.mcap")
     scan = LogScan(tmp_path / "a.mcap")
     msgs = list(iter_log(tmp_path / "a.mcap", scan=scan))
     assert scan.complete and scan.counts == {"/episode": 12, "/generation": 3}
@@ -36,7 +20,7 @@ def test_round_trip(tmp_path):
 
 
 def test_truncated_log_yields_its_complete_chunks(tmp_path):
-    _write(tmp_path / "a.mcap")
+    write_tiny_log(tmp_path / "a.mcap")
     data = (tmp_path / "a.mcap").read_bytes()
     with open(tmp_path / "a.mcap", "rb") as f:
         chunks = make_reader(f).get_summary().chunk_indexes
@@ -73,7 +57,7 @@ def test_rerun_mcap_check_accepts_a_finished_log_and_rejects_a_cut_one(tmp_path)
     from pathlib import Path
 
     rerun = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
-    _write(tmp_path / "a.mcap")
+    write_tiny_log(tmp_path / "a.mcap")
     ok = subprocess.run([rerun, "mcap", "check", str(tmp_path / "a.mcap")], capture_output=True, text=True)
     assert ok.returncode == 0, ok.stdout + ok.stderr
     data = (tmp_path / "a.mcap").read_bytes()
