@@ -143,6 +143,13 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
         log.sync()  # the generations it continues after are on disk before it is (power loss, not only kills)
         checkpoint.save(job.checkpoint_path, config, at, rng, signal)
 
+    def back_to(boundary: Boundary) -> None:
+        """Undo a failed generation: every stream and the signal as at its start, checkpointed there."""
+        for k, g in rng.items():
+            g.bit_generator.state = boundary.rng[k]
+        signal.restore_snapshot(boundary.signal)
+        save_checkpoint(boundary.state)
+
     def keep(at: checkpoint.LoopState, final: bool = False) -> None:
         """What was learned into the log (pbrl.artifacts), before the checkpoint that would skip it on resume."""
         if cfg.log.artifacts and parts.kept_signal is not None:
@@ -160,17 +167,11 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
                 try:
                     state = _generation(parts, state)
                 except teachers.AnswerInterrupted:  # SIGTERM / Ctrl-C while a person was asked: back to the boundary
-                    for k, g in rng.items():
-                        g.bit_generator.state = boundary.rng[k]
-                    signal.restore_snapshot(boundary.signal)
-                    save_checkpoint(boundary.state)
+                    back_to(boundary)
                     status, reason = "interrupted", stop.signal
                     raise RunInterrupted(f"{stop.signal} while waiting for an answer in generation {state.generation}: checkpoint written, run again to resume", stop.signal)
                 except NonFiniteError as err:
-                    for k, g in rng.items():
-                        g.bit_generator.state = boundary.rng[k]
-                    signal.restore_snapshot(boundary.signal)
-                    save_checkpoint(boundary.state)
+                    back_to(boundary)
                     reason = str(err)
                     raise
                 log.flush()
@@ -311,7 +312,7 @@ def _nanmean(x) -> float:
     return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
 
 
-def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv | None = None) -> dict[str, str]:
+def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv) -> dict[str, str]:
     m = cfg.model_spec
     return {
         "pbrl_version": pbrl.__version__,
@@ -330,7 +331,7 @@ def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn
         "teacher": cfg.teacher.name,
         "query": cfg.query.name,
         "schedule": cfg.schedule.name,
-        "steps_per_episode": str((task or task_env(cfg.task)).steps),  # the longest episode (a gymnasium task's may end earlier)
+        "steps_per_episode": str(task.steps),  # the longest episode (a gymnasium task's may end earlier)
         "choices": json.dumps(CHOICES, sort_keys=True),
     }
 

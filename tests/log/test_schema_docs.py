@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from pbrl.log.schema import TOPICS
+from pbrl.tasks import task_env
 from pbrl.train import _metadata
 from helpers import compose_run
 from pbrl.policy import PolicySpec
@@ -19,6 +20,7 @@ def test_every_topic_and_field_is_in_the_readme():
 
 
 def test_every_metadata_key_is_in_the_readme():
-    meta = _metadata(compose_run(["condition=true_return"]), PolicySpec(1, 1, 4, (16, 16)), TrueReturn())
+    cfg = compose_run(["condition=true_return"])
+    meta = _metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
     for key in meta:
         assert f"`{key}`" in README, key
