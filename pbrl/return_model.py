@@ -123,7 +123,7 @@ class ReturnModel:
             with torch.no_grad():
                 p = bt.prob_first(returns[..., 0], returns[..., 1]).double().numpy()
             losses.append(float(loss.detach()) / k)
-            accuracies.append(_nanmean(bt.correct(p, targets.numpy())))
+            accuracies.append(nanmean(bt.correct(p, targets.numpy())))
         self.net.eval()
         return np.array(losses), np.array(accuracies)
 
@@ -185,6 +185,7 @@ def _clone_optimizer_state(state: dict) -> dict:
     }
 
 
-def _nanmean(x) -> float:
+def nanmean(x) -> float:
+    """The mean of the finite values; NaN when there are none (without numpy's empty-slice warning)."""
     x = np.asarray(x, dtype=np.float64)
     return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan

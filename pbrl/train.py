@@ -33,7 +33,7 @@ from pbrl.config import RunConfig, to_dict, validate
 from pbrl.log.writer import RunLog
 from pbrl.models import bradley_terry as bt
 from pbrl.policy import PolicySpec, init_population
-from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn
+from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn, nanmean
 from pbrl.rollout import rollout
 from pbrl.tasks import TaskEnv, make_vec, task_env
 
@@ -301,15 +301,10 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
     losses, accuracies = model.train_round(steps, rng["minibatch"], g)
     log.model_round(
         round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
-        fresh_accuracy=_nanmean(hits), loss=_nanmean(losses), train_accuracy=_nanmean(accuracies),
+        fresh_accuracy=nanmean(hits), loss=nanmean(losses), train_accuracy=nanmean(accuracies),
         steps=len(losses), decision=plan.decision, streak=plan.streak,
     )  # fmt: skip
     return preferences
-
-
-def _nanmean(x) -> float:
-    x = np.asarray(x, dtype=np.float64)
-    return float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
 
 
 def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv) -> dict[str, str]:
