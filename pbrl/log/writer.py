@@ -72,8 +72,8 @@ class RunLog:
         self.counts = dict.fromkeys(schema.TOPICS, 0)
         self.listeners: list = []  # e.g. pbrl.live.LiveView: told of eval episodes, model rounds, generations as written
 
-    def _write(self, topic: str, message) -> None:
-        now = time.time_ns()
+    def _write(self, topic: str, message, log_time: int | None = None) -> None:
+        now = time.time_ns() if log_time is None else log_time  # a copied message keeps its time
         self._writer.write_message(topic, message, log_time=now, publish_time=now, sequence=self.counts[topic])
         self.counts[topic] += 1
 
@@ -147,8 +147,7 @@ class RunLog:
         for topic, message, log_time in iter_log(source, classes=schema.MESSAGES):
             if message.generation >= before_generation:
                 break
-            self._writer.write_message(topic, message, log_time=log_time, publish_time=log_time, sequence=self.counts[topic])
-            self.counts[topic] += 1
+            self._write(topic, message, log_time)
         if self.counts["/generation"] != before_generation:
             raise LogError(f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy")
         from pbrl import artifacts  # the saved policies and models of the checkpoints before it
