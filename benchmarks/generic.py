@@ -5,7 +5,7 @@
 The generic task is gymnasium's own Pendulum-v1 seen through `task.observe=[0,1]` ([cos θ, sin θ])
 with Pendulum-xy's Table 1 sizes, so both runs compute the same episodes (the rollouts are equal bit
 for bit, tests/test_rollout.py) and differ only in how the envs are stepped: the native batched
-numpy env with its lockstep fast path against gymnasium's SyncVectorEnv (or AsyncVectorEnv) of 32
+numpy env with its compiled whole-episode fast path against gymnasium's SyncVectorEnv (or AsyncVectorEnv) of 32
 wrapped envs, one `step` call per step. Runs go to a temporary folder; one torch thread.
 """
 

@@ -1,10 +1,11 @@
 """Population-batched episodes: every policy plays one episode, all in lockstep.
 
 Gymnasium sits at the edge: the vector env steps all N episodes in one call; the policies'
-forward pass is one batched matmul per layer. Per-step arrays are float32, returns float64.
+forward pass is one compiled call for all of them (`pbrl.policy.BatchForward`). Per-step arrays
+are float32, returns float64.
 
-Envs of `pbrl.envs` also offer lockstep episodes (`pbrl.envs.lockstep`): the same numbers as
-``env.step`` with far fewer numpy calls per step; any other vector env goes through ``env.step``.
+Envs of `pbrl.envs` play whole episodes in one compiled loop instead (`pbrl.envs.whole_episodes`):
+the same numbers as the ``env.step`` loop; any other vector env goes through ``env.step``.
 
 Any other env (gymnasium's vector envs over `pbrl.envs.gym_task` envs): episodes may end early.
 Each episode's arrays stop at its own last step (`Episodes.lengths`), the rest of the T rows is
@@ -22,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
-from pbrl.envs.lockstep import LockstepEpisodes
+from pbrl.envs.whole_episodes import WholeEpisodes
 from pbrl.policy import BatchForward, PolicySpec
 
 
@@ -54,27 +55,24 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
     """Run policy i (params[i], (N, D)) for one episode from reset seed seeds[i] in sub-env i."""
     n, h, d = params.shape[0], spec.history, spec.obs_dim
     assert env.num_envs == n, f"vector env has {env.num_envs} sub-envs, population batch is {n}"
-    # Observation history, zero-padded so that the window at step t is padded[:, t : t + H].
-    padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
-    # windows[t] is the policies' input at step t, padded[:, t : t + H] as (N, 1, H * obs_dim):
-    # the very view (strides included) that forward()'s x[:, None, :] makes of it.
-    s_n, s_t, s_x = padded.strides
-    windows = as_strided(padded, shape=(steps, n, 1, h * d), strides=(s_t, s_n, 0, s_x), writeable=False)
+    policy = BatchForward(spec, params)
     actions = np.empty((n, steps, spec.act_dim), dtype=np.float32)
     rewards = np.empty((n, steps), dtype=np.float32)
-    act = _actor(env.single_action_space, spec, BatchForward(spec, params), windows, actions)
     obs, _ = env.reset(seed=[int(s) for s in seeds])
+    seeds = np.asarray(seeds, dtype=np.int64)
+    if isinstance(env, WholeEpisodes):
+        observations = np.empty((n, steps, d), dtype=np.float32)
+        terminated, truncated = env.play(policy, steps, observations, actions, rewards)
+        assert np.logical_or(terminated, truncated).all(), f"episodes did not end after {steps} steps"
+        return Episodes(observations, actions, rewards, seeds)
+    # Observation history, zero-padded so that the window at step t is padded[:, t : t + H].
+    padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
+    # windows[t] is the policies' input at step t, padded[:, t : t + H] as (N, 1, H * obs_dim).
+    s_n, s_t, s_x = padded.strides
+    windows = as_strided(padded, shape=(steps, n, 1, h * d), strides=(s_t, s_n, 0, s_x), writeable=False)
     padded[:, h - 1] = obs
-    if not isinstance(env, LockstepEpisodes):
-        return _step_loop(env, padded, actions, rewards, seeds, steps, h, act)
-    env.begin(steps)
-    last = np.empty((n, d), dtype=np.float32)  # the observation after the last step is not kept
-    for t in range(steps):
-        env.advance(act(t), padded[:, t + h] if t + 1 < steps else last)
-    terminated, truncated = env.end(actions, rewards)
-    done = np.logical_or(terminated, truncated)
-    assert done.all(), f"episodes did not end after {steps} steps"
-    return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64))
+    act = _actor(env.single_action_space, spec, policy, windows, actions)
+    return _step_loop(env, padded, actions, rewards, seeds, steps, h, act)
 
 
 def _actor(space: gym.Space, spec: PolicySpec, policy: BatchForward, windows: np.ndarray, actions: np.ndarray):

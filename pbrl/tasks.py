@@ -5,7 +5,7 @@ loops over the built-in tasks).
 
 Two kinds of task:
 - built-in (`BUILTIN`): the paper's Copy Memory and Pendulum-xy, natively batched numpy envs with a
-  lockstep fast path; every episode has exactly `steps` steps;
+  compiled whole-episode fast path (`pbrl.envs.whole_episodes`); every episode has exactly `steps` steps;
 - generic (`task.env_id` set, `conf/task/gym.yaml` and the presets): any registered gymnasium env,
   run through gymnasium's own vector envs; `task_env(cfg.task)` inspects it
   (`pbrl.envs.gym_task.inspect`), and its episodes may end early (`steps` is the longest).
@@ -62,7 +62,7 @@ def task_env(task: "TaskConfig") -> TaskEnv:
 
 def make_vec(task: "TaskConfig", num_envs: int):
     """num_envs envs of the task as one gymnasium vector env: a built-in task's natively batched
-    numpy env (its lockstep fast path), else gymnasium's Sync/AsyncVectorEnv (`task.vector`)."""
+    numpy env (its whole-episode fast path), else gymnasium's Sync/AsyncVectorEnv (`task.vector`)."""
     import gymnasium as gym
 
     if not task.env_id:

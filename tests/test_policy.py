@@ -32,13 +32,28 @@ def test_init_bounds_follow_fan_in():
     assert np.abs(layer).max() <= 1 / np.sqrt(fan_in) and np.abs(layer).max() > 0.9 / np.sqrt(fan_in)
 
 
-def test_batch_forward_is_forward_bit_for_bit():
-    from pbrl.policy import BatchForward
+def _sequential_float32(spec: PolicySpec, row: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The straightforward MLP, one multiply-add at a time in numpy float32 scalars: each output is
+    (((0 + x_0 W_0j) + x_1 W_1j) + ...) + b_j, then ReLU on hidden layers."""
+    h = [np.float32(v) for v in x]
+    for k, (w, b, fan_in, fan_out) in enumerate(spec.layout):
+        out = []
+        for j in range(fan_out):
+            acc = np.float32(0.0)
+            for i in range(fan_in):
+                acc = np.float32(acc + np.float32(h[i] * row[w + i * fan_out + j]))
+            acc = np.float32(acc + row[b + j])
+            out.append(max(acc, np.float32(0.0)) if k < len(spec.layout) - 1 else acc)
+        h = out
+    return np.array(h, dtype=np.float32)
 
-    for spec in (PolicySpec(2, 1, 8, (32, 64)), PolicySpec(1, 1, 4, (16, 16)), PolicySpec(2, 1, 1, (32, 64))):
-        params = init_population(spec, 32, np.random.default_rng(0))
-        padded = np.random.default_rng(1).standard_normal((32, 20 + spec.history, spec.obs_dim)).astype(np.float32)
-        fast = BatchForward(spec, params)
-        for t in range(20):
-            x = padded[:, t : t + spec.history].reshape(32, -1)
-            np.testing.assert_array_equal(fast(x[:, None, :])[:, 0], forward(spec, params, x))
+
+def test_forward_is_plain_float32_arithmetic_bit_for_bit():
+    # The compiled forward pass (every rollout path's) against the hand-written float32 order.
+    for spec in (PolicySpec(2, 1, 8, (32, 64)), PolicySpec(1, 1, 4, (16, 16)), PolicySpec(3, 2, 2, (5,)), PolicySpec(2, 3, 1, ())):
+        params = init_population(spec, 5, np.random.default_rng(0)) * 3
+        x = np.random.default_rng(1).standard_normal((5, spec.sizes[0])).astype(np.float32)
+        out = forward(spec, params, x)
+        assert out.shape == (5, spec.act_dim) and out.dtype == np.float32
+        for i in range(5):
+            np.testing.assert_array_equal(out[i], _sequential_float32(spec, params[i], x[i]))

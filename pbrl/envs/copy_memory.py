@@ -9,12 +9,14 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
+import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
-from pbrl.envs.lockstep import LockstepEpisodes, check_begin
+from pbrl.envs.whole_episodes import WholeEpisodes, check_play, padded_history
+from pbrl.policy import forward_row
 
 N_RANDOM = 4  # observations O_0..O_3 are random
 EPISODE_LENGTH = 7  # steps per episode
@@ -86,12 +88,12 @@ class CopyMemoryEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._obs[t + 1 : t + 2].copy(), reward, self._t == EPISODE_LENGTH, False, {}
 
 
-class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
+class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
     """Batched Copy Memory with next-step autoreset; sub-env i matches a ``CopyMemoryEnv`` seeded alike.
 
     Observations (num_envs, 1) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep (episodes have a fixed length).
-    ``begin``/``advance``/``end`` (`pbrl.envs.lockstep`) play one episode with the same numbers.
+    ``play`` (`pbrl.envs.whole_episodes`) plays one whole episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -153,25 +155,34 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
         terminated = (self._true if done else self._false).copy()
         return self._obs[:, t + 1 : t + 2].copy(), rewards, terminated, self._false.copy(), {}
 
-    # Lockstep episodes (pbrl.envs.lockstep): observations are known from the reset; the rewards
-    # are computed in one call at the end, with `step`'s arithmetic.
-    def begin(self, steps: int) -> None:
-        check_begin(self._needs_reset, self._t, steps, EPISODE_LENGTH)
-        self._k = 0
-
-    def advance(self, actions: np.ndarray, obs_out: np.ndarray) -> None:
-        k = self._k + 1
-        obs_out[:, 0] = self._obs[:, k]
-        self._k = k
-
-    def end(self, actions: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        steps = self._k
-        if actions.shape[:2] != (self.num_envs, steps):
-            raise RuntimeError(f"end() after {steps} steps, with actions {actions.shape}")
-        rewards = np.abs(actions[:, :, 0].astype(np.float64) - self._targets[:, :steps])
+    # Whole episodes (pbrl.envs.whole_episodes): the observations are known from the reset, so the
+    # policies act on all their windows in one compiled loop; the rewards follow with `step`'s
+    # arithmetic in one call. The action space is unbounded: nothing is clipped.
+    def play(self, policy, steps, obs_out, actions_out, rewards_out):
+        check_play(self._needs_reset, self._t, steps, EPISODE_LENGTH)
+        history = policy.spec.history
+        padded = padded_history(self._obs[:, :1], history, steps)
+        padded[:, history - 1 :, 0] = self._obs[:, :steps]
+        _act_kernel(policy.params, policy.layout, policy.hidden, padded[..., 0], actions_out[..., 0])
+        obs_out[...] = padded[:, history - 1 :]
+        rewards = np.abs(actions_out[..., 0].astype(np.float64) - self._targets[:, :steps])
         np.negative(rewards, out=rewards)
         rewards_out[...] = rewards
         self._t = steps
         done = self._t == EPISODE_LENGTH
         self._needs_reset = done
         return (self._true if done else self._false).copy(), self._false.copy()
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _act_kernel(params, layout, hidden, padded, actions):  # pragma: no cover - compiled
+    """actions[p, t] (N, steps) float32: policy p's action on its window padded[p, t : t + H]
+    ((N, steps + H - 1), zero-padded observations, `padded_history`)."""
+    n, steps = actions.shape
+    width = padded.shape[1] - steps + 1  # H
+    a = np.empty(1, dtype=np.float32)
+    for p in range(n):
+        row, obs = params[p], padded[p]
+        for t in range(steps):
+            forward_row(row, layout, obs[t : t + width], hidden, a)
+            actions[p, t] = a[0]

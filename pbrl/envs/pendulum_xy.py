@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import math
 from typing import Any
 
 import gymnasium
+import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.classic_control import utils
 from gymnasium.vector.utils import batch_space
 
 from pbrl.envs.copy_memory import reseed
-from pbrl.envs.lockstep import LockstepEpisodes, check_begin
+from pbrl.envs.whole_episodes import WholeEpisodes, check_play, padded_history
+from pbrl.policy import forward_row
 
 try:  # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping
     from numpy._core.umath import clip as _clip
@@ -218,13 +221,13 @@ class PendulumXYEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return _observe(th)[0], float(reward[0]), False, False, {}
 
 
-class PendulumXYVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
+class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
     """Batched Pendulum-xy with next-step autoreset; sub-env i matches a ``PendulumXYEnv`` (with its
     200-step ``TimeLimit``) seeded alike.
 
     Observations (num_envs, 2) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep and are truncated after ``max_episode_steps`` steps.
-    ``begin``/``advance``/``end`` (`pbrl.envs.lockstep`) play one episode with the same numbers.
+    ``play`` (`pbrl.envs.whole_episodes`) plays one whole episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -299,41 +302,61 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, LockstepEpisodes):
         truncated = (self._true if done else self._false).copy()
         return _observe(self._th), reward, self._false.copy(), truncated, {}
 
-    # Lockstep episodes (pbrl.envs.lockstep): the arithmetic of `step`, with the state kept in
-    # preallocated per-step rows, sin θ computed once per step for the observation and the next
-    # update, and the rewards (which nothing in the episode reads) computed in one call at the end.
-    # The action space is [-2, 2], so actions inside it are torques as `step` clips them.
-    def begin(self, steps: int) -> None:
-        check_begin(self._needs_reset, self._t, steps, self.max_episode_steps)
-        n = self.num_envs
-        if getattr(self, "_rows", None) != steps:
-            self._rows = steps
-            self._hist_th = np.empty((steps + 1, n))  # row k: the state before step k
-            self._hist_thdot = np.empty((steps + 1, n))
-            self._cos_sin = np.empty((2, n))  # cos θ, sin θ of the current state, float64
-        self._hist_th[0] = self._th
-        self._hist_thdot[0] = self._thdot
-        np.sin(self._hist_th[0], out=self._cos_sin[1])
-        self._k = 0
-
-    def advance(self, actions: np.ndarray, obs_out: np.ndarray) -> None:
-        k = self._k
-        th, thdot = self._hist_th, self._hist_thdot
-        cos_sin = self._cos_sin
-        pendulum_dynamics(th[k], thdot[k], actions[:, 0], sin_th=cos_sin[1], out_th=th[k + 1], out_thdot=thdot[k + 1])
-        np.cos(th[k + 1], out=cos_sin[0])
-        np.sin(th[k + 1], out=cos_sin[1])
-        obs_out[...] = cos_sin.T  # rounded to float32, as `_observe`
-        self._k = k + 1
-
-    def end(self, actions: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        steps = self._k
-        if steps != self._rows or actions.shape[:2] != (self.num_envs, steps):
-            raise RuntimeError(f"end() after {steps} of {self._rows} steps, with actions {actions.shape}")
-        u = clip_torque(np.ascontiguousarray(actions[:, :, 0].T))  # (steps, N); a no-op inside the action space
-        rewards_out[...] = pendulum_reward(self._hist_th[:steps], self._hist_thdot[:steps], u).T
-        self._th, self._thdot = self._hist_th[steps].copy(), self._hist_thdot[steps].copy()
+    # Whole episodes (pbrl.envs.whole_episodes): the arithmetic of `step` in one compiled loop
+    # (`_play_kernel`); the rewards, which nothing in the episode reads, in one numpy call at the
+    # end from the states kept per step, so the float32 torque square stays libm's (`_powf_square`).
+    def play(self, policy, steps, obs_out, actions_out, rewards_out):
+        check_play(self._needs_reset, self._t, steps, self.max_episode_steps)
+        history = policy.spec.history
+        padded = padded_history(_observe(self._th), history, steps)
+        u = np.empty((steps, self.num_envs), dtype=np.float32)  # the torques as applied
+        th, thdot = np.empty((steps + 1, self.num_envs)), np.empty((steps + 1, self.num_envs))  # row k: the state before step k
+        th[0], thdot[0] = self._th, self._thdot
+        _play_kernel(policy.params, policy.layout, policy.hidden, padded.reshape(self.num_envs, -1), u, th, thdot)
+        obs_out[...] = padded[:, history - 1 :]
+        actions_out[..., 0] = u.T
+        rewards_out[...] = pendulum_reward(th[:steps], thdot[:steps], u).T
+        self._th, self._thdot = th[steps].copy(), thdot[steps].copy()
         self._t += steps
         done = self._t >= self.max_episode_steps
         self._needs_reset = done
         return self._false.copy(), (self._true if done else self._false).copy()
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _play_kernel(params, layout, hidden, padded, u, th, thdot):  # pragma: no cover - compiled
+    """Episode after episode (policy p's weights stay in cache for its whole episode), step by
+    step: policy p acts on its window of padded[p] ((steps + H - 1) * 2 float32, as
+    `padded_history` lays it out), the torque is clipped to the action space [-2, 2] (which
+    makes `step`'s own clip a no-op) into u[t, p], the state goes from row t to row t + 1 of th,
+    thdot (steps + 1, N) float64 as `pendulum_dynamics` computes it, and [cos, sin] of the new
+    angle (float64, rounded to float32) is the next row of padded[p]."""
+    steps, n = u.shape
+    width = padded.shape[1] // 2 - steps + 1  # H
+    a = np.empty(1, dtype=np.float32)
+    for p in range(n):
+        row, obs = params[p], padded[p]
+        for t in range(steps):
+            forward_row(row, layout, obs[2 * t : 2 * (t + width)], hidden, a)
+            v = a[0]
+            if v < -MAX_TORQUE:  # NaN passes through, as np.maximum / np.minimum
+                v = np.float32(-MAX_TORQUE)
+            elif v > MAX_TORQUE:
+                v = np.float32(MAX_TORQUE)
+            u[t, p] = v
+            # gymnasium: thdot + (3g/(2l) sin th + 3/(ml^2) u) dt, the u term a float32 product
+            newthdot = math.sin(th[t, p]) * _GRAVITY
+            newthdot += np.float64(np.float32(_INV_INERTIA) * v)
+            newthdot *= DT
+            newthdot += thdot[t, p]
+            if newthdot < -MAX_SPEED:
+                newthdot = -MAX_SPEED
+            elif newthdot > MAX_SPEED:
+                newthdot = MAX_SPEED
+            newth = newthdot * DT
+            newth += th[t, p]
+            th[t + 1, p], thdot[t + 1, p] = newth, newthdot
+            if t + 1 < steps:  # the observation after the last step is not kept
+                k = 2 * (t + width)
+                obs[k] = math.cos(newth)
+                obs[k + 1] = math.sin(newth)

@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import pbrl  # noqa: F401  (registers the envs)
 from pbrl.envs import ENV_IDS, CopyMemoryEnv, CopyMemoryVecEnv
+from pbrl.policy import BatchForward, PolicySpec, init_population
 
 ID = ENV_IDS["copy_memory"]
 SEED = 123
@@ -124,24 +125,27 @@ def test_vec_matches_single_envs() -> None:
             assert (rew == 0).all() and not term.any() and not trunc.any()
 
 
-@pytest.mark.parametrize("steps", [7, 4])
-def test_lockstep_episode_matches_step(steps: int) -> None:
+@pytest.mark.parametrize("steps, history", [(7, 4), (4, 4), (7, 1)])
+def test_whole_episode_matches_step(steps: int, history: int) -> None:
+    # play() against step() driven by the same policies: the numbers and the state after, bit for bit.
     seeds = [3, 1, 4, 1, 5]
     n = len(seeds)
-    actions = np.random.default_rng(steps).normal(0.5, 0.5, size=(n, steps, 1)).astype(np.float32)
+    spec = PolicySpec(1, 1, history, (16, 16))
+    policy = BatchForward(spec, init_population(spec, n, np.random.default_rng(steps)))
     fast, slow = CopyMemoryVecEnv(n), CopyMemoryVecEnv(n)
-    np.testing.assert_array_equal(fast.reset(seed=seeds)[0], slow.reset(seed=seeds)[0])
-    fast.begin(steps)
-    got = np.full((n, steps, 1), np.nan, np.float32)
-    ref_rewards = []
+    obs_s = slow.reset(seed=seeds)[0]
+    np.testing.assert_array_equal(fast.reset(seed=seeds)[0], obs_s)
+    obs, actions, rewards = np.empty((n, steps, 1), np.float32), np.empty((n, steps, 1), np.float32), np.empty((n, steps))
+    term_f, trunc_f = fast.play(policy, steps, obs, actions, rewards)
+    window = np.zeros((n, history), np.float32)
     for t in range(steps):
-        fast.advance(actions[:, t], got[:, t])
-        obs, rew, term_s, trunc_s, _ = slow.step(actions[:, t])
-        np.testing.assert_array_equal(got[:, t], obs)
-        ref_rewards.append(rew)
-    rewards = np.empty((n, steps))
-    term_f, trunc_f = fast.end(actions, rewards)
-    np.testing.assert_array_equal(rewards, np.stack(ref_rewards, axis=1))
+        window = np.roll(window, -1, axis=1)
+        window[:, -1] = obs_s[:, 0]
+        np.testing.assert_array_equal(obs[:, t], obs_s)
+        a = policy(window[:, None, :])[:, 0].copy()
+        np.testing.assert_array_equal(actions[:, t], a)
+        obs_s, rew, term_s, trunc_s, _ = slow.step(a)
+        np.testing.assert_array_equal(rewards[:, t], rew)
     np.testing.assert_array_equal(term_f, term_s)
     np.testing.assert_array_equal(trunc_f, trunc_s)
     a = np.zeros((n, 1), np.float32)
@@ -149,10 +153,13 @@ def test_lockstep_episode_matches_step(steps: int) -> None:
         np.testing.assert_array_equal(f, s)
 
 
-def test_lockstep_needs_a_fresh_episode() -> None:
+def test_whole_episode_needs_a_fresh_episode() -> None:
     venv = CopyMemoryVecEnv(2)
+    spec = PolicySpec(1, 1, 4, (16, 16))
+    policy = BatchForward(spec, init_population(spec, 2, np.random.default_rng(0)))
+    buffers = np.empty((2, 8, 1), np.float32), np.empty((2, 8, 1), np.float32), np.empty((2, 8))
     with pytest.raises(RuntimeError):
-        venv.begin(7)
+        venv.play(policy, 7, *(b[:, :7] for b in buffers))
     venv.reset(seed=0)
     with pytest.raises(ValueError):
-        venv.begin(8)
+        venv.play(policy, 8, *buffers)

@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import pbrl  # noqa: F401  (registers the envs)
 import pbrl.envs
 from pbrl.envs import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
+from pbrl.policy import BatchForward, PolicySpec, init_population
 
 ID = ENV_IDS["pendulum_xy"]
 SEEDS = [0, 1, 2, 7, 12345]
@@ -133,73 +134,70 @@ def test_vec_matches_single_envs() -> None:
             assert (rew == 0).all() and not term.any() and not trunc.any()
 
 
-def _lockstep_vs_step(seeds: list[int], steps: int, actions: np.ndarray) -> None:
-    """Lockstep episodes (begin/advance/end) give step()'s numbers bit for bit, and leave the env
-    in step()'s state (next-step autoreset included)."""
-    fast, slow = PendulumXYVecEnv(len(seeds)), PendulumXYVecEnv(len(seeds))
-    obs_f, _ = fast.reset(seed=seeds)
+def _policy(n: int, history: int = 8, scale: float = 4.0) -> BatchForward:
+    """n Table-1 memory policies, weights scaled up so that the torque clipping is exercised."""
+    spec = PolicySpec(2, 1, history, (32, 64))
+    return BatchForward(spec, init_population(spec, n, np.random.default_rng(history)) * scale)
+
+
+def _play_vs_step(seeds: list[int], steps: int, policy: BatchForward) -> None:
+    """A whole episode (play) gives the numbers of step() driven by the same policies bit for bit,
+    and leaves the env in step()'s state (next-step autoreset included)."""
+    n, h = len(seeds), policy.spec.history
+    fast, slow = PendulumXYVecEnv(n), PendulumXYVecEnv(n)
     obs_s, _ = slow.reset(seed=seeds)
-    np.testing.assert_array_equal(obs_f, obs_s)
-    fast.begin(steps)
-    got = np.full((len(seeds), steps, 2), np.nan, np.float32)
+    np.testing.assert_array_equal(fast.reset(seed=seeds)[0], obs_s)
+    obs, actions, rewards = np.empty((n, steps, 2), np.float32), np.empty((n, steps, 1), np.float32), np.empty((n, steps))
+    term_f, trunc_f = fast.play(policy, steps, obs, actions, rewards)
+    window = np.zeros((n, h, 2), np.float32)
     for t in range(steps):
-        fast.advance(actions[:, t], got[:, t])
-        obs_s, rew_s, term_s, trunc_s, _ = slow.step(actions[:, t])
-        np.testing.assert_array_equal(got[:, t], obs_s)
-    rewards = np.empty((len(seeds), steps))
-    term_f, trunc_f = fast.end(actions, rewards)
-    # the last step's rewards via step(): compare all of them by replaying
-    replay = PendulumXYVecEnv(len(seeds))
-    replay.reset(seed=seeds)
-    ref = np.stack([replay.step(actions[:, t])[1] for t in range(steps)], axis=1)
-    np.testing.assert_array_equal(rewards, ref)
+        window = np.roll(window, -1, axis=1)
+        window[:, -1] = obs_s
+        np.testing.assert_array_equal(obs[:, t], obs_s)
+        a = np.clip(policy(window.reshape(n, 1, -1))[:, 0], -2, 2)
+        np.testing.assert_array_equal(actions[:, t], a)
+        obs_s, rew_s, term_s, trunc_s, _ = slow.step(a)
+        np.testing.assert_array_equal(rewards[:, t], rew_s)
     np.testing.assert_array_equal(term_f, term_s)
     np.testing.assert_array_equal(trunc_f, trunc_s)
     np.testing.assert_array_equal(fast.state, slow.state)
-    a = np.zeros((len(seeds), 1), np.float32)
+    a = np.zeros((n, 1), np.float32)
     for f, s in zip(fast.step(a), slow.step(a)):  # autoreset (after 200 steps) or a plain step
         np.testing.assert_array_equal(f, s)
 
 
-@pytest.mark.parametrize("steps", [200, 37])
-def test_lockstep_episode_matches_step(steps: int) -> None:
-    seeds = [0, 1, 2, 7, 12345, 99, 4, 5]
-    rng = np.random.default_rng(steps)
-    actions = rng.uniform(-2, 2, size=(len(seeds), steps, 1)).astype(np.float32)
-    actions[0, :4, 0] = [2.0, -2.0, 2.0, -2.0]  # the action space's bounds exactly
-    _lockstep_vs_step(seeds, steps, actions)
+@pytest.mark.parametrize("steps, history", [(200, 8), (37, 8), (200, 1)])
+def test_whole_episode_matches_step(steps: int, history: int) -> None:
+    policy = _policy(8, history)
+    _play_vs_step([0, 1, 2, 7, 12345, 99, 4, 5], steps, policy)
 
 
-def test_lockstep_episode_matches_gymnasium_pendulum() -> None:
-    venv = PendulumXYVecEnv(len(SEEDS))
-    obs, _ = venv.reset(seed=SEEDS)
-    actions = np.stack([np.clip(_actions(s, 200), -2, 2) for s in SEEDS])  # (N, 200, 1) in the action space
-    got = np.empty((len(SEEDS), 201, 2), np.float32)
-    got[:, 0] = obs
-    venv.begin(200)
-    for t in range(200):
-        venv.advance(actions[:, t], got[:, t + 1])
-    rewards = np.empty((len(SEEDS), 200))
-    _, truncated = venv.end(actions, rewards)
+def test_whole_episode_matches_gymnasium_pendulum() -> None:
+    # The compiled episode's own dynamics against gymnasium's Pendulum-v1 replaying its actions.
+    venv, policy = PendulumXYVecEnv(len(SEEDS)), _policy(len(SEEDS))
+    venv.reset(seed=SEEDS)
+    obs, actions, rewards = np.empty((len(SEEDS), 200, 2), np.float32), np.empty((len(SEEDS), 200, 1), np.float32), np.empty((len(SEEDS), 200))
+    _, truncated = venv.play(policy, 200, obs, actions, rewards)
     assert truncated.all()
+    assert (np.abs(actions) == 2.0).any() and (np.abs(actions) < 2.0).any()  # clipped and not
     for i, seed in enumerate(SEEDS):
         ref = gymnasium.make("Pendulum-v1")
         ref_obs, _ = ref.reset(seed=seed)
-        np.testing.assert_array_equal(got[i, 0], ref_obs[:2])
         for t in range(200):
+            np.testing.assert_array_equal(obs[i, t], ref_obs[:2])
             ref_obs, ref_r, *_ = ref.step(actions[i, t])
-            np.testing.assert_array_equal(got[i, t + 1], ref_obs[:2])
             assert rewards[i, t] == ref_r
 
 
-def test_lockstep_needs_a_fresh_episode() -> None:
-    venv = PendulumXYVecEnv(2)
+def test_whole_episode_needs_a_fresh_episode() -> None:
+    venv, policy = PendulumXYVecEnv(2), _policy(2)
+    buffers = np.empty((2, 200, 2), np.float32), np.empty((2, 200, 1), np.float32), np.empty((2, 200))
     with pytest.raises(RuntimeError):
-        venv.begin(200)  # before reset
+        venv.play(policy, 200, *buffers)  # before reset
     venv.reset(seed=0)
     venv.step(np.zeros((2, 1), np.float32))
     with pytest.raises(RuntimeError):
-        venv.begin(200)  # mid-episode
+        venv.play(policy, 200, *buffers)  # mid-episode
     venv.reset(seed=0)
     with pytest.raises(ValueError):
-        venv.begin(201)  # past the time limit
+        venv.play(policy, 201, *buffers)  # past the time limit
