@@ -49,8 +49,14 @@ def reseed(rngs: list[np.random.Generator | None], seed: int | list[int | None] 
     if len(seed) != n:
         raise ValueError(f"Expected {n} seeds, got {len(seed)}.")
     for i, s in enumerate(seed):
-        if s is not None or rngs[i] is None:
-            rngs[i] = seeding.np_random(s)[0]
+        if s is None and rngs[i] is None:
+            rngs[i] = seeding.np_random(None)[0]
+        elif s is not None:
+            # seeding.np_random(s)'s generator, Generator(PCG64(SeedSequence(s))), without its checks
+            # and bookkeeping (a quarter of its cost; 40 resets a generation)
+            if not (isinstance(s, (int, np.integer)) and s >= 0):
+                raise ValueError(f"reset seed {s!r}: a non-negative integer or None")
+            rngs[i] = np.random.Generator(np.random.PCG64(int(s)))
 
 
 class CopyMemoryEnv(gymnasium.Env[np.ndarray, np.ndarray]):

@@ -12,10 +12,10 @@ import time
 from pathlib import Path
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from mcap.writer import CompressionType
-from mcap_protobuf.writer import Writer
+from mcap.writer import CompressionType, Writer
 
 from pbrl.log.reader import seal
+from pbrl.log.writer import schema_data
 
 TOPIC = "/label"
 VERSION = "1"
@@ -68,16 +68,21 @@ class LabelsFile:
         self.path = Path(path)
         self._file = open(self.path, "xb")
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start()
+        self._channel: int | None = None  # registered with its schema on the first answer
         entries = {"version": VERSION, **{k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()}}
         self._writer.add_metadata("pbrl_labels", seal("pbrl_labels", entries))  # digest-sealed, as RunLog's records
         self.count = 0
 
     def add(self, **fields) -> None:
+        message = Label(label_index=self.count, **fields)
+        if self._channel is None:
+            schema_id = self._writer.register_schema(name=Label.DESCRIPTOR.full_name, encoding="protobuf", data=schema_data(Label))
+            self._channel = self._writer.register_channel(topic=TOPIC, message_encoding="protobuf", schema_id=schema_id)
         now = time.time_ns()
-        self._writer.write_message(TOPIC, Label(label_index=self.count, **fields), log_time=now, publish_time=now, sequence=self.count)
+        self._writer.add_message(self._channel, now, message.SerializeToString(), now, self.count)
         self.count += 1
-        self._writer._writer.flush()  # close the chunk: the answer is on disk even if the session is killed
-        self._file.flush()
+        self._writer.flush()  # close the chunk and flush the file: the answer is on disk even if the session is killed
 
     def close(self, status: str, reason: str = "") -> None:
         self._writer.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, "labels": str(self.count), "reason": reason}))

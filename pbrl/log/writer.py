@@ -11,11 +11,29 @@ import time
 from pathlib import Path
 
 import numpy as np
-from mcap.writer import CompressionType
-from mcap_protobuf.writer import Writer
+from google.protobuf import descriptor_pb2
+from mcap.writer import CompressionType, Writer
 
 from pbrl.log import schema
 from pbrl.log.reader import LogError, iter_log, seal
+
+
+def schema_data(message_class: type) -> bytes:
+    """The MCAP protobuf schema of a message class: a serialized FileDescriptorSet of its .proto file
+    after the files it imports (depth first, each once), the layout mcap_protobuf writes."""
+    files = descriptor_pb2.FileDescriptorSet()
+    seen: set[str] = set()
+
+    def add(file) -> None:
+        for dep in file.dependencies:
+            if dep.name not in seen:
+                seen.add(dep.name)
+                add(dep)
+        file.CopyToProto(files.file.add())
+
+    add(message_class.DESCRIPTOR.file)
+    return files.SerializeToString()
+
 
 def _field_numbers() -> dict[str, int]:
     _, fields = schema.TOPICS["/episode"]
@@ -35,6 +53,12 @@ def _float32_rows(x: np.ndarray, n: int) -> np.ndarray:
     return np.ascontiguousarray(x, dtype="<f4").reshape(n, -1)
 
 
+def _ints(x, n: int) -> list[int]:
+    """The first n entries of an array as Python ints."""
+    x = np.asarray(x)[:n]
+    return x.tolist() if x.dtype.kind in "iu" else [int(v) for v in x.tolist()]
+
+
 def _varint(value: int) -> bytes:
     out = bytearray()
     while value > 0x7F:
@@ -50,31 +74,53 @@ def _packed_floats(field_number: int, values: np.ndarray) -> bytes:
     if values.size == 0:
         return b""
     data = values.tobytes()
-    key = (field_number, len(data))
+    return _prefix(field_number, len(data)) + data
+
+
+def _prefix(field_number: int, size: int) -> bytes:
+    """The tag (wire type 2) and byte length of a packed field of `size` bytes."""
+    key = (field_number, size)
     prefix = _PREFIXES.get(key)
     if prefix is None:
-        prefix = _PREFIXES[key] = _varint((field_number << 3) | 2) + _varint(len(data))
-    return prefix + data
+        prefix = _PREFIXES[key] = _varint((field_number << 3) | 2) + _varint(size)
+    return prefix
 
 
 _PREFIXES: dict[tuple[int, int], bytes] = {}
 
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+_SCHEMAS = {topic: schema_data(cls) for topic, cls in schema.MESSAGES.items()}
 
 
 class RunLog:
+    """Writes through mcap's public Writer: each topic's protobuf schema and channel are registered
+    on its first message (so in first-use order, as mcap_protobuf's Writer does), every message is
+    serialized here."""
+
     def __init__(self, path: Path, metadata: dict[str, str], chunk_size: int = 1 << 20, compression: str = "zstd"):
         self.path = Path(path)
         self._file = open(self.path, "xb")  # FileExistsError rather than overwrite
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
-        self._writer.add_metadata("pbrl", seal("pbrl", metadata))  # a digest: metadata records carry no CRC
+        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        self._mcap.start()
+        self._mcap.add_metadata("pbrl", seal("pbrl", metadata))  # a digest: metadata records carry no CRC
+        self._channel_ids: dict[str, int] = {}
         self.counts = dict.fromkeys(schema.TOPICS, 0)
         self.listeners: list = []  # e.g. pbrl.live.LiveView: told of eval episodes, model rounds, generations as written
 
+    def _channel(self, topic: str) -> int:
+        channel = self._channel_ids.get(topic)
+        if channel is None:
+            cls = schema.MESSAGES[topic]
+            schema_id = self._mcap.register_schema(name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=_SCHEMAS[topic])
+            channel = self._channel_ids[topic] = self._mcap.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema_id)
+        return channel
+
     def _write(self, topic: str, message, log_time: int | None = None) -> None:
+        if type(message) is not schema.MESSAGES[topic]:
+            raise TypeError(f"topic {topic!r} holds {schema.MESSAGES[topic].DESCRIPTOR.full_name}, not {type(message).__name__}")
         now = time.time_ns() if log_time is None else log_time  # a copied message keeps its time
-        self._writer.write_message(topic, message, log_time=now, publish_time=now, sequence=self.counts[topic])
+        self._mcap.add_message(self._channel(topic), now, message.SerializeToString(), now, self.counts[topic])
         self.counts[topic] += 1
 
     def episodes(
@@ -107,9 +153,10 @@ class RunLog:
         # Two messages reused for every row: setting a field costs far less than building one.
         head = schema.Episode(generation=generation, role=role, steps=steps, obs_dim=obs_dim, act_dim=act_dim)
         tail = schema.Episode()
-        ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (policy_ids, parent_ids, seeds)]
-        floats = [[float(x) for x in np.asarray(a)[:n].tolist()] for a in (returns, predicted, signal)]
+        ints = [_ints(a, n) for a in (policy_ids, parent_ids, seeds)]
+        floats = [np.asarray(a, dtype=np.float64)[:n].tolist() for a in (returns, predicted, signal)]
         full = lengths is None or bool((np.asarray(lengths)[:n] == steps).all())
+        channel, sequence, add = self._channel("/episode"), self.counts["/episode"], self._mcap.add_message
         for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(zip(*ints, *floats)):
             head.episode, head.policy_id, head.parent_id, head.reset_seed = first_index + i, policy_id, parent_id, seed
             tail.true_return, tail.predicted_return, tail.selection_signal = true_return, predicted_return, selection_signal
@@ -122,22 +169,14 @@ class RunLog:
                 head.SerializeToString(), _packed_floats(_OBSERVATIONS, o), _packed_floats(_ACTIONS, a),
                 _packed_floats(_REWARDS, r), tail.SerializeToString(),
             ))  # fmt: skip
-            self._write_serialized("/episode", data, schema.Episode)
+            now = time.time_ns()
+            add(channel, now, data, now, sequence + i)
+        self.counts["/episode"] = sequence + n
         if self.listeners and role == "eval":  # the first eval episode: the top policy's
             t = steps if full else int(lengths[0])
             for listener in self.listeners:
                 listener.on_eval(generation, first_index, n, obs[0, : t * obs_dim].reshape(t, obs_dim),
                                  actions[0, : t * act_dim].reshape(t, act_dim), floats[0][0], rewards[0, :t])  # fmt: skip
-
-    def _write_serialized(self, topic: str, data: bytes, message_class: type) -> None:
-        """`_write` for a message already serialized (its class registers the channel on first use)."""
-        channel = self._writer._channels.get(topic)  # mcap_protobuf's Writer keeps topic -> channel id
-        if channel is None:
-            self._write(topic, message_class.FromString(data))
-            return
-        now = time.time_ns()
-        self._writer._writer.add_message(channel_id=channel, log_time=now, data=data, publish_time=now, sequence=self.counts[topic])
-        self.counts[topic] += 1
 
     def copy_prefix(self, source: Path, before_generation: int) -> None:
         """Copy the messages of generations < before_generation from another log (a resume).
@@ -158,7 +197,8 @@ class RunLog:
 
     def attach(self, name: str, data: bytes, media_type: str = "application/x-safetensors") -> None:
         """An MCAP attachment (`pbrl.artifacts`): the chunk in progress is closed first, the file flushed after."""
-        self._writer._writer.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
+        self._mcap.flush()
+        self._mcap.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
         self._file.flush()
 
     def preference(self, **fields) -> None:
@@ -175,8 +215,8 @@ class RunLog:
             listener.on_generation(fields)
 
     def flush(self) -> None:
-        self._writer._writer.flush()  # mcap_protobuf's Writer does not expose mcap's flush
-        self._file.flush()
+        """Close the chunk in progress and write out everything buffered (no fsync)."""
+        self._mcap.flush()
 
     def sync(self) -> None:
         """`flush`, then fsync: what precedes a checkpoint survives a power loss, not only a kill."""
@@ -186,6 +226,6 @@ class RunLog:
     def close(self, status: str, **info: str) -> None:
         """Finish the file with a `pbrl_end` metadata record: status is `complete` only when the
         run did its whole budget (`interrupted` or `failed` otherwise, with a reason)."""
-        self._writer.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}}))
-        self._writer.finish()
+        self._mcap.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}}))
+        self._mcap.finish()
         self._file.close()

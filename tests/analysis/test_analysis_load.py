@@ -141,7 +141,7 @@ def _foreign_protobuf_log(path, metadata, fields=("episode",)):
     cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("pbrl.log.Episode"))
     with open(path, "wb") as f:
         w = ProtobufWriter(f)
-        w._writer.add_metadata("pbrl", metadata)
+        w.add_metadata("pbrl", metadata)
         w.write_message("/episode", cls(episode=1), log_time=0, publish_time=0)
         w.finish()
 

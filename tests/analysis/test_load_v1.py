@@ -39,12 +39,12 @@ def test_version_1_log_reads_with_the_defaults(tmp_path):
     classes, meta = _v1_classes(), scan.metadata
     with open(v1, "wb") as f:  # the same run, written with the version-1 schema
         w = Writer(f)
-        w._writer.add_metadata("pbrl", seal("pbrl", {**meta["pbrl"], "schema_version": "1"}))
+        w.add_metadata("pbrl", seal("pbrl", {**meta["pbrl"], "schema_version": "1"}))
         for topic, msg, t in records:
             cls = classes[topic]
             kept = {d.name for d in cls.DESCRIPTOR.fields}
             w.write_message(topic, cls(**{k.name: v for k, v in msg.ListFields() if k.name in kept}), log_time=t, publish_time=t)
-        w._writer.add_metadata("pbrl_end", seal("pbrl_end", meta["pbrl_end"]))
+        w.add_metadata("pbrl_end", seal("pbrl_end", meta["pbrl_end"]))
         w.finish()
     old, new = load_run(v1), load_run(v2)
     assert old.metadata["schema_version"] == "1" and "oracle_label" not in {d.name for d in classes["/preference"].DESCRIPTOR.fields}

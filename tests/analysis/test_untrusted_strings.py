@@ -33,8 +33,7 @@ def evil_dir(tmp_path_factory):
     job.mkdir(parents=True)
     log = RunLog(job / "log.mcap", meta)
     for topic, message, log_time in iter_log(base / "real" / "log.mcap", classes=schema.MESSAGES):
-        log._writer.write_message(topic, message, log_time=log_time, publish_time=log_time, sequence=log.counts[topic])
-        log.counts[topic] += 1
+        log._write(topic, message, log_time)
     log.close("failed", generations=3, reason=EVIL_REASON)
     return base
 
