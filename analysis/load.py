@@ -17,8 +17,12 @@ pbrl log raises `LogError` naming it; `load_dir` collects those as `BadLog` and 
 
 from __future__ import annotations
 
+import concurrent.futures
+import itertools
 import json
+import multiprocessing
 import operator
+import os
 import sys
 import warnings
 from contextlib import contextmanager
@@ -277,39 +281,57 @@ def load_dir(
     want_arrays: Callable[[int, str], bool] | None = None,
     tables: Iterable[str] = tuple(TABLES),
     progress: bool = True,
+    jobs: int | None = None,
 ) -> Dataset:
     """Load every log under `path` (or the one file). Bad logs are listed in `Dataset.bad`, truncated
-    ones are loaded and also listed in `Dataset.truncated`."""
+    ones are loaded and also listed in `Dataset.truncated`.
+
+    jobs: worker processes reading logs side by side (None: one per CPU this process may use, at
+    most one per log; 1, or a `want_arrays` given: in this process). Each log is read whole by one
+    worker; the runs come back in file order, so the result does not depend on `jobs`."""
     root = Path(path)
     tables = tuple(tables)
     logs = find_logs(root)
     ds = Dataset(root=root, others=other_mcaps(root))
-    total = sum(p.stat().st_size for p in logs)
     base = root if root.is_dir() else None
-    with tqdm(total=total, unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
-        for log in logs:
-            size = log.stat().st_size
-            n_messages = message_count(log) if progress else None
-            done = [0.0]
-
-            def advance(n: int, size: int = size, n_messages: int | None = n_messages, done: list = done) -> None:
-                if n_messages:  # spread the file's bytes over its messages
-                    step = min(size * n / n_messages, size - done[0])
-                    done[0] += step
-                    bar.update(step)
-
-            bar.set_postfix_str(_run_name(log, base), refresh=False)
-            try:
-                run = load_run(log, base, arrays, want_arrays, tables, progress=advance)
-            except LogError as err:
-                ds.bad.append(BadLog(log, str(err)))
-            else:
-                ds.runs.append(run)
-                if not run.complete:
-                    ds.truncated.append(run)
-            bar.update(size - done[0])
+    if jobs is None:
+        jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    jobs = 1 if want_arrays is not None else max(1, min(jobs, len(logs)))  # a callable need not pickle
+    with tqdm(total=sum(p.stat().st_size for p in logs), unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
+        if jobs == 1:
+            results = (_load_one(log, base, arrays, want_arrays, tables) for log in logs)
+        else:
+            start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
+            pool = concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context(start))
+            results = pool.map(_load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables)))
+        try:
+            for log, (outcome, caught) in zip(logs, results):
+                for w in caught:  # a worker's warnings (truncated logs), raised here as if read here
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+                if isinstance(outcome, LogError):
+                    ds.bad.append(BadLog(log, str(outcome)))
+                else:
+                    ds.runs.append(outcome)
+                    if not outcome.complete:
+                        ds.truncated.append(outcome)
+                bar.set_postfix_str(_run_name(log, base), refresh=False)
+                bar.update(log.stat().st_size)
+        finally:
+            if jobs > 1:
+                pool.shutdown(cancel_futures=True)
     ds.tables = {name: concat(ds.runs, name) for name in tables}
     return ds
+
+
+def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables) -> tuple[Run | LogError, list]:
+    """load_run in a worker: the run (or the LogError naming the log) and the warnings it raised."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            outcome = load_run(log, base, arrays, want_arrays, tables)
+        except LogError as err:
+            outcome = err
+    return outcome, caught
 
 
 def concat(runs: list[Run], name: str) -> pd.DataFrame:

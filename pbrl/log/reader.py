@@ -12,6 +12,7 @@ that is not MCAP raises LogError naming it.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import struct
 import zlib
@@ -19,12 +20,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+import lz4.frame
+import zstandard
 from mcap.exceptions import McapError
 from mcap.records import (
     AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, MessageIndex, Metadata, MetadataIndex, Schema,
     Statistics, SummaryOffset,
 )  # fmt: skip
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -93,7 +98,10 @@ class _Records(StreamReader):
 
     def _read_record(self, opcode: int, length: int):
         self.offset, self.length = self._stream.count - 9, length
-        record = super()._read_record(opcode, length)
+        if opcode == Opcode.MESSAGE_INDEX:  # one per channel per chunk, one entry per message: read in one go
+            record = _message_index(self._stream.read(length))
+        else:
+            record = super()._read_record(opcode, length)
         if record is None:
             raise _Damage(f"unknown record opcode 0x{opcode:02x} at byte {self.offset}")
         used = self._stream.count - self.offset - 9
@@ -105,6 +113,56 @@ class _Records(StreamReader):
     def record_whole(self) -> bool:
         """The last record's bytes were all there (so a failure inside it is damage, not a cut)."""
         return self._stream.count >= self.offset + 9 + self.length
+
+
+_HEAD = struct.Struct("<BQ")  # a record's opcode and content length
+_MESSAGE = struct.Struct("<HIQQ")  # a message's channel id, sequence, log time, publish time; its data follows
+_INDEX_HEAD = struct.Struct("<HI")  # a message index's channel id and byte length of its (time, offset) pairs
+
+
+def _message_index(content: bytes) -> MessageIndex:
+    """MessageIndex.read's record from its content bytes, with struct instead of a read per field."""
+    channel_id, size = _INDEX_HEAD.unpack_from(content)
+    if _INDEX_HEAD.size + size != len(content) or size % 16:
+        raise ValueError(f"message index of {len(content)} bytes says its entries take {size}")
+    return MessageIndex(channel_id, list(struct.iter_unpack("<QQ", content[_INDEX_HEAD.size :])))
+
+
+def _chunk_records(chunk: Chunk) -> list:
+    """The Message, Schema and Channel records of a chunk, its CRC checked (what mcap's
+    breakup_chunk(chunk, validate_crc=True) returns, but message records are parsed with one
+    struct call each: most of a log's read time was mcap's field-by-field parsing). Raises on
+    anything else inside: pbrl writes nothing else there, so another opcode is damage."""
+    if chunk.compression == "zstd":
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise ValueError(f"unknown chunk compression {chunk.compression!r}")
+    if len(data) != chunk.uncompressed_size:
+        raise ValueError(f"chunk decompresses to {len(data)} bytes, its header says {chunk.uncompressed_size}")
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise ValueError(f"chunk CRC mismatch: expected {chunk.uncompressed_crc}, computed {zlib.crc32(data)}")
+    records, at, end = [], 0, len(data)
+    while at < end:
+        opcode, length = _HEAD.unpack_from(data, at)
+        at += _HEAD.size
+        if at + length > end:
+            raise ValueError(f"record of {length} bytes runs past the chunk's end")
+        if opcode == Opcode.MESSAGE:
+            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, at)
+            records.append(Message(channel_id, log_time, data[at + _MESSAGE.size : at + length], publish_time, sequence))
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            content = ReadDataStream(io.BytesIO(data[at : at + length]))
+            records.append((Schema if opcode == Opcode.SCHEMA else Channel).read(content))
+            if content.count != length:
+                raise ValueError(f"{'schema' if opcode == Opcode.SCHEMA else 'channel'} record's fields take {content.count} bytes, its length says {length}")
+        else:
+            raise ValueError(f"unknown record opcode 0x{opcode:02x} inside a chunk")
+        at += length
+    return records
 
 
 def _ends_with_magic(f) -> bool:
@@ -204,7 +262,7 @@ def iter_log(
                 if isinstance(record, Chunk):
                     chunk_at, whole = reader.offset, reader.record_whole
                     try:
-                        inner = breakup_chunk(record, validate_crc=True)
+                        inner = _chunk_records(record)
                     except Exception as err:  # CRC mismatch, zstd/lz4 errors, a garbled record inside
                         if not whole:
                             raise  # a chunk cut short by a kill: truncation
