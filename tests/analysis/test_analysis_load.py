@@ -200,3 +200,10 @@ def test_single_bad_file_raises_naming_it(tmp_path):
     p.write_text(json.dumps({"not": "mcap"}))
     with pytest.raises(LogError, match="not an MCAP"):
         load_run(p)
+
+
+def test_load_dir_in_worker_processes_equals_in_process(runs_dir):
+    one, two = load_dir(runs_dir, progress=False, jobs=1), load_dir(runs_dir, progress=False, jobs=2)
+    assert [r.run for r in one.runs] == [r.run for r in two.runs] and len(one.runs) > 1
+    for name in one.tables:
+        pd.testing.assert_frame_equal(one.tables[name], two.tables[name])
