@@ -27,8 +27,10 @@ of the code at `--before REV` (default 616c425, the last commit before the speed
 - the model's share (`model_throughput`, a report, no goal): GFLOP/s of the TCN's training step
   (`ReturnModel.train_round`: a bootstrap minibatch of 16 pairs of the task's episodes, both sides
   in one forward, backward, Adam) and of its prediction (`ReturnModel.predict` on 40 episodes, no
-  grad), FLOPs counted by torch.utils.flop_counter.FlopCounterMode (convolutions and matmuls,
-  forward and backward; elementwise ops, Adam and weight norm not counted), each beside what
+  grad), the net's useful FLOPs counted by hand (`tcn_flops`: 2 per multiply-add of the
+  convolutions, downsample and head, forward and backward; elementwise ops, Adam and weight norm
+  not counted; the test checks it against torch's FlopCounterMode on the straightforward conv1d
+  net), each beside what
   torch.matmul achieves on the same core for GEMMs of the same total FLOPs in the convolutions'
   im2col shape (M = episodes x T, K = channels x kernel size, N = channels) and for a large
   1024^3 GEMM, so the gap to the arithmetic limit shows.
@@ -229,7 +231,7 @@ def timed_run(task: str, condition: str, generations: int, logging: bool = True,
         "preferences_per_generation": summary.preferences / summary.generations,
         "population": cfg.task.population, "children": cfg.task.children, "steps": steps,
         # the training schedule decides how many TCN steps a generation costs
-        "train": {k: v for k, v in vars(cfg.train).items()}, "tcn_folded": _tcn_folded(),
+        "train": {k: v for k, v in vars(cfg.train).items()},
     }  # fmt: skip
 
 
@@ -267,12 +269,6 @@ def episode_length(task: str, steps: int | None):
                 if hasattr(module, name):
                     stack.enter_context(mock.patch.object(module, name, function))
         yield
-
-
-def _tcn_folded() -> bool:
-    import pbrl.models.tcn
-
-    return bool(getattr(pbrl.models.tcn, "FOLDED", False))
 
 
 def logging_overhead(task: str, generations: int, pairs: int) -> dict:
@@ -427,13 +423,12 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
     true returns). Training step: `ReturnModel.train_round` (a minibatch of train.batch_size pairs
     per member, both sides in one forward, backward, Adam) timed over `calls` steps; prediction:
     `ReturnModel.predict` on the `predict_episodes` episodes (no grad), `calls` times. The fastest
-    of `repeats` is kept. FLOPs of one call are counted by FlopCounterMode. The matmul reference
+    of `repeats` is kept. FLOPs of one call: the net's useful ones (`tcn_flops`; the tests check
+    the count against FlopCounterMode on the straightforward conv1d net). The matmul reference
     runs GEMMs of the same total FLOPs in the im2col shape of the blocks' convolutions
     (M = episodes x T, K = channels x kernel size, N = channels), and one 1024^3 GEMM."""
     import numpy as np
     import torch
-    from torch.utils.flop_counter import FlopCounterMode
-
     from pbrl import return_model
     from pbrl import rng as rngs
     from pbrl.policy import PolicySpec, init_population
@@ -469,9 +464,7 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
            "tcn": {"in_channels": tcn.in_channels, "channels": tcn.channels, "levels": tcn.levels, "kernel_size": tcn.kernel_size}}  # fmt: skip
     for name, call in (("train", train), ("predict", predict)):
         call()  # warm-up: first-call costs (oneDNN primitives) stay out
-        with FlopCounterMode(display=False) as counter:
-            call()
-        flops = counter.get_total_flops()
+        flops = tcn_flops(tcn, episodes[name], te.steps, train=name == "train")
         best = math.inf
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -487,6 +480,16 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
         }  # fmt: skip
     out["large_gemm_gflops"] = matmul_gflops(1024, 1024, 1024, 2 * 1024**3, repeats)
     return out
+
+
+def tcn_flops(tcn, episodes: int, steps: int, train: bool) -> int:
+    """The useful FLOPs (2 per multiply-add) of the TCN's convolutions, 1x1 downsample and head over
+    `episodes` episodes of `steps` steps; train: the forward, then the weight gradients (as much
+    again) and the input gradients of every layer except the two that read the net's input."""
+    c_in, c, k = tcn.in_channels, tcn.channels, tcn.kernel_size
+    first = 2 * c_in * k * c + (2 * c_in * c if c_in != c else 0)  # level 0's first conv and its downsample
+    per_step = first + 2 * c * k * c + (tcn.levels - 1) * 2 * (2 * c * k * c) + 2 * c  # + the other convs + the head
+    return episodes * steps * (3 * per_step - first if train else per_step)
 
 
 def matmul_gflops(m: int, k: int, n: int, flops: float, repeats: int = 3) -> float:
@@ -565,8 +568,7 @@ def peak_memory(task: str, condition: str, budgets: tuple[int, ...], root: Path 
     root = Path(root or CODE_ROOT)
     runs = []
     for episodes in budgets:
-        per_episode = [] if root != ROOT or _tcn_folded() else ["--tcn-per-episode"]
-        out = subprocess.run(_stub_command(root, "--child-run", task, condition, str(episodes), *per_episode),
+        out = subprocess.run(_stub_command(root, "--child-run", task, condition, str(episodes)),
                              cwd=root, capture_output=True, text=True)  # fmt: skip
         if out.returncode != 0:
             raise RuntimeError(f"memory run ({root}) failed:\n{out.stderr[-3000:]}")
@@ -630,7 +632,7 @@ def info() -> dict:
     import pbrl
     import pipelines
 
-    return {"pbrl": pbrl.__file__, "pipelines": pipelines.__file__, "conf": str(Path(CODE_ROOT) / "conf"), "tcn_folded": _tcn_folded()}
+    return {"pbrl": pbrl.__file__, "pipelines": pipelines.__file__, "conf": str(Path(CODE_ROOT) / "conf")}
 
 
 def warm_up(tasks: list[str]) -> dict:
@@ -672,11 +674,10 @@ def serve() -> int:
 class Worker:
     """A process that runs `measure` on jobs, with pbrl, pipelines and conf/ from `root`."""
 
-    def __init__(self, root: Path, label: str, tcn_per_episode: bool = False):
+    def __init__(self, root: Path, label: str):
         self.label, self.root = label, Path(root)
         self._stderr = tempfile.TemporaryFile(mode="w+")
-        args = ["--serve", *(["--tcn-per-episode"] if tcn_per_episode else [])]
-        self._proc = subprocess.Popen(_stub_command(self.root, *args), cwd=self.root, stdin=subprocess.PIPE,
+        self._proc = subprocess.Popen(_stub_command(self.root, "--serve"), cwd=self.root, stdin=subprocess.PIPE,
                                       stdout=subprocess.PIPE, stderr=self._stderr, text=True)  # fmt: skip
 
     def __call__(self, fn: str, **kwargs):
@@ -868,7 +869,7 @@ def markdown(result: dict) -> str:
         "",
         "Seconds per 100k training episodes are extrapolated linearly from the run of the number of generations "
         "shown (32 training + 8 eval episodes per generation), logging on. Model conditions take "
-        f"{_schedule(result['runs'])}; the TCN uses {'batch-folded (default)' if result['runs'][0]['tcn_folded'] else 'per-episode (--tcn-per-episode)'} convolutions.",
+        f"{_schedule(result['runs'])}.",
         "",
         "| measurement | value |",
         "| --- | --- |",
@@ -927,7 +928,7 @@ def targets_markdown(result: dict) -> list[str]:
     lines += ["", f"Generation timings: the fastest of {t.get('rounds', '?')} interleaved round(s) per side, runs of {gens} generations "
                   "(32 training + 8 eval episodes each, logging on); the step loop is one Pendulum-v1 gymnasium generation of 32 episodes "
                   f"(one env.step and one torch MLP forward per step), the fastest of {t.get('step_loop_per_round', 1)} per round. Logging: time inside RunLog's methods over the "
-                  "rest of the return-model run. Memory: peak RSS growth between the two budgets. GFLOP/s: FlopCounterMode FLOPs (forward + backward) "
+                  "rest of the return-model run. Memory: peak RSS growth between the two budgets. GFLOP/s: the net's useful FLOPs (forward + backward, `tcn_flops`) "
                   "over wall time, against torch.matmul on GEMMs of the same FLOPs in the convolutions' im2col shape (M = episodes x T, "
                   "K = channels x kernel, N = channels) on this core.", ""]  # fmt: skip
     return lines
@@ -1010,7 +1011,7 @@ def targets(args, gens: dict, result: dict, stack: contextlib.ExitStack) -> None
         tree, commit = stack.enter_context(old_tree(args.before))
         result["before"] = {"rev": args.before, "commit": commit}
         workers["before"] = stack.enter_context(Worker(tree, "before"))
-        workers["after"] = stack.enter_context(Worker(CODE_ROOT, "after", tcn_per_episode=args.tcn_per_episode))
+        workers["after"] = stack.enter_context(Worker(CODE_ROOT, "after"))
     else:
         workers["after"] = LocalWorker()
     for side, worker in workers.items():
@@ -1074,7 +1075,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-scaling", action="store_true", help="skip the table of cost against population size and episode length")
     parser.add_argument("--scaling-generations", type=int, default=None, help="generations of each scaling point's longer run, beyond its first (default 8; --quick 3)")
     parser.add_argument("--no-memory", action="store_true", help="skip the peak-memory subprocess runs")
-    parser.add_argument("--tcn-per-episode", action="store_true", help="measure the TCN with per-episode conv1d (pbrl.models.tcn.FOLDED = False: the numbers of pbrl before batch folding, bit for bit)")
     parser.add_argument("--ensembles", nargs="+", type=int, metavar="K", help="only the ensemble table: the return model's cost per generation for each K (e.g. 1 3 5), into ensemble.json/.md beside --json")
     parser.add_argument("--child-run", nargs=3, metavar=("TASK", "CONDITION", "EPISODES"), help=argparse.SUPPRESS)
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
@@ -1082,10 +1082,6 @@ def main(argv: list[str] | None = None) -> int:
     if str(CODE_ROOT) not in sys.path:
         sys.path.insert(0, str(CODE_ROOT))
 
-    if args.tcn_per_episode:
-        import pbrl.models.tcn
-
-        pbrl.models.tcn.FOLDED = False
     if args.serve:
         return serve()
     if args.child_run:

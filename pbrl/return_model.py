@@ -7,6 +7,11 @@ step draws a minibatch per member from the buffer (uniform with replacement: eac
 bootstrap draw) and takes one Adam step on the sum of the members' mean Bradley-Terry losses, so
 each member gets exactly the gradient of its own loss. Selection uses the members' mean predicted
 return. With K = 1 the numbers are those of the single TCN before the ensemble existed.
+
+The net's parameters live in one flat tensor (each module parameter a view into it, each gradient
+a view into one flat gradient), so that an Adam step is one update of one tensor: the same numbers,
+bit for bit, as torch's Adam over the separate tensors, at a fraction of its per-tensor cost.
+Checkpoints keep torch's per-parameter optimizer state (`state_dict`), as before.
 """
 
 from __future__ import annotations
@@ -77,12 +82,14 @@ class ReturnModel:
         self.members = cfg.model.ensemble
         self.batch_size = cfg.train.batch_size
         self.label_noise = cfg.train.label_noise
+        self.dropout = cfg.model.dropout  # the train/eval mode matters to dropout only
         self.net = TCN(
             self.spec, generator=rngs.torch_generator(rng["model_init"]), init=cfg.model.init, dropout=cfg.model.dropout,
             dropout_generator=rngs.torch_generator(rng["dropout"]), members=self.members,
         )  # fmt: skip
         self.net.eval()  # dropout (if any) only inside training rounds
-        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.train.lr, foreach=True)  # same numbers, less overhead
+        self._params, self._shapes = _flatten_parameters(self.net)
+        self.optimizer = torch.optim.Adam([self._params], lr=cfg.train.lr, foreach=False)  # one tensor: nothing to fuse
         self.buffer = PreferenceBuffer(steps, self.spec.in_channels)
 
     # -- selection ---------------------------------------------------------------------------
@@ -107,25 +114,27 @@ class ReturnModel:
     def train_round(self, steps: int, rng: np.random.Generator, generation: int) -> tuple[np.ndarray, np.ndarray]:
         """`steps` Adam steps, each on one bootstrap minibatch per member; the losses and training
         accuracies (steps,), each the mean over members."""
-        losses, accuracies = [], []
+        losses, probs, labels = [], [], []
         k, batch = self.members, self.batch_size
-        self.net.train()
+        if self.dropout:
+            self.net.train()
         for _ in range(steps):
             pairs, targets, lengths = self.buffer.sample_with_lengths(rng, (k, batch))  # (K, B, 2, T, C), (K, B), (K, B, 2)
             lengths = lengths.flatten(1, 2) if self.buffer.variable else None  # padded steps masked
-            returns = self.net.predict_member_returns(pairs.flatten(1, 2), lengths).view(k, batch, 2)  # both sides in one forward
-            loss = self._loss(returns[..., 0], returns[..., 1], targets)
+            g_a, g_b = self.net.predict_member_returns(pairs.flatten(1, 2), lengths).view(k, batch, 2).unbind(2)  # both sides in one forward
+            loss = self._loss(g_a, g_b, targets)
             if not torch.isfinite(loss):
                 raise NonFiniteError(f"non-finite training loss in generation {generation}, round {generation}")
-            self.optimizer.zero_grad()
+            self._params.grad.zero_()  # every parameter's .grad is a view into it
             loss.backward()
             self.optimizer.step()
             with torch.no_grad():
-                p = bt.prob_first(returns[..., 0], returns[..., 1]).double().numpy()
+                probs.append(bt.prob_first(g_a, g_b).double().numpy())
             losses.append(float(loss.detach()) / k)
-            accuracies.append(nanmean(bt.correct(p, targets.numpy())))
-        self.net.eval()
-        return np.array(losses), np.array(accuracies)
+            labels.append(targets.numpy())
+        if self.dropout:
+            self.net.eval()
+        return np.array(losses), _accuracies(bt.correct(np.array(probs), np.array(labels)))
 
     def _loss(self, g_a: torch.Tensor, g_b: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         """Sum over members of each member's mean loss; g_a, g_b, targets (K, B)."""
@@ -135,33 +144,36 @@ class ReturnModel:
 
     # -- state -------------------------------------------------------------------------------
     def snapshot(self) -> dict:
-        """A cheap copy of the state at a generation boundary (tensors cloned: deepcopy of a state
-        dict costs ~10x more, Python-level work per tensor)."""
+        """A cheap copy of the state at a generation boundary: the flat parameters and optimizer
+        state cloned (a handful of tensors; deepcopy of a state dict costs ~10x more)."""
         return {
-            "model": {k: v.clone() for k, v in self.net.state_dict().items()},
+            "params": self._params.detach().clone(),
             "optimizer": _clone_optimizer_state(self.optimizer.state_dict()),
             "buffer_size": self.buffer.size,
             "dropout_rng": self.net.dropout_generator.get_state(),
         }
 
     def restore_snapshot(self, snap: dict) -> None:
-        self.net.load_state_dict(snap["model"])
+        with torch.no_grad():
+            self._params.copy_(snap["params"])
         self.optimizer.load_state_dict(snap["optimizer"])
         self.buffer.size = snap["buffer_size"]
         self.net.dropout_generator.set_state(snap["dropout_rng"])
 
     def state_dict(self) -> dict:
+        """The model's state dict, its dropout generator, torch's per-parameter Adam state (the
+        checkpoint format of before the flat parameters) and the buffer."""
         return {
-            "model": self.net.state_dict(),
+            "model": {k: v.clone() for k, v in self.net.state_dict().items()},
             "dropout_rng": self.net.dropout_generator.get_state(),
-            "optimizer": self.optimizer.state_dict(),
+            "optimizer": _split_optimizer_state(self.optimizer.state_dict(), self._shapes),
             "buffer": self.buffer.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.net.load_state_dict(state["model"])
         self.net.dropout_generator.set_state(state["dropout_rng"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        self.optimizer.load_state_dict(_join_optimizer_state(state["optimizer"], self.optimizer.param_groups[0]))
         self.buffer.load_state_dict(state["buffer"])
 
     def metadata(self) -> dict[str, str]:
@@ -178,11 +190,72 @@ def make(cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, 
     return TrueReturn() if cfg.model_spec is None else ReturnModel(cfg, obs_dim, act_dim, steps, rng)
 
 
+def _flatten_parameters(net: torch.nn.Module) -> tuple[torch.nn.Parameter, list[torch.Size]]:
+    """Move the net's parameters into one flat tensor (N,): each parameter becomes a view into it,
+    and its .grad a view into one flat gradient (N,), the returned Parameter's .grad. Autograd then
+    adds every gradient into place; the caller zeroes the flat gradient, never sets it to None."""
+    params = list(net.parameters())
+    flat = torch.cat([p.detach().reshape(-1) for p in params])
+    grad = torch.zeros_like(flat)
+    offset = 0
+    for p in params:
+        n = p.numel()
+        p.data = flat[offset : offset + n].view_as(p)
+        p.grad = grad[offset : offset + n].view_as(p)
+        offset += n
+    flat = torch.nn.Parameter(flat)  # the same storage
+    flat.grad = grad
+    return flat, [p.shape for p in params]
+
+
+def _split_optimizer_state(state: dict, shapes: list[torch.Size]) -> dict:
+    """Adam's state over the flat tensor -> torch's state over the separate parameters (the same
+    numbers: Adam is elementwise, and every parameter took the same steps)."""
+    group = {**state["param_groups"][0], "params": list(range(len(shapes)))}
+    flat = state["state"].get(0)
+    if flat is None:  # no step taken yet
+        return {"state": {}, "param_groups": [group]}
+    out, offset = {}, 0
+    for i, shape in enumerate(shapes):
+        n = math.prod(shape)
+        out[i] = {k: v.clone() if k == "step" else v[offset : offset + n].view(shape).clone() for k, v in flat.items()}
+        offset += n
+    return {"state": out, "param_groups": [group]}
+
+
+def _join_optimizer_state(state: dict, current_group: dict) -> dict:
+    """The inverse of `_split_optimizer_state`, for `load_state_dict`; a flat state passes through.
+    The implementation flags (foreach, fused) stay the current optimizer's, whatever wrote the state."""
+    group = {**state["param_groups"][0], "params": [0]}
+    for key in ("foreach", "fused"):
+        group[key] = current_group[key]
+    per = state["state"]
+    if len(per) <= 1 and len(state["param_groups"][0]["params"]) == 1:
+        return {"state": dict(per), "param_groups": [group]}
+    if not per:
+        return {"state": {}, "param_groups": [group]}
+    keys = per[0].keys()
+    joined = {k: per[0][k].clone() if k == "step" else torch.cat([per[i][k].reshape(-1) for i in range(len(per))]) for k in keys}
+    return {"state": {0: joined}, "param_groups": [group]}
+
+
 def _clone_optimizer_state(state: dict) -> dict:
     return {
         "state": {i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()},
         "param_groups": copy.deepcopy(state["param_groups"]),
     }
+
+
+def _accuracies(correct: np.ndarray) -> np.ndarray:
+    """(steps, ...) 1 / 0.5 / 0 / NaN -> (steps,) each step's mean over the finite entries (NaN
+    where none is): `nanmean` row by row, in one pass."""
+    if len(correct) == 0:
+        return np.zeros(0)
+    correct = correct.reshape(len(correct), -1)
+    finite = np.isfinite(correct)
+    counts = finite.sum(axis=1)
+    sums = np.where(finite, correct, 0.0).sum(axis=1)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), math.nan)
 
 
 def nanmean(x) -> float:

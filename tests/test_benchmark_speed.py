@@ -81,6 +81,7 @@ def test_model_throughput_counts_the_tcn_flops_by_hand():
     # layer but those reading the input itself
     assert out["train"]["flops"] == out["train"]["episodes"] * steps * (3 * per_step - first)
     assert out["train"]["episodes"] == 32
+    assert out["predict"]["flops"] == _plain_tcn_flops(tcn, 4, steps)  # the straightforward net, counted by torch
     for name in ("train", "predict"):
         r = out[name]
         assert math.isclose(r["gflops"], r["flops"] / (r["ms"] / 1e3) / 1e9)
@@ -109,3 +110,22 @@ def test_before_worker_imports_the_old_tree(rev):
                 worker("no_such_measure")
             assert worker("info") == where  # still serving after an error
     assert not tree.exists()
+
+
+def _plain_tcn_flops(tcn: dict, episodes: int, steps: int) -> int:
+    """FlopCounterMode's count of the straightforward TCN (conv1d with left padding, 1x1 downsample,
+    linear head) on episodes x steps: what the hand count above must equal."""
+    import torch
+    from torch.nn import functional as F
+    from torch.utils.flop_counter import FlopCounterMode
+
+    c_in, c, k = tcn["in_channels"], tcn["channels"], tcn["kernel_size"]
+    h = torch.zeros(episodes, c_in, steps)
+    with FlopCounterMode(display=False) as counter:
+        for level in range(tcn["levels"]):
+            d, width = 2**level, h.shape[1]
+            out = F.conv1d(F.pad(h, ((k - 1) * d, 0)), torch.zeros(c, width, k), dilation=d)
+            out = F.conv1d(F.pad(out.relu(), ((k - 1) * d, 0)), torch.zeros(c, c, k), dilation=d).relu()
+            h = (out + (F.conv1d(h, torch.zeros(c, width, 1)) if width != c else h)).relu()
+        F.linear(h.transpose(1, 2), torch.zeros(1, c))
+    return counter.get_total_flops()

@@ -32,12 +32,11 @@ def test_noise_aware_loss_by_hand():
     assert far == pytest.approx(-math.log(eps / 2), rel=1e-6)
 
 
-@pytest.mark.parametrize("folded", [True, False])
-def test_members_are_k_separate_tcns(folded):
+def test_members_are_k_separate_tcns():
     spec, k = TCNSpec(3, 5, 2, 3), 3
-    ens = TCN(spec, torch.Generator().manual_seed(4), folded=folded, init="cited_code", members=k)
+    ens = TCN(spec, torch.Generator().manual_seed(4), init="cited_code", members=k)
     gen = torch.Generator().manual_seed(4)  # the same stream, drawn member after member
-    alone = [TCN(spec, gen, folded=folded, init="cited_code") for _ in range(k)]
+    alone = [TCN(spec, gen, init="cited_code") for _ in range(k)]
     x = torch.randn(k, 6, 11, 3, generator=torch.Generator().manual_seed(0))  # each member its own inputs
     want = torch.stack([net(x[m]) for m, net in enumerate(alone)])
     torch.testing.assert_close(ens.forward_members(x), want, rtol=1e-5, atol=1e-7)

@@ -26,12 +26,11 @@ def test_copy_memory_count_by_hand():
     assert parameter_count(TCN(TCNSpec(2, 4, 2, 7))) == (64 + 120 + 12) + (120 + 120) + 5
 
 
-@pytest.mark.parametrize("folded", [False, True])
 @pytest.mark.parametrize("spec", [TABLE1[0][1], TABLE1[2][1]])
-def test_causal_with_the_stated_receptive_field(spec, folded):
+def test_causal_with_the_stated_receptive_field(spec):
     # Output t must not depend on inputs after t, and must depend on input t - (field - 1).
     torch.manual_seed(0)
-    net = TCN(spec, generator=torch.Generator().manual_seed(1), folded=folded)
+    net = TCN(spec, generator=torch.Generator().manual_seed(1))
     T = spec.receptive_field + 5
     x = torch.randn(1, T, spec.in_channels, requires_grad=True)
     t = T - 3
@@ -58,18 +57,3 @@ def test_return_is_sum_of_step_outputs_and_init_is_seeded():
     x = torch.randn(4, 200, 3)
     assert torch.equal(a.predict_returns(x), b.predict_returns(x))
     assert torch.allclose(a.predict_returns(x), a(x).sum(1))
-
-
-@pytest.mark.parametrize("name,spec,params,table1_field,field", TABLE1, ids=[t[0] for t in TABLE1])
-def test_folded_convolutions_compute_the_same_function(name, spec, params, table1_field, field):
-    # Same parameters, same outputs and gradients up to float32 rounding (not bit for bit).
-    a = TCN(spec, torch.Generator().manual_seed(3), folded=False)
-    b = TCN(spec, torch.Generator().manual_seed(3), folded=True)
-    assert parameter_count(b) == params and a.state_dict().keys() == b.state_dict().keys()
-    T = 200 if spec.in_channels == 3 else 7
-    x = torch.randn(32, T, spec.in_channels, generator=torch.Generator().manual_seed(4))
-    for net in (a, b):
-        net.predict_returns(x).square().sum().backward()
-    torch.testing.assert_close(b(x), a(x), rtol=1e-5, atol=1e-6)
-    for pa, pb in zip(a.parameters(), b.parameters()):
-        torch.testing.assert_close(pb.grad, pa.grad, rtol=1e-3, atol=1e-5 * float(pa.grad.abs().max()))

@@ -50,17 +50,16 @@ def test_inits_differ_and_unknown_init_is_an_error():
         TCN(SPEC, init="xavier")
 
 
-@pytest.mark.parametrize("folded", [False, True])
-def test_dropout_only_in_training_and_from_its_own_generator(folded):
+def test_dropout_only_in_training_and_from_its_own_generator():
     x = torch.randn(8, 50, 3, generator=torch.Generator().manual_seed(1))
-    plain = TCN(SPEC, torch.Generator().manual_seed(0), folded=folded)
-    drop = TCN(SPEC, torch.Generator().manual_seed(0), folded=folded, dropout=0.2, dropout_generator=torch.Generator().manual_seed(7))
+    plain = TCN(SPEC, torch.Generator().manual_seed(0))
+    drop = TCN(SPEC, torch.Generator().manual_seed(0), dropout=0.2, dropout_generator=torch.Generator().manual_seed(7))
     drop.eval()
     torch.testing.assert_close(drop(x), plain(x), rtol=0, atol=0)  # eval: no dropout at all
     drop.train()
     torch.manual_seed(123)  # the global generator must not matter
     y1 = drop(x)
-    again = TCN(SPEC, torch.Generator().manual_seed(0), folded=folded, dropout=0.2, dropout_generator=torch.Generator().manual_seed(7)).train()
+    again = TCN(SPEC, torch.Generator().manual_seed(0), dropout=0.2, dropout_generator=torch.Generator().manual_seed(7)).train()
     torch.manual_seed(999)
     assert torch.equal(again(x), y1)  # same dropout stream, same masks
     assert not torch.allclose(y1, plain(x))
@@ -69,7 +68,7 @@ def test_dropout_only_in_training_and_from_its_own_generator(folded):
 def test_dropout_zeroes_the_stated_fraction_and_rescales():
     block = TCN(SPEC, dropout=0.2, dropout_generator=torch.Generator().manual_seed(3)).train().blocks[1]
     h = torch.ones(200_000)
-    out = block._drop(h)
+    out = h * block.dropout_scale(h.shape)
     zero = float((out == 0).double().mean())
     assert abs(zero - 0.2) < 4 * math.sqrt(0.2 * 0.8 / h.numel())  # binomial bound
     torch.testing.assert_close(out[out != 0], torch.full_like(out[out != 0], 1 / 0.8))

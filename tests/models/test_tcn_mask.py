@@ -8,11 +8,10 @@ import torch
 from pbrl.models.tcn import TCN, TCNSpec, masked_sum
 
 
-@pytest.mark.parametrize("folded", [True, False])
 @pytest.mark.parametrize("kernel_size", [7, 1])
-def test_padded_prediction_equals_unpadded(folded, kernel_size):
+def test_padded_prediction_equals_unpadded(kernel_size):
     spec = TCNSpec(in_channels=5, channels=6, levels=3, kernel_size=kernel_size)
-    net = TCN(spec, generator=torch.Generator().manual_seed(0), folded=folded)
+    net = TCN(spec, generator=torch.Generator().manual_seed(0))
     with torch.no_grad():  # larger weights than N(0, 0.01), so that the padding would matter
         for p in net.parameters():
             p.mul_(30.0)
