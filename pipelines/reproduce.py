@@ -64,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m pipelines.reproduce",
         description=(
             "Run the paper's grid (2 tasks x 4 conditions x 8 seeds = 64 runs of 100k training\n"
-            "episodes; about 45 min on 2 cores, extrapolated, and about 10 GB of logs) with a Hydra\n"
+            "episodes; 21 min on 2 cores, measured with the report, and about 10 GB of logs) with a Hydra\n"
             "launcher, then the analysis report over the sweep folder, and print where the figures\n"
             "are. --quick: 2 seeds x 6400 episodes, 16 runs, about 85 s on 2 cores (measured), 160 MB."
         ),
