@@ -1,4 +1,4 @@
-"""Population-batched episodes: every policy plays one episode, all in lockstep.
+"""Population-batched episodes: every policy plays one episode, one batch of episodes per call.
 
 Gymnasium sits at the edge: the vector env steps all N episodes in one call; the policies'
 forward pass is one compiled call for all of them (`pbrl.policy.BatchForward`). Per-step arrays
