@@ -134,7 +134,7 @@ class ReturnModel:
             labels.append(targets.numpy())
         if self.dropout:
             self.net.eval()
-        return np.array(losses), _accuracies(bt.correct(np.array(probs), np.array(labels)))
+        return np.array(losses), np.array([nanmean(c) for c in bt.correct(np.array(probs), np.array(labels))])
 
     def _loss(self, g_a: torch.Tensor, g_b: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         """Sum over members of each member's mean loss; g_a, g_b, targets (K, B)."""
@@ -244,18 +244,6 @@ def _clone_optimizer_state(state: dict) -> dict:
         "state": {i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()},
         "param_groups": copy.deepcopy(state["param_groups"]),
     }
-
-
-def _accuracies(correct: np.ndarray) -> np.ndarray:
-    """(steps, ...) 1 / 0.5 / 0 / NaN -> (steps,) each step's mean over the finite entries (NaN
-    where none is): `nanmean` row by row, in one pass."""
-    if len(correct) == 0:
-        return np.zeros(0)
-    correct = correct.reshape(len(correct), -1)
-    finite = np.isfinite(correct)
-    counts = finite.sum(axis=1)
-    sums = np.where(finite, correct, 0.0).sum(axis=1)
-    return np.where(counts > 0, sums / np.maximum(counts, 1), math.nan)
 
 
 def nanmean(x) -> float:

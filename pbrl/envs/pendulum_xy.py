@@ -73,41 +73,30 @@ def pendulum_reward(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> np.ndar
     return reward
 
 
-def clip_torque(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+def clip_torque(u: np.ndarray) -> np.ndarray:
     """u clipped to [-2, 2] in its own dtype, as gymnasium's ``np.clip(u, -max, max)``."""
-    return _clip(u, -MAX_TORQUE, MAX_TORQUE, out=out)
+    return _clip(u, -MAX_TORQUE, MAX_TORQUE)
 
 
-def pendulum_dynamics(
-    th: np.ndarray,
-    thdot: np.ndarray,
-    u: np.ndarray,
-    sin_th: np.ndarray | None = None,
-    out_th: np.ndarray | None = None,
-    out_thdot: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One Pendulum-v1 state update for a batch, in gymnasium's order of operations.
+def pendulum_dynamics(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One Pendulum-v1 state update for a batch, in gymnasium's order of operations
+    (`_play_kernel` does the same arithmetic per element, compiled).
 
     Args:
         th, thdot: angle and angular velocity, shape (N,) float64.
         u: torque as applied (clipped), shape (N,), in its own dtype (float32 for float32 actions,
             as in gymnasium: ``3/(m l^2) * u`` is then a float32 product).
-        sin_th: ``np.sin(th)`` if the caller has it already (float64), else computed here.
-        out_th, out_thdot: (N,) float64 arrays to write the new state into (new arrays if None).
 
     Returns:
         The new th and thdot, shape (N,) float64.
     """
-    if sin_th is None:
-        newthdot = np.sin(th, out=out_thdot)
-        newthdot *= _GRAVITY
-    else:
-        newthdot = np.multiply(sin_th, _GRAVITY, out=out_thdot)
+    newthdot = np.sin(th)
+    newthdot *= _GRAVITY
     newthdot += _INV_INERTIA * u
     newthdot *= DT
     newthdot += thdot
     _clip(newthdot, -MAX_SPEED, MAX_SPEED, out=newthdot)
-    newth = np.multiply(newthdot, DT, out=out_th)
+    newth = newthdot * DT
     newth += th
     return newth, newthdot
 

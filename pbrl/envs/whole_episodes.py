@@ -2,7 +2,7 @@
 
 `pbrl.rollout` runs every sub-env of a vector env for exactly one episode of a known length with
 one policy each. A vector env that also derives from `WholeEpisodes` plays all of them in one
-call right after reset, the policies' forward pass (`pbrl.policy.forward_columns`) and its own
+call right after reset, the policies' forward pass (`pbrl.policy.forward_row`) and its own
 dynamics inside one compiled loop over the steps, instead of a dozen numpy calls per step:
 
     obs, _ = env.reset(seed=seeds)

@@ -15,7 +15,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.writer import CompressionType, Writer
 
 from pbrl.log.reader import seal
-from pbrl.log.writer import schema_data
+from pbrl.log.writer import protobuf_channel
 
 TOPIC = "/label"
 VERSION = "1"
@@ -77,8 +77,7 @@ class LabelsFile:
     def add(self, **fields) -> None:
         message = Label(label_index=self.count, **fields)
         if self._channel is None:
-            schema_id = self._writer.register_schema(name=Label.DESCRIPTOR.full_name, encoding="protobuf", data=schema_data(Label))
-            self._channel = self._writer.register_channel(topic=TOPIC, message_encoding="protobuf", schema_id=schema_id)
+            self._channel = protobuf_channel(self._writer, TOPIC, Label)
         now = time.time_ns()
         self._writer.add_message(self._channel, now, message.SerializeToString(), now, self.count)
         self.count += 1

@@ -20,8 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-import lz4.frame
-import zstandard
 from mcap.exceptions import McapError
 from mcap.records import (
     AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, MessageIndex, Metadata, MetadataIndex, Schema,
@@ -29,7 +27,7 @@ from mcap.records import (
 )  # fmt: skip
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -130,21 +128,13 @@ def _message_index(content: bytes) -> MessageIndex:
 
 def _chunk_records(chunk: Chunk) -> list:
     """The Message, Schema and Channel records of a chunk, its CRC checked (what mcap's
-    breakup_chunk(chunk, validate_crc=True) returns, but message records are parsed with one
-    struct call each: most of a log's read time was mcap's field-by-field parsing). Raises on
+    breakup_chunk(chunk, validate_crc=True) returns, from the same decompressed bytes, but message
+    records are parsed with one struct call each: most of a log's read time was mcap's field-by-field parsing). Raises on
     anything else inside: pbrl writes nothing else there, so another opcode is damage."""
-    if chunk.compression == "zstd":
-        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
-    elif chunk.compression == "lz4":
-        data = lz4.frame.decompress(chunk.data)
-    elif chunk.compression == "":
-        data = chunk.data
-    else:
-        raise ValueError(f"unknown chunk compression {chunk.compression!r}")
-    if len(data) != chunk.uncompressed_size:
-        raise ValueError(f"chunk decompresses to {len(data)} bytes, its header says {chunk.uncompressed_size}")
-    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError(f"chunk CRC mismatch: expected {chunk.uncompressed_crc}, computed {zlib.crc32(data)}")
+    stream, size = get_chunk_data_stream(chunk, validate_crc=True)  # mcap's decompression and CRC check
+    if size != chunk.uncompressed_size:
+        raise ValueError(f"chunk decompresses to {size} bytes, its header says {chunk.uncompressed_size}")
+    data = stream.read(size)
     records, at, end = [], 0, len(data)
     while at < end:
         opcode, length = _HEAD.unpack_from(data, at)

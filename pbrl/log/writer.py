@@ -53,12 +53,6 @@ def _float32_rows(x: np.ndarray, n: int) -> np.ndarray:
     return np.ascontiguousarray(x, dtype="<f4").reshape(n, -1)
 
 
-def _ints(x, n: int) -> list[int]:
-    """The first n entries of an array as Python ints."""
-    x = np.asarray(x)[:n]
-    return x.tolist() if x.dtype.kind in "iu" else [int(v) for v in x.tolist()]
-
-
 def _varint(value: int) -> bytes:
     out = bytearray()
     while value > 0x7F:
@@ -74,23 +68,24 @@ def _packed_floats(field_number: int, values: np.ndarray) -> bytes:
     if values.size == 0:
         return b""
     data = values.tobytes()
-    return _prefix(field_number, len(data)) + data
-
-
-def _prefix(field_number: int, size: int) -> bytes:
-    """The tag (wire type 2) and byte length of a packed field of `size` bytes."""
-    key = (field_number, size)
+    key = (field_number, len(data))
     prefix = _PREFIXES.get(key)
     if prefix is None:
-        prefix = _PREFIXES[key] = _varint((field_number << 3) | 2) + _varint(size)
-    return prefix
+        prefix = _PREFIXES[key] = _varint((field_number << 3) | 2) + _varint(len(data))
+    return prefix + data
 
 
 _PREFIXES: dict[tuple[int, int], bytes] = {}
 
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-_SCHEMAS = {topic: schema_data(cls) for topic, cls in schema.MESSAGES.items()}
+
+
+def protobuf_channel(writer: Writer, topic: str, message_class: type) -> int:
+    """Register `message_class`'s protobuf schema (`schema_data`) and a channel for `topic` with
+    mcap's Writer; the channel id."""
+    schema_id = writer.register_schema(name=message_class.DESCRIPTOR.full_name, encoding="protobuf", data=schema_data(message_class))
+    return writer.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema_id)
 
 
 class RunLog:
@@ -111,9 +106,7 @@ class RunLog:
     def _channel(self, topic: str) -> int:
         channel = self._channel_ids.get(topic)
         if channel is None:
-            cls = schema.MESSAGES[topic]
-            schema_id = self._mcap.register_schema(name=cls.DESCRIPTOR.full_name, encoding="protobuf", data=_SCHEMAS[topic])
-            channel = self._channel_ids[topic] = self._mcap.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema_id)
+            channel = self._channel_ids[topic] = protobuf_channel(self._mcap, topic, schema.MESSAGES[topic])
         return channel
 
     def _write(self, topic: str, message, log_time: int | None = None) -> None:
@@ -153,7 +146,7 @@ class RunLog:
         # Two messages reused for every row: setting a field costs far less than building one.
         head = schema.Episode(generation=generation, role=role, steps=steps, obs_dim=obs_dim, act_dim=act_dim)
         tail = schema.Episode()
-        ints = [_ints(a, n) for a in (policy_ids, parent_ids, seeds)]
+        ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (policy_ids, parent_ids, seeds)]
         floats = [np.asarray(a, dtype=np.float64)[:n].tolist() for a in (returns, predicted, signal)]
         full = lengths is None or bool((np.asarray(lengths)[:n] == steps).all())
         channel, sequence, add = self._channel("/episode"), self.counts["/episode"], self._mcap.add_message

@@ -56,9 +56,7 @@ class CausalConv1d(nn.Module):
     """
 
     def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int, groups: int = 1):
-        super().__init__()
-        self.dilation = dilation
-        self.groups = groups  # ensemble members; c_in, c_out are per member
+        super().__init__()  # groups: ensemble members; c_in, c_out are per member
         self.conv = weight_norm(nn.Conv1d(groups * c_in, groups * c_out, kernel_size, dilation=dilation, groups=groups))
 
     def weight(self) -> torch.Tensor:  # (K*C_out, C_in, kernel)
@@ -77,7 +75,6 @@ class TemporalBlock(nn.Module):
     def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int, dropout: float = 0.0,
                  generator: torch.Generator | None = None, groups: int = 1):  # fmt: skip
         super().__init__()
-        self.groups = groups
         self.conv1 = CausalConv1d(c_in, c_out, kernel_size, dilation, groups)
         self.conv2 = CausalConv1d(c_out, c_out, kernel_size, dilation, groups)
         self.downsample = nn.Conv1d(groups * c_in, groups * c_out, 1, groups=groups) if c_in != c_out else None

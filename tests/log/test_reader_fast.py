@@ -7,7 +7,7 @@ import zlib
 import pytest
 from mcap.data_stream import ReadDataStream
 from mcap.records import Chunk, MessageIndex
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
 from pbrl.log.reader import _chunk_records, _message_index
 from tests.helpers import write_tiny_log
@@ -42,7 +42,7 @@ def test_chunk_damage_is_refused(tmp_path):
     write_tiny_log(tmp_path / "tiny.mcap", generations=1)
     chunk = next(r for r in _records(tmp_path / "tiny.mcap") if isinstance(r, Chunk))
     plain = dataclasses.replace(chunk, compression="", data=_decompressed(chunk))
-    with pytest.raises(ValueError, match="CRC"):
+    with pytest.raises(CRCValidationError):  # mcap's own check, on the chunk's decompressed bytes
         _chunk_records(dataclasses.replace(plain, data=_flip(plain.data, 40)))
     with pytest.raises(ValueError, match="opcode"):  # the first record's opcode, CRC fixed up
         bad = bytes([0x7F]) + plain.data[1:]
