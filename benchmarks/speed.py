@@ -404,7 +404,7 @@ def rollout_comparison(ours_repeats: int, baseline_repeats: int, seed: int = 0) 
         "episodes": n, "steps": steps, "policy": "H 8, hidden 32-64 (2721 weights)",
         "ours_s": ours, "baseline_s": base["s"], "ours_median_s": ours_s, "baseline_median_s": base_s,
         "speedup": base_s / ours_s,
-        # The baseline computes the same episodes (torch's float32 MLP instead of numpy's):
+        # The baseline computes the same episodes (torch's float32 MLP instead of pbrl's compiled one):
         "max_abs_return_difference": float(np.max(np.abs(ours_returns - base_returns))),
         "mean_abs_return": float(np.mean(np.abs(ours_returns))),
     }  # fmt: skip

@@ -114,22 +114,12 @@ def flops(fn) -> int:
 _registered: list = []
 
 
-def useful_flops(spec, episodes: int, steps: int, backward: bool) -> int:
-    """2 per multiply-add of the net on `episodes` x `steps` real steps; backward: the weight
-    gradients (as many as the forward) and the input gradients of every layer but those reading x."""
-    c_in, c, levels, kernel = spec
-    n = episodes * steps
-    layers = []  # (multiply-adds per step, reads x)
-    for level in range(levels):
-        width = c_in if level == 0 else c
-        layers += [(width * kernel * c, level == 0), (c * kernel * c, False)]
-        if width != c:
-            layers.append((width * c, True))  # the 1x1 downsample
-    layers.append((c, False))  # the head
-    fwd = sum(2 * n * m for m, _ in layers)
-    if not backward:
-        return fwd
-    return fwd + fwd + sum(2 * n * m for m, reads_x in layers if not reads_x)
+def useful_flops(spec: tuple[int, int, int, int], episodes: int, steps: int, backward: bool) -> int:
+    """`benchmarks.speed.tcn_flops` for a size of SIZES."""
+    from benchmarks.speed import tcn_flops
+    from pbrl.models.tcn import TCNSpec
+
+    return tcn_flops(TCNSpec(*spec), episodes, steps, train=backward)
 
 
 def gemm_ms(m: int, k: int, n: int, reps: int) -> tuple[float, float]:
