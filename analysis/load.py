@@ -2,7 +2,8 @@
 
 Tables (names are the keys of `TABLES`), each with the run-identity columns `IDENTITY` in front:
     episodes     /episode    scalar fields; `observations` (steps, obs_dim), `actions`
-                             (steps, act_dim), `rewards` (steps,) float32 arrays only on request
+                             (steps, act_dim), `rewards` (steps,), `final_observation` (obs_dim,;
+                             None before schema version 3) float32 arrays only on request
     preferences  /preference
     models       /model      one row per model round
     generations  /generation
@@ -35,6 +36,7 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
+from pbrl import model_input
 from pbrl.log import schema
 from pbrl.joblock import lock_holder
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -43,7 +45,8 @@ LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
 # The metadata keys the analysis reads; a log without them is not one it understands.
-READABLE_VERSIONS = ("1", schema.SCHEMA_VERSION)  # version 1 (before issue 9) lacks /preference's feedback fields
+# version 1 (before issue 9) lacks /preference's feedback fields; versions 1 and 2 lack /episode.final_observation
+READABLE_VERSIONS = ("1", "2", schema.SCHEMA_VERSION)
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
 
 
@@ -131,6 +134,14 @@ class Run:
     @property
     def config(self) -> dict:
         return json.loads(self.metadata["config"])
+
+    @property
+    def model_input(self) -> str:
+        """What the run's model read (`pbrl.model_input`): logs before schema version 3 had only
+        `obs_action`; "" without a model."""
+        if not self.metadata["kernel_size"]:
+            return ""
+        return self.metadata.get("model_input") or model_input.LEGACY
 
 
 @dataclass
@@ -225,7 +236,7 @@ def load_run(
         for topic, msg, _ in iter_log(path, topics=set(wanted), scan=scan):
             rows[topic].append(getters[topic](msg))
             if read_arrays and topic == "/episode":
-                arrays_of.append(_episode_arrays(msg) if want_arrays is None or want_arrays(msg.generation, msg.role) else (None, None, None))
+                arrays_of.append(_episode_arrays(msg) if want_arrays is None or want_arrays(msg.generation, msg.role) else (None,) * 4)
             since += 1
             if progress is not None and since == 4096:
                 progress(since)
@@ -248,10 +259,9 @@ def load_run(
             frame["role"] = frame["role"].astype("category")
         frames[name] = frame
     if read_arrays:
-        obs, act, rew = zip(*arrays_of) if arrays_of else ((), (), ())
-        frames["episodes"]["observations"] = pd.Series(obs, dtype=object)
-        frames["episodes"]["actions"] = pd.Series(act, dtype=object)
-        frames["episodes"]["rewards"] = pd.Series(rew, dtype=object)
+        columns = zip(*arrays_of) if arrays_of else ((),) * 4
+        for name, values in zip(("observations", "actions", "rewards", "final_observation"), columns):
+            frames["episodes"][name] = pd.Series(values, dtype=object)
     run = Run(
         path=path,
         run=_run_name(path, root),
@@ -362,12 +372,14 @@ def _typed_identity(frame: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
-def _episode_arrays(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _episode_arrays(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     steps = msg.steps
     obs = np.asarray(msg.observations, dtype=np.float32).reshape(steps, msg.obs_dim)
     act = np.asarray(msg.actions, dtype=np.float32).reshape(steps, msg.act_dim)
     rew = np.asarray(msg.rewards, dtype=np.float32)
-    return obs, act, rew
+    final = getattr(msg, "final_observation", None)  # absent from the schema of logs before version 3
+    final = np.asarray(final, dtype=np.float32) if final is not None and len(final) else None
+    return obs, act, rew, final
 
 
 def _check_metadata(path: Path, metadata: dict[str, str]) -> None:

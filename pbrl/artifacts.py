@@ -15,7 +15,8 @@ executing code (no pickle) and any safetensors reader opens it:
 
 The safetensors metadata (strings) says what to rebuild them with: `format`, `generation`,
 `final` (`true` for the end of the run), `task`, `condition`, `env_id`, `steps`, `policy_spec`
-(JSON of PolicySpec), `tcn_spec` (JSON of TCNSpec, empty without a model), `ensemble` (members),
+(JSON of PolicySpec), `tcn_spec` (JSON of TCNSpec, empty without a model), `model_input` (what the
+model reads, `pbrl.model_input`; absent before schema version 3: obs_action), `ensemble` (members),
 `best_policy_id`.
 
 An attachment is written outside the chunks after closing the chunk in progress, and the file is
@@ -278,18 +279,27 @@ def model_from(art: Artifacts):
     return net
 
 
+def model_input_of(art: Artifacts) -> str:
+    """What the artifact's model reads (`pbrl.model_input`); artifacts before schema version 3 read obs_action."""
+    from pbrl import model_input
+
+    return art.meta.get("model_input") or model_input.LEGACY
+
+
 def load_model(log: str | Path, generation: int | None = None):
     """The log's return model (last checkpoint, or `generation`) as a TCN in eval mode."""
     return model_from(load(Path(log), generation))
 
 
 def predict_returns(model, features: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
-    """features (N, T, obs_dim + act_dim) -> (N,) float64 predicted returns: the members' mean, computed
-    as the run's selection computes it."""
+    """features (N, T', obs_dim + act_dim) (`pbrl.model_input`, the artifact's `model_input_of`), their
+    lengths (N,) or None -> (N,) float64 predicted returns: the members' mean, computed as the run's
+    selection computes it."""
     import torch
 
     x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
-    lens = None if lengths is None else torch.from_numpy(np.asarray(lengths, dtype=np.int64))
+    full = lengths is None or bool((np.asarray(lengths) == x.shape[1]).all())  # as the run's selection: no mask for full lengths
+    lens = None if full else torch.from_numpy(np.asarray(lengths, dtype=np.int64))
     with torch.no_grad():
         members = model.predict_member_returns(x.expand(model.members, *x.shape), lens).double().numpy()
     return members[0] if model.members == 1 else members.mean(axis=0)
@@ -310,6 +320,7 @@ def save(log, generation: int, final: bool, population: np.ndarray, policy_ids: 
         "policy_spec": json.dumps({**asdict(spec), "hidden": list(spec.hidden)}),
         "tcn_spec": json.dumps(asdict(net.spec)) if net is not None else "",
         "model_init": cfg.model.init if net is not None else "",
+        "model_input": cfg.model.input if net is not None else "",
         "ensemble": str(net.members) if net is not None else "0",
     }
     log.attach(attachment_name(generation), encode(generation, final, population, policy_ids, signals, info, state), MEDIA_TYPE)

@@ -13,6 +13,7 @@ from typing import Optional
 from pbrl.tasks import BUILTIN
 
 INITS = ("normal_0.01", "cited_code")  # pbrl.models.tcn.INITS, without importing torch here
+MODEL_INPUTS = ("paper", "obs_action")  # pbrl.model_input.INPUTS
 TEACHERS = ("oracle", "stochastic", "myopic", "mistake", "skip", "equal", "human")  # conf/teacher/ presets
 QUERIES = ("uniform", "disagreement", "entropy")
 SCHEDULES = ("early_stopping", "fixed_rate", "anneal")
@@ -86,8 +87,12 @@ class ModelConfig:
     init: `normal_0.01` (every convolution and head weight N(0, 0.01)) or `cited_code` (what Bai et
     al.'s code effectively does: PyTorch's default for the weight-normed convolutions, N(0, 0.01)
     for the 1x1 downsample and the head). dropout: after each ReLU of a block, training only.
+    input: which observation each action is paired with (`pbrl.model_input`): `paper` (T + 1 steps,
+    x_0 = (O_0, 0), x_t = (O_t, A_{t-1}): the trajectory of section 2.1, final observation included)
+    or `obs_action` (T steps, x_t = (O_t, A_t): pbrl's input before schema version 3).
     """
 
+    input: str = "paper"
     init: str = "normal_0.01"
     dropout: float = 0.0
     ensemble: int = 1  # K members run as one batched model; selection uses their mean predicted return
@@ -275,6 +280,7 @@ def validate(cfg: RunConfig) -> RunConfig:
     else:
         _check(c.model is None, "condition.model", c.model, "null when condition.selection is true_return")
     _check(c.history is None or c.history >= 1, "condition.history", c.history, "null or an integer >= 1")
+    _check(cfg.model.input in MODEL_INPUTS, "model.input", cfg.model.input, ", ".join(MODEL_INPUTS))
     _check(cfg.model.init in INITS, "model.init", cfg.model.init, ", ".join(INITS))
     _check(0.0 <= cfg.model.dropout < 1.0, "model.dropout", cfg.model.dropout, "a number in [0, 1)")
     _check(cfg.budget.episodes > 0, "budget.episodes", cfg.budget.episodes, "an integer > 0")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from pbrl import model_input
 from pbrl import rng as rngs
 from pbrl.config import RunConfig
 from pbrl.models import bradley_terry as bt
@@ -42,7 +43,8 @@ class Prediction:
     signal: np.ndarray  # (N,) float64: the mean predicted return, or the true return
     predicted: np.ndarray  # (N,) float64: the mean predicted return; NaN without a model
     members: np.ndarray | None  # (K, N) float64: each member's predicted return; None without a model
-    features: np.ndarray | None  # (N, T, C) float32: the model's input; None without a model
+    features: np.ndarray | None  # (N, T', C) float32: the model's input (`pbrl.model_input`); None without a model
+    lengths: np.ndarray | None = None  # (N,) int64: each episode's input length (T' for full episodes); None without a model
 
 
 class TrueReturn:
@@ -68,7 +70,7 @@ class TrueReturn:
         pass
 
     def metadata(self) -> dict[str, str]:
-        return {"model_params": "", "receptive_field": "", "receptive_field_table1": "", "ensemble": ""}
+        return {"model_params": "", "receptive_field": "", "receptive_field_table1": "", "ensemble": "", "model_input": ""}
 
 
 class ReturnModel:
@@ -83,6 +85,7 @@ class ReturnModel:
         self.batch_size = cfg.train.batch_size
         self.label_noise = cfg.train.label_noise
         self.dropout = cfg.model.dropout  # the train/eval mode matters to dropout only
+        self.input = cfg.model.input  # which observation each action is paired with (pbrl.model_input)
         self.net = TCN(
             self.spec, generator=rngs.torch_generator(rng["model_init"]), init=cfg.model.init, dropout=cfg.model.dropout,
             dropout_generator=rngs.torch_generator(rng["dropout"]), members=self.members,
@@ -90,25 +93,25 @@ class ReturnModel:
         self.net.eval()  # dropout (if any) only inside training rounds
         self._params, self._shapes = _flatten_parameters(self.net)
         self.optimizer = torch.optim.Adam([self._params], lr=cfg.train.lr, foreach=False)  # one tensor: nothing to fuse
-        self.buffer = PreferenceBuffer(steps, self.spec.in_channels)
+        self.buffer = PreferenceBuffer(model_input.steps(self.input, steps), self.spec.in_channels)
 
     # -- selection ---------------------------------------------------------------------------
     def predict(self, eps: Episodes, generation: int) -> Prediction:
         """N episodes -> the members' mean predicted return (N,) and each member's (K, N)."""
-        features = eps.features()
+        features, lengths = eps.features(self.input)
         x = torch.from_numpy(features)
-        lengths = None if (eps.lengths == x.shape[1]).all() else torch.from_numpy(eps.lengths)  # padded steps masked
+        mask = None if (lengths == x.shape[1]).all() else torch.from_numpy(lengths)  # padded steps masked
         with torch.no_grad():
-            members = self.net.predict_member_returns(x.expand(self.members, *x.shape), lengths).double().numpy()
+            members = self.net.predict_member_returns(x.expand(self.members, *x.shape), mask).double().numpy()
         if not np.isfinite(members).all():
             raise NonFiniteError(f"non-finite predicted return in generation {generation}, round {generation}")
         mean = members[0] if self.members == 1 else members.mean(axis=0)
-        return Prediction(mean, mean, members, features)
+        return Prediction(mean, mean, members, features, lengths)
 
     # -- learning ----------------------------------------------------------------------------
     def add(self, x_a: np.ndarray, x_b: np.ndarray, targets: np.ndarray,
             len_a: np.ndarray | None = None, len_b: np.ndarray | None = None) -> None:  # fmt: skip
-        """x_a, x_b (n, T, C); targets (n,) in {0, 0.5, 1}; len_a, len_b (n,) the episodes' real steps (None: T)."""
+        """x_a, x_b (n, T', C) model inputs; targets (n,) in {0, 0.5, 1}; len_a, len_b (n,) the inputs' real lengths (None: T')."""
         self.buffer.add(x_a, x_b, targets, len_a, len_b)
 
     def train_round(self, steps: int, rng: np.random.Generator, generation: int) -> tuple[np.ndarray, np.ndarray]:
@@ -182,6 +185,7 @@ class ReturnModel:
             "receptive_field": str(self.spec.receptive_field),
             "receptive_field_table1": str(self.spec.receptive_field_table1),
             "ensemble": str(self.members),
+            "model_input": self.input,
         }
 
 

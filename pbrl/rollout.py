@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
+from pbrl import model_input
 from pbrl.envs.whole_episodes import WholeEpisodes
 from pbrl.policy import BatchForward, PolicySpec
 
@@ -36,6 +37,7 @@ class Episodes:
     rewards: np.ndarray  # (N, T) float32: R_{t+1}
     seeds: np.ndarray  # (N,) int64 reset seeds
     lengths: np.ndarray | None = None  # (N,) int64 steps of each episode (None: all T); rows past it are zeros
+    final_obs: np.ndarray | None = None  # (N, obs_dim) float32: O_L, the observation episode i's last action led to (terminal or truncated)
 
     def __post_init__(self):
         if self.lengths is None:
@@ -46,9 +48,10 @@ class Episodes:
         """(N,) float64 true returns: rewards accumulated in float64."""
         return self.rewards.sum(axis=1, dtype=np.float64)
 
-    def features(self) -> np.ndarray:
-        """(N, T, obs_dim + act_dim) float32: the return model's per-step input."""
-        return np.concatenate([self.obs, self.actions], axis=2)
+    def features(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
+        """The return model's input for `model.input` = mode (`pbrl.model_input`): features
+        (N, T', obs_dim + act_dim) float32 and their lengths (N,) int64."""
+        return model_input.features(mode, self.obs, self.actions, self.final_obs, self.lengths)
 
 
 def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, seeds: np.ndarray, steps: int) -> Episodes:
@@ -64,7 +67,7 @@ def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, see
         observations = np.empty((n, steps, d), dtype=np.float32)
         terminated, truncated = env.play(policy, steps, observations, actions, rewards)
         assert np.logical_or(terminated, truncated).all(), f"episodes did not end after {steps} steps"
-        return Episodes(observations, actions, rewards, seeds)
+        return Episodes(observations, actions, rewards, seeds, final_obs=env.last_observation())
     # Observation history, zero-padded so that the window at step t is padded[:, t : t + H].
     padded = np.zeros((n, steps + h - 1, d), dtype=np.float32)
     # windows[t] is the policies' input at step t, padded[:, t : t + H] as (N, 1, H * obs_dim).
@@ -100,8 +103,12 @@ def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) ->
     """The plain ``env.step`` loop; act(t) writes the episodes' actions at step t into actions[:, t]
     and returns what the env gets. Episodes may end before `steps`: lengths, zero padding."""
     n = padded.shape[0]
+    mode = env.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+    if mode != gym.vector.AutoresetMode.NEXT_STEP:  # the final observation is read off the step that ends an episode
+        raise ValueError(f"vector env with autoreset mode {mode}: pbrl's rollout needs next-step autoreset (gymnasium's default)")
     active = np.ones(n, dtype=bool)
     lengths = np.full(n, steps, dtype=np.int64)
+    final = np.zeros((n, padded.shape[2]), dtype=np.float32)
     for t in range(steps):
         a = act(t)
         obs, r, terminated, truncated, _ = env.step(a)
@@ -109,6 +116,7 @@ def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) ->
         actions[~active, t] = 0.0
         ended = active & np.logical_or(terminated, truncated)
         lengths[ended] = t + 1
+        final[ended] = obs[ended]  # next-step autoreset: the step that ends an episode returns its final observation
         active &= ~ended
         if not active.any():
             actions[:, t + 1 :] = 0.0
@@ -117,7 +125,7 @@ def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) ->
         if t + 1 < steps:
             padded[:, t + h] = np.where(active[:, None], obs, 0.0)
     assert not active.any(), f"episodes did not end after {steps} steps"
-    return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64), lengths)
+    return Episodes(padded[:, h - 1 :].copy(), actions, rewards, np.asarray(seeds, dtype=np.int64), lengths, final)
 
 
 def _act(out: np.ndarray, a: np.ndarray, bounded: bool, low: np.ndarray, high: np.ndarray) -> np.ndarray:

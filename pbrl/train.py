@@ -44,7 +44,7 @@ CHOICES = {
     "actions": "clipped to the action space before the env, the model and the log see them",
     "model_init": "model.init: normal_0.01 = conv and head weights N(0, 0.01); cited_code = PyTorch default for weight-normed convs, N(0, 0.01) for downsample and head; biases PyTorch default",
     "dropout": "model.dropout after each ReLU of a block, training steps only; masks from the run's dropout stream",
-    "model_input": "per step the observation O_t and the action A_t chosen on it",
+    "model_input": "model.input: paper = T + 1 steps, x_0 = (O_0, 0) and x_t = (O_t, A_{t-1}), each observation with the action that led to it, the final observation included (section 2.1's trajectory; footnote 15's -1 follows from it); obs_action = T steps, x_t = (O_t, A_t)",
     "optimizer": "Adam",
     "ties": "teacher labels equal returns a tie (target 0.5); ties are left out of accuracy",
     "order": "rollout, predict, select, eval, query, train: selection uses the model from before this generation's queries",
@@ -239,12 +239,12 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
         log.episodes(
             episode + rows.indices(n_children + n_pop)[0], g, role,
             eps.obs[rows], eps.actions[rows], eps.rewards[rows], eps.returns[rows], eps.seeds[rows],
-            ids[rows], parent_of[rows], pred.predicted[rows], pred.signal[rows], eps.lengths[rows],
+            ids[rows], parent_of[rows], pred.predicted[rows], pred.signal[rows], eps.lengths[rows], final_obs=eps.final_obs[rows],
         )  # fmt: skip
     episode += n_children + n_pop
     log.episodes(
         episode, g, "eval", evals.obs, evals.actions, evals.rewards, evals.returns, evals.seeds,
-        parent_ids[:n_best], np.full(n_best, -1), eval_predicted, np.full(n_best, math.nan), evals.lengths,
+        parent_ids[:n_best], np.full(n_best, -1), eval_predicted, np.full(n_best, math.nan), evals.lengths, final_obs=evals.final_obs,
     )  # fmt: skip
     episode += n_best
     train_episodes = state.train_episodes + n_children + n_pop
@@ -296,7 +296,7 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
         if answer.label != "skip":  # a skipped pair is logged, never trained on
             answered_a.append(i), answered_b.append(j), targets.append(bt.LABELS[answer.label])
     a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
-    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b])
+    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), pred.lengths[a], pred.lengths[b])
     steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(targets)
     losses, accuracies = model.train_round(steps, rng["minibatch"], g)
     log.model_round(

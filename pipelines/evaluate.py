@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.log}: policy {policy.policy_id} (generation {art.generation}, {art.meta['task']}, {art.meta['condition']})")
     print(f"true return over {args.episodes} episodes (seed {args.seed}): {returns.mean():.4f} ± {returns.std(ddof=1) if args.episodes > 1 else 0.0:.4f} (mean ± sd)")
     if art.model_state:
-        predicted = artifacts.predict_returns(artifacts.model_from(art), eps.features())
+        predicted = artifacts.predict_returns(artifacts.model_from(art), *eps.features(artifacts.model_input_of(art)))
         sd = predicted.std(ddof=1) if args.episodes > 1 else 0.0
         r = np.corrcoef(predicted, returns)[0, 1] if args.episodes > 2 and returns.std() > 0 and predicted.std() > 0 else float("nan")
         print(f"predicted return (the saved model): {predicted.mean():.4f} ± {sd:.4f} (mean ± sd); Pearson r with the true return {r:.3f}")

@@ -33,9 +33,15 @@ def _by_generation(log, g, role):
 
 
 def _features(eps):
-    obs = np.array([e["observations"] for e in eps], dtype=np.float32).reshape(len(eps), eps[0]["steps"], -1)
-    act = np.array([e["actions"] for e in eps], dtype=np.float32).reshape(len(eps), eps[0]["steps"], -1)
-    return np.concatenate([obs, act], axis=2)
+    """The paper's input (model.input=paper) built by hand from the logged episodes: row 0 is
+    (O_0, 0), row t is (O_t, A_{t-1}) for t = 1..T, with O_T the logged final observation."""
+    rows = []
+    for e in eps:
+        t, d = e["steps"], e["obs_dim"]
+        obs = list(np.reshape(e["observations"], (t, d))) + [np.asarray(e["final_observation"])]
+        act = [np.zeros(e["act_dim"])] + list(np.reshape(e["actions"], (t, -1)))
+        rows.append([np.concatenate([o, a]) for o, a in zip(obs, act)])
+    return np.array(rows, dtype=np.float32)
 
 
 def test_artifacts_are_safetensors_with_the_documented_arrays(model_run):

@@ -53,7 +53,7 @@ def test_training_the_ensemble_equals_training_k_models_one_by_one():
     G_a - G_b, so their true gradient is 0 and Adam, dividing by sqrt(v), turns the rounding
     noise there into full steps of size lr, differently in the grouped and the single nets."""
     k, steps = 3, 6
-    cfg = compose_run([f"model.ensemble={k}", "train.label_noise=0.1", "task.return_model.channels=3"])
+    cfg = compose_run([f"model.ensemble={k}", "train.label_noise=0.1", "task.return_model.channels=3", "model.input=obs_action"])
     data = np.random.default_rng(1)
     x_a, x_b = data.normal(size=(2, 20, 7, 2)).astype(np.float32)
     y = data.choice([0.0, 0.5, 1.0], size=20).astype(np.float32)
@@ -89,8 +89,9 @@ def test_training_the_ensemble_equals_training_k_models_one_by_one():
     class Eps:
         lengths = np.full(9, 7)
 
-        def features(self):
-            return feats
+        def features(self, mode):
+            assert mode == "obs_action"
+            return feats, self.lengths
 
     pred = model.predict(Eps(), 0)
     nets = [TCN(model.spec) for _ in range(k)]

@@ -179,6 +179,9 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         self._needs_reset = done
         return (self._true if done else self._false).copy(), self._false.copy()
 
+    def last_observation(self) -> np.ndarray:
+        return self._obs[:, self._t : self._t + 1].copy()
+
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
 def _act_kernel(params, layout, hidden, padded, actions):  # pragma: no cover - compiled

@@ -311,6 +311,9 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         self._needs_reset = done
         return self._false.copy(), (self._true if done else self._false).copy()
 
+    def last_observation(self) -> np.ndarray:
+        return _observe(self._th)
+
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
 def _play_kernel(params, layout, hidden, padded, u, th, thdot):  # pragma: no cover - compiled

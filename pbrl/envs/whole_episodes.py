@@ -7,6 +7,7 @@ dynamics inside one compiled loop over the steps, instead of a dozen numpy calls
 
     obs, _ = env.reset(seed=seeds)
     terminated, truncated = env.play(policy, steps, obs_out, actions_out, rewards_out)
+    final = env.last_observation()  # (N, obs_dim): O_T, what the last `step` would have returned
 
 policy: a `pbrl.policy.BatchForward` (its parameter rows, layout and scratch); obs_out (N, T,
 obs_dim) float32 gets O_0 .. O_{T-1} (O_0 from the reset), actions_out (N, T, act_dim) the actions
@@ -30,6 +31,11 @@ class WholeEpisodes(ABC):
     def play(self, policy, steps: int, obs_out: np.ndarray, actions_out: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Play one episode of `steps` steps in every sub-env, policy p in sub-env p; return the
         terminated and truncated flags (N,) bool of the last step."""
+
+    @abstractmethod
+    def last_observation(self) -> np.ndarray:
+        """(N, obs_dim) float32: the observation the last step played led to (after `play`, the
+        episodes' final observation O_T), bit for bit what ``step`` returned with it."""
 
 
 def check_play(needs_reset: bool, t: int, steps: int, limit: int) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 PACKAGE = "pbrl.log"
-SCHEMA_VERSION = "2"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler
+SCHEMA_VERSION = "3"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler; 3: /episode.final_observation, metadata model_input
 # What a version-1 log lacks, and the value analysis reads for it (analysis/load.py).
 V1_DEFAULTS: dict[str, dict[str, object]] = {
     "/preference": {"oracle_label": None, "source": "synthetic", "query_score": float("nan"), "response_s": float("nan"), "labeler": ""},
@@ -47,6 +47,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("true_return", "double"),  # sum of rewards, accumulated in float64
             ("predicted_return", "double"),  # model conditions, child and parent; NaN otherwise
             ("selection_signal", "double"),  # what the GA ranked this episode by; NaN for eval
+            ("final_observation", "float[]"),  # obs_dim: O_T, what the last action led to (terminal for an early end); empty before version 3
         ],
     ),
     "/preference": (

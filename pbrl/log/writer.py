@@ -41,11 +41,11 @@ def _field_numbers() -> dict[str, int]:
 
 
 _NUMBERS = _field_numbers()
-_OBSERVATIONS, _ACTIONS, _REWARDS = (_NUMBERS[f] for f in ("observations", "actions", "rewards"))
+_OBSERVATIONS, _ACTIONS, _REWARDS, _FINAL = (_NUMBERS[f] for f in ("observations", "actions", "rewards", "final_observation"))
 # Serialization splices the arrays between the fields before and after them, in field order.
 assert list(_NUMBERS.values()) == list(range(1, len(_NUMBERS) + 1))
 assert (_OBSERVATIONS, _ACTIONS, _REWARDS) == (_NUMBERS["act_dim"] + 1, _NUMBERS["act_dim"] + 2, _NUMBERS["act_dim"] + 3)
-assert _NUMBERS["true_return"] == _REWARDS + 1 and len(_NUMBERS) == _REWARDS + 3
+assert _NUMBERS["true_return"] == _REWARDS + 1 and _FINAL == _REWARDS + 4 and len(_NUMBERS) == _FINAL
 
 
 def _float32_rows(x: np.ndarray, n: int) -> np.ndarray:
@@ -131,18 +131,21 @@ class RunLog:
         predicted: np.ndarray,
         signal: np.ndarray,
         lengths: np.ndarray | None = None,
+        final_obs: np.ndarray | None = None,
     ) -> None:
         """One /episode message per row. obs (N, T, obs_dim), actions (N, T, act_dim), rewards (N, T),
+        final_obs (N, obs_dim) O_T of each episode (None: not logged, as before schema version 3),
         the rest (N,). lengths (N,): episode i's real steps (its rows past them are padding, not
         logged; None: all T).
 
         Each message is the bytes ``schema.Episode(...).SerializeToString()`` gives, built without
-        turning the arrays into Python floats: the scalar fields go through protobuf, the three
+        turning the arrays into Python floats: the scalar fields go through protobuf, the four
         packed float arrays are spliced in as their little-endian float32 bytes (`_packed_floats`).
         """
         n, steps, obs_dim = obs.shape
         act_dim = actions.shape[2]
         obs, actions, rewards = (_float32_rows(x, n) for x in (obs, actions, rewards))
+        final_obs = np.empty((n, 0), dtype="<f4") if final_obs is None else _float32_rows(final_obs, n)
         # Two messages reused for every row: setting a field costs far less than building one.
         head = schema.Episode(generation=generation, role=role, steps=steps, obs_dim=obs_dim, act_dim=act_dim)
         tail = schema.Episode()
@@ -160,7 +163,7 @@ class RunLog:
                 o, a, r = obs[i, : t * obs_dim], actions[i, : t * act_dim], rewards[i, :t]
             data = b"".join((
                 head.SerializeToString(), _packed_floats(_OBSERVATIONS, o), _packed_floats(_ACTIONS, a),
-                _packed_floats(_REWARDS, r), tail.SerializeToString(),
+                _packed_floats(_REWARDS, r), tail.SerializeToString(), _packed_floats(_FINAL, final_obs[i]),
             ))  # fmt: skip
             now = time.time_ns()
             add(channel, now, data, now, sequence + i)

@@ -24,7 +24,7 @@ def _model(seed: int = 5) -> ReturnModel:
     cfg = compose_run(["task.return_model.channels=3"])
     model = ReturnModel(cfg, 1, 1, STEPS, rngs.streams(seed))
     data = np.random.default_rng(1)
-    x_a, x_b = data.normal(size=(2, 20, STEPS, 2)).astype(np.float32)
+    x_a, x_b = data.normal(size=(2, 20, STEPS + 1, 2)).astype(np.float32)  # model.input=paper: T + 1 rows
     model.add(x_a, x_b, data.choice([0.0, 0.5, 1.0], size=20).astype(np.float32))
     return model
 
@@ -120,7 +120,7 @@ def test_snapshot_restore_undoes_a_round():
     model.train_round(2, np.random.default_rng(9), 0)
     snap = model.snapshot()
     before = _params(model.net)
-    model.add(*np.ones((2, 1, STEPS, 2), dtype=np.float32), np.ones(1, dtype=np.float32))
+    model.add(*np.ones((2, 1, STEPS + 1, 2), dtype=np.float32), np.ones(1, dtype=np.float32))
     model.train_round(3, np.random.default_rng(3), 1)
     model.restore_snapshot(snap)
     _assert_equal(_params(model.net), before)

@@ -32,7 +32,7 @@ def test_evaluate_prints_true_and_predicted_returns_and_writes_a_gif(log_only, t
     art = artifacts.load(log_only)
     eps = artifacts.policy_from(art).play(evaluate.episode_seeds(7, 5))
     assert f"{eps.returns.mean():.4f} ± {eps.returns.std(ddof=1):.4f}" in out
-    predicted = artifacts.predict_returns(artifacts.model_from(art), eps.features())
+    predicted = artifacts.predict_returns(artifacts.model_from(art), *eps.features(artifacts.model_input_of(art)))
     assert f"{predicted.mean():.4f} ± {predicted.std(ddof=1):.4f}" in out
     frames = iio.imread(gif, index=None)
     assert frames.shape[0] == 2 * 7  # one frame per step of each drawn episode
