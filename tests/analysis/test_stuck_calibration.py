@@ -45,3 +45,12 @@ def test_trained_pairs_are_predicted_by_the_next_checkpoints_model(tmp_path):
                                 np.vstack([np.zeros((1, 1)), row["actions"]])], axis=1)[None].astype(np.float32)  # fmt: skip
             side.append(float(artifacts.predict_returns(model, x)[0]))
         assert q["prob_first"] == pytest.approx(1 / (1 + math.exp(side[1] - side[0])), rel=1e-6)
+
+
+def test_rank_sum_p_by_hand():
+    from analysis.stats import rank_sum_p
+
+    assert rank_sum_p([1, 2], [3, 4]) == pytest.approx(2 / 6)  # the most extreme of C(4, 2) = 6 splits, both tails
+    assert rank_sum_p([1, 2, 3], [4, 5, 6]) == pytest.approx(2 / 20)
+    assert rank_sum_p([1, 4], [2, 3]) == pytest.approx(1.0)  # rank sum 5 = its mean
+    assert rank_sum_p([1, 1], [1, 1]) == pytest.approx(1.0)  # all tied
