@@ -119,7 +119,7 @@ def runs_table(runs: list[Run], summary: pd.DataFrame) -> pd.DataFrame:
                 "status": r.status,
                 "records": r.records,
                 "note": r.error if not r.complete else "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"),
-                "path": str(r.path),
+                "path": f"{r.run}/{r.path.name}",  # relative to the folder analysed, never a machine's absolute path
             }
             for r in runs
         ]
@@ -168,5 +168,5 @@ def seeds_table(runs: list[Run]) -> pd.DataFrame:
 def bad_table(bad: list[BadLog], truncated: list[Run]) -> pd.DataFrame:
     """The logs left out (bad) and those read only in part (truncated), each with the reason."""
     rows = [{"path": str(b.path), "problem": "unreadable, left out", "reason": b.reason} for b in bad]
-    rows += [{"path": str(r.path), "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
+    rows += [{"path": f"{r.run}/{r.path.name}",  # relative to the folder analysed, never a machine's absolute path "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
     return pd.DataFrame(rows, columns=["path", "problem", "reason"])

@@ -106,6 +106,7 @@ def test_report_lists_runs_seeds_and_bad_logs(produced):
     assert "missing: copy_memory / true_return: seeds 2 missing" in text
     runs_csv = pd.read_csv(out / "runs.csv")
     assert len(runs_csv) == 10  # the 9 good runs and the truncated one
+    assert not runs_csv["path"].str.startswith("/").any() and runs_csv["path"].str.endswith("/log.mcap").all()  # relative to the folder analysed
     assert runs_csv.set_index("run").loc["broken/killed", "status"] == "truncated"
     assert (runs_csv.drop(runs_csv.index[runs_csv["run"] == "broken/killed"])["status"] == "complete").all()
     bad = pd.read_csv(out / "bad_logs.csv")
