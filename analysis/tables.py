@@ -168,5 +168,5 @@ def seeds_table(runs: list[Run]) -> pd.DataFrame:
 def bad_table(bad: list[BadLog], truncated: list[Run]) -> pd.DataFrame:
     """The logs left out (bad) and those read only in part (truncated), each with the reason."""
     rows = [{"path": str(b.path), "problem": "unreadable, left out", "reason": b.reason} for b in bad]
-    rows += [{"path": f"{r.run}/{r.path.name}",  # relative to the folder analysed, never a machine's absolute path "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
+    rows += [{"path": f"{r.run}/{r.path.name}", "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
     return pd.DataFrame(rows, columns=["path", "problem", "reason"])
