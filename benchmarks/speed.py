@@ -445,11 +445,12 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
     env = make_vec(cfg.task, n)
     eps = rollout(env, spec, init_population(spec, n, streams["policy_init"]), rngs.reset_seeds(streams["train_seeds"], n), te.steps)
     env.close()
-    features = eps.features()
+    features, lengths = eps.features(model.input)  # (n, T', C): T' = T + 1 with the paper's input
+    steps = features.shape[1]  # the steps the TCN reads
     pick = np.random.default_rng(seed)
     a, b = pick.integers(0, n, 256), pick.integers(0, n, 256)
     ra, rb = eps.returns[a], eps.returns[b]
-    model.add(features[a], features[b], np.where(ra > rb, 1.0, np.where(ra < rb, 0.0, 0.5)))
+    model.add(features[a], features[b], np.where(ra > rb, 1.0, np.where(ra < rb, 0.0, 0.5)), lengths[a], lengths[b])
     train_rng = np.random.default_rng(seed + 1)
 
     def train() -> None:
@@ -460,18 +461,18 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
 
     tcn = model.spec
     episodes = {"train": 2 * cfg.train.batch_size * model.members, "predict": n}
-    out = {"task": task, "condition": condition, "members": model.members, "steps": te.steps,
+    out = {"task": task, "condition": condition, "members": model.members, "steps": steps, "model_input": model.input,
            "tcn": {"in_channels": tcn.in_channels, "channels": tcn.channels, "levels": tcn.levels, "kernel_size": tcn.kernel_size}}  # fmt: skip
     for name, call in (("train", train), ("predict", predict)):
         call()  # warm-up: first-call costs (oneDNN primitives) stay out
-        flops = tcn_flops(tcn, episodes[name], te.steps, train=name == "train")
+        flops = tcn_flops(tcn, episodes[name], steps, train=name == "train")
         best = math.inf
         for _ in range(repeats):
             t0 = time.perf_counter()
             for _ in range(calls):
                 call()
             best = min(best, (time.perf_counter() - t0) / calls)
-        m, k, nn = episodes[name] * te.steps, tcn.channels * tcn.kernel_size, tcn.channels
+        m, k, nn = episodes[name] * steps, tcn.channels * tcn.kernel_size, tcn.channels
         gemm = matmul_gflops(m, k, nn, flops, repeats)
         out[name] = {
             "episodes": episodes[name], "flops": flops, "ms": 1e3 * best, "gflops": flops / best / 1e9,

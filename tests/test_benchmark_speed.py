@@ -73,6 +73,7 @@ def test_episode_length_patch_gives_episodes_of_that_length(tmp_path):
 def test_model_throughput_counts_the_tcn_flops_by_hand():
     out = speed.model_throughput("pendulum_xy", "return_model", calls=1, repeats=1, predict_episodes=4)
     tcn, steps = out["tcn"], out["steps"]
+    assert steps == 200 + 1  # Pendulum-xy's 200 steps, read as T + 1 model steps (model.input=paper)
     c_in, c, k = tcn["in_channels"], tcn["channels"], tcn["kernel_size"]
     first = 2 * c_in * k * c + (2 * c_in * c if c_in != c else 0)  # level 0's first conv and its 1x1 downsample
     per_step = first + 2 * c * k * c + (tcn["levels"] - 1) * 2 * (2 * c * k * c) + 2 * c  # + the other convs + the head

@@ -8,8 +8,10 @@ from __future__ import annotations
 import itertools
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from importlib.util import find_spec
 from pathlib import Path
@@ -37,10 +39,10 @@ def installed(module: str) -> bool:
         return False
 
 
-def train(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+def train(*args: str, timeout: float = 120, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """`python -m pipelines.train <args>` from the repository root; fails the test on a non-zero exit."""
     cmd = [sys.executable, "-m", "pipelines.train", *args]
-    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env)
     assert out.returncode == 0, f"{' '.join(cmd)} exited {out.returncode}\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
     return out
 
@@ -195,12 +197,20 @@ def _ray_missing() -> str | None:
 
 @pytest.mark.skipif(_ray_missing() is not None, reason=str(_ray_missing()))
 def test_ray_multirun_on_a_local_instance(tmp_path, joblib_sweep):
+    """A private Ray instance even where an earlier cluster on this machine left its address behind
+    (<ray temp dir>/ray_current_cluster): ray.init(address=None) would try to join that dead cluster."""
     sweep = tmp_path / "sweep"
-    train(
-        "-m", "task=pendulum_xy", "condition=return_model", "seed=0", *TINY,
-        "hydra/launcher=pbrl_ray", f"hydra.sweep.dir={sweep}",
-        timeout=240,
-    )  # fmt: skip
+    ray_tmp = Path(tempfile.mkdtemp(prefix="ray", dir="/tmp"))  # short: Ray's socket paths live under it
+    (ray_tmp / "ray").mkdir()
+    (ray_tmp / "ray" / "ray_current_cluster").write_text("127.0.0.1:1")  # a cluster long gone
+    try:
+        train(
+            "-m", "task=pendulum_xy", "condition=return_model", "seed=0", *TINY,
+            "hydra/launcher=pbrl_ray", f"hydra.sweep.dir={sweep}",
+            timeout=240, env={**os.environ, "RAY_TMPDIR": str(ray_tmp)},
+        )  # fmt: skip
+    finally:
+        shutil.rmtree(ray_tmp, ignore_errors=True)
     assert job_dirs(sweep) == {"pendulum_xy/return_model/seed0"}
     job = "pendulum_xy/return_model/seed0/log.mcap"
     assert_same_log(sweep / job, joblib_sweep / job)
