@@ -69,7 +69,8 @@ def config(spec: tuple[int, int, int, int]) -> SimpleNamespace:
     _, channels, levels, kernel = spec
     return SimpleNamespace(
         model_spec=SimpleNamespace(channels=channels, levels=levels, kernel_size=kernel),
-        model=SimpleNamespace(ensemble=1, init="normal_0.01", dropout=0.0),
+        # obs_action: the model reads T steps, the same (T, C) inputs the "before" revisions read
+        model=SimpleNamespace(ensemble=1, init="normal_0.01", dropout=0.0, input="obs_action"),
         train=SimpleNamespace(batch_size=PAIRS, label_noise=0.0, lr=3e-3),
     )
 
@@ -78,8 +79,9 @@ class Episodes:
     def __init__(self, features: np.ndarray):
         self._features, self.lengths = features, np.full(len(features), features.shape[1])
 
-    def features(self) -> np.ndarray:
-        return self._features
+    def features(self, mode: str | None = None):
+        """Before (no mode): the (N, T, C) array; after: (x, lengths) as pbrl.rollout.Episodes gives."""
+        return self._features if mode is None else (self._features, self.lengths)
 
 
 def make(module, spec, steps: int):
