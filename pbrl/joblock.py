@@ -4,6 +4,12 @@ The kernel drops the lock when its holder exits or dies (SIGKILL included), so a
 leaves a stale lock; the file itself stays (deleting a lock file races with its next taker). The
 holder writes its pid, host and start time into the file, so a second process can name it.
 
+The file is opened without following links (O_NOFOLLOW) and must be a regular file with one link
+that is empty or holds a lock record: a symlink, a FIFO, a hard link or any other file planted
+there is refused (LockFileRefused), never truncated or written. A name whose process has exited
+while the lock is still held (a child that inherited the descriptor, or a new holder that has not
+written its name yet) is reported as stale.
+
 NFS: Linux emulates flock on NFS with POSIX byte-range locks, which the server arbitrates
 (NLM for v3, the protocol itself for v4): processes on different clients exclude each other, but
 only if the mount has locking (not `nolock`/`local_lock=all`, under which each client locks only
@@ -18,6 +24,7 @@ import fcntl
 import json
 import os
 import socket
+import stat
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -33,12 +40,20 @@ class LockInfo:
     pid: int
     host: str
     started: str  # ISO 8601, UTC
+    stale: bool = False  # the named process has exited (checked on this host only)
 
     def describe(self) -> str:
-        return f"pid {self.pid} on {self.host}, started {self.started}"
+        name = f"pid {self.pid} on {self.host}, started {self.started}"
+        if self.stale:
+            return f"a process the lock file does not name: it names {name}, which has exited (a stale name; the lock may be held by a process it started)"
+        return name
 
 
-class JobLocked(RuntimeError):
+class LockError(RuntimeError):
+    """The job directory cannot be locked; the message is one line naming the lock file or its holder."""
+
+
+class JobLocked(LockError):
     """Another live process holds the job directory."""
 
     def __init__(self, directory: Path, holder: LockInfo | None):
@@ -47,15 +62,76 @@ class JobLocked(RuntimeError):
         super().__init__(f"{directory}: job directory is in use by {who}; nothing was touched")
 
 
+class LockFileRefused(LockError):
+    """What is at `<dir>/.pbrl.lock` is not a lock file pbrl may use."""
+
+    def __init__(self, path: Path, why: str):
+        self.path = Path(path)
+        super().__init__(f"{path}: {why}, not a pbrl lock file; nothing was touched (remove it if it is yours)")
+
+
+def _parse(data: bytes) -> LockInfo | None:
+    try:
+        d = json.loads(data)
+        return LockInfo(int(d["pid"]), str(d["host"]), str(d["started"]))
+    except (ValueError, KeyError, TypeError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
 def _read_info(fd: int) -> LockInfo | None:
+    """The holder's name; a name whose process has exited on this host is marked stale."""
+    info = None
     for _ in range(20):  # the holder writes its name right after it takes the lock
         try:
-            data = os.pread(fd, 4096, 0)
-            d = json.loads(data)
-            return LockInfo(int(d["pid"]), str(d["host"]), str(d["started"]))
-        except (ValueError, KeyError, TypeError, OSError):
-            time.sleep(0.025)
-    return None
+            info = _parse(os.pread(fd, 4096, 0))
+        except OSError:
+            info = None
+        if info is not None and (info.host != socket.gethostname() or _alive(info.pid)):
+            return info
+        time.sleep(0.025)
+    return LockInfo(info.pid, info.host, info.started, stale=True) if info is not None else None
+
+
+def _open_lock_file(path: Path, flags: int) -> tuple[int, bool]:
+    """(descriptor, created) for the lock file; LockFileRefused for anything but a pbrl lock file."""
+    flags |= os.O_CLOEXEC | os.O_NOFOLLOW | os.O_NONBLOCK  # a FIFO must not block the open
+    created = False
+    try:
+        if flags & os.O_RDWR:
+            try:
+                fd, created = os.open(path, flags | os.O_CREAT | os.O_EXCL, 0o644), True
+            except FileExistsError:
+                fd = os.open(path, flags)
+        else:
+            fd = os.open(path, flags)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise LockFileRefused(path, "a symbolic link") from None
+        if err.errno == errno.EISDIR:
+            raise LockFileRefused(path, "a directory") from None
+        raise
+    info = os.fstat(fd)
+    why = ""
+    if not stat.S_ISREG(info.st_mode):
+        why = "not a regular file"
+    elif info.st_nlink != 1:
+        why = f"a file with {info.st_nlink} hard links"
+    elif not created and info.st_size and _parse(os.pread(fd, 4096, 0)) is None:
+        why = f"a file of {info.st_size} bytes that holds no lock record"
+    if why:
+        os.close(fd)
+        raise LockFileRefused(path, why)
+    return fd, created
 
 
 class JobLock:
@@ -68,7 +144,7 @@ class JobLock:
         self.info: LockInfo | None = None
 
     def acquire(self) -> "JobLock":
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        fd, _ = _open_lock_file(self.path, os.O_RDWR)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as err:
@@ -106,8 +182,8 @@ def lock_holder(directory: Path) -> LockInfo | None:
     Works from any process, this one included (flock conflicts between open file descriptions)."""
     path = Path(directory) / LOCK_NAME
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
-    except OSError:
+        fd, _ = _open_lock_file(path, os.O_RDONLY)
+    except (OSError, LockFileRefused):
         return None
     try:
         try:
@@ -115,7 +191,7 @@ def lock_holder(directory: Path) -> LockInfo | None:
         except OSError as err:
             if err.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 return None
-            return _read_info(fd) or LockInfo(-1, "?", "?")
+            return _read_info(fd) or LockInfo(-1, "unknown host", "at an unknown time")
         fcntl.flock(fd, fcntl.LOCK_UN)
         return None
     finally:

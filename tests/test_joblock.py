@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from pbrl.joblock import JobLock, JobLocked, lock_holder
+from pbrl.joblock import JobLock, JobLocked, LockFileRefused, lock_holder
 
 HOLD = "import sys, time; from pbrl.joblock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
 
@@ -34,3 +34,82 @@ def test_holder_is_named_and_a_kill_releases_the_lock(tmp_path):
         with pytest.raises(JobLocked):
             JobLock(tmp_path).acquire()  # a second descriptor of the same process is refused as well
     assert lock_holder(tmp_path) is None
+
+
+# --- what a lock file may be: planted files are refused, never written ---------------------------
+
+
+def _planted(tmp_path, kind: str):
+    """A `.pbrl.lock` planted by someone else: (the path, what must stay as it was)."""
+    lock = tmp_path / "job" / ".pbrl.lock"
+    lock.parent.mkdir()
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me")
+    if kind == "symlink":
+        lock.symlink_to(target)
+    elif kind == "dangling symlink":
+        lock.symlink_to(tmp_path / "nowhere")
+    elif kind == "hard link":
+        os.link(target, lock)
+    elif kind == "fifo":
+        os.mkfifo(lock)
+    elif kind == "directory":
+        lock.mkdir()
+    elif kind == "foreign file":
+        lock.write_text("not a lock: someone's notes")
+    return lock, target
+
+
+@pytest.mark.parametrize("kind,why", [
+    ("symlink", "a symbolic link"), ("dangling symlink", "a symbolic link"), ("hard link", "a file with 2 hard links"),
+    ("fifo", "not a regular file"), ("directory", "a directory"), ("foreign file", "holds no lock record"),
+])  # fmt: skip
+def test_a_planted_lock_file_is_refused_and_left_as_it_was(tmp_path, kind, why):
+    lock, target = _planted(tmp_path, kind)
+    before = os.lstat(lock)
+    with pytest.raises(LockFileRefused) as refused:
+        JobLock(lock.parent).acquire()
+    message = str(refused.value)
+    assert message.startswith(f"{lock}: ") and why in message and "\n" not in message
+    assert target.read_text() == "keep me" and not (tmp_path / "nowhere").exists()  # never followed, never truncated
+    after = os.lstat(lock)
+    assert (after.st_mode, after.st_ino, after.st_size, after.st_mtime_ns) == (before.st_mode, before.st_ino, before.st_size, before.st_mtime_ns)
+    if kind == "foreign file":
+        assert lock.read_text() == "not a lock: someone's notes"
+    assert lock_holder(lock.parent) is None  # analysis: no holder, and no hang on the FIFO
+
+
+def test_an_empty_lock_file_or_an_old_record_is_taken(tmp_path):
+    """What pbrl itself leaves: an empty file (killed before it wrote its name) or a previous holder's record."""
+    (tmp_path / ".pbrl.lock").write_text("")
+    with JobLock(tmp_path) as lock:
+        assert lock_holder(tmp_path).pid == os.getpid()
+    with JobLock(tmp_path):  # the file now holds this process's old record
+        pass
+
+
+STALE = (
+    "import json, os, sys, time; from pbrl.joblock import JobLock; l = JobLock(sys.argv[1]).acquire(); "
+    "os.pwrite(l._fd, json.dumps({'pid': int(sys.argv[2]), 'host': sys.argv[3], 'started': '2020-01-01T00:00:00+00:00'}).encode().ljust(80), 0); "
+    "print('held', flush=True); time.sleep(60)"
+)
+
+
+def test_a_lock_held_under_a_dead_holders_name_is_named_stale(tmp_path):
+    """The lock is held, but the file names a process that has exited (a child that inherited the
+    descriptor still holds it, say): the message says stale and names the dead pid and host."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    host = socket.gethostname()
+    proc = subprocess.Popen([sys.executable, "-c", STALE, str(tmp_path), str(dead.pid), host], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        with pytest.raises(JobLocked) as locked:
+            JobLock(tmp_path).acquire()
+        message = str(locked.value)
+        assert f"pid {dead.pid} on {host}" in message and "stale" in message and "has exited" in message
+        holder = lock_holder(tmp_path)
+        assert holder.stale and holder.pid == dead.pid
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
