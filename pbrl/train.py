@@ -18,7 +18,7 @@ import math
 import sys
 import time
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -35,6 +35,7 @@ from pbrl.models import bradley_terry as bt
 from pbrl.policy import PolicySpec, init_population
 from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn, nanmean
 from pbrl.rollout import rollout
+from pbrl.signals import StopRequest, Stopped
 from pbrl.tasks import TaskEnv, make_vec, task_env
 
 # Choices the paper leaves open, written into every log's metadata (README "Choices").
@@ -91,6 +92,7 @@ class Parts:
     teacher: object  # pbrl.teacher's interface: answer(Query) -> Answer, source
     log: RunLog
     kept_signal: np.ndarray | None = None  # the last generation's kept population's signals (for pbrl.artifacts)
+    stop: StopRequest = field(default_factory=StopRequest)  # the run's SIGTERM / Ctrl-C request
 
 
 @dataclass
@@ -161,15 +163,15 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
         with nullcontext(job.stop) as stop, teachers.make(cfg, rng["teacher"]) as teacher:
             if teacher.source == "human":  # waits give up on SIGTERM / Ctrl-C; an interrupted run's answers are taken back
                 teacher.attach(lambda: stop.signal is not None, teacher.previous_logs(job), state.generation)
-            parts = Parts(cfg, spec, task, rng, train_env, eval_env, signal, teacher, log)
+            parts = Parts(cfg, spec, task, rng, train_env, eval_env, signal, teacher, log, stop=stop)
             while state.generation < cfg.generations:
                 boundary = Boundary(state, {k: g.bit_generator.state for k, g in rng.items()}, signal.snapshot())
                 try:
                     state = _generation(parts, state)
-                except teachers.AnswerInterrupted:  # SIGTERM / Ctrl-C while a person was asked: back to the boundary
+                except (teachers.AnswerInterrupted, Stopped):  # SIGTERM / Ctrl-C inside the generation: back to its boundary
                     back_to(boundary)
                     status, reason = "interrupted", stop.signal
-                    raise RunInterrupted(f"{stop.signal} while waiting for an answer in generation {state.generation}: checkpoint written, run again to resume", stop.signal)
+                    raise RunInterrupted(f"{stop.signal} in generation {state.generation}: abandoned, checkpoint of its start written, run again to resume", stop.signal)
                 except NonFiniteError as err:
                     back_to(boundary)
                     reason = str(err)
@@ -212,6 +214,7 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
     cfg, rng, log, task, spec = parts.cfg, parts.rng, parts.log, parts.task, parts.spec
     g, n_pop, n_children, n_best = state.generation, cfg.task.population, cfg.task.children, cfg.eval.n_best
     episode, preferences = state.episode, state.preferences
+    parts.stop.check()  # a stop requested between generations (or during a resume's copy)
 
     # 1. Reproduction and mutation.
     children, picked = ga.reproduce(state.parents, n_children, cfg.task.sigma, rng["mutation"])
@@ -222,6 +225,7 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
 
     # 2. One episode per child and per parent.
     eps = rollout(parts.train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
+    parts.stop.check()
 
     # 3. Selection on the condition's signal: the members' mean predicted return (one batched call) or the true return.
     pred = parts.signal.predict(eps, g)
@@ -233,6 +237,7 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
     evals = rollout(parts.eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
     mean_best8 = float(evals.returns.mean())
     eval_predicted = parts.signal.predict(evals, g).predicted  # held out: never shown to the model or the teacher; NaN without one
+    parts.stop.check()
 
     first_train = episode
     for role, rows in (("child", slice(0, n_children)), ("parent", slice(n_children, None))):
@@ -272,6 +277,7 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
     first = preferences
     answered_a, answered_b, targets, hits = [], [], [], []
     while plan.more():
+        parts.stop.check()
         probe = plan.probe()
         i, j, score = (*query.uniform_pair(rng["query"], n), math.nan) if probe else selector.next()
         ti, tj = int(eps.lengths[i]), int(eps.lengths[j])  # each episode's real steps, without the padding
@@ -298,7 +304,8 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
     a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
     model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b])
     steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(targets)
-    losses, accuracies = model.train_round(steps, rng["minibatch"], g)
+    with parts.stop.interruptible():  # a stop request raises at once: back_to undoes every step
+        losses, accuracies = model.train_round(steps, rng["minibatch"], g)
     log.model_round(
         round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
         fresh_accuracy=nanmean(hits), loss=nanmean(losses), train_accuracy=nanmean(accuracies),

@@ -15,6 +15,11 @@ Plans (the fault is a signal the child sends itself at that point; `signal`: KIL
                                       at the final rename: before it / after it, before the clean-up
     {"at": "lock"}                    right after taking the job lock, before the directory is read
     {"at": "slow", "sleep": s}        no signal: each checkpoint write waits s seconds (a longer run)
+    {"at": "train_step", "nth": n}    inside the n-th training step of the run (a minibatch drawn)
+    {"at": "answer", "nth": n}        as the synthetic teacher answers the run's n-th query
+`signal` may also be INT or USR2. "also": [plans] plants more faults in the same run (a second signal).
+"usr2_marker": PATH installs a SIGUSR2 handler before the run, as submitit does: it writes the log's
+end status (or "open") to PATH and exits with code 7.
 """
 
 from __future__ import annotations
@@ -40,9 +45,47 @@ def _fire(plan: dict) -> None:
     os.kill(os.getpid(), getattr(signal, "SIG" + plan.get("signal", "KILL")))
 
 
+def _nth_call(owner, name: str, plan: dict) -> None:
+    """Fire `plan` inside the n-th call of owner.name (before it returns)."""
+    original, calls = getattr(owner, name), [0]
+
+    def wrapped(*args, **kwargs):
+        calls[0] += 1
+        if calls[0] == plan["nth"]:
+            _fire(plan)
+        return original(*args, **kwargs)
+
+    setattr(owner, name, wrapped)
+
+
+def _usr2_marker(path: str) -> None:
+    def handler(signum, frame):
+        from pbrl.log.reader import scan_log
+
+        job = Path(sys.argv[-1].split("=", 1)[1])
+        try:
+            status = scan_log(job / "log.mcap").metadata.get("pbrl_end", {}).get("status", "open")
+        except Exception as err:  # noqa: BLE001
+            status = f"unreadable: {err}"
+        Path(path).write_text(status)
+        sys.exit(7)
+
+    signal.signal(signal.SIGUSR2, handler)
+
+
 def _plant(plan: dict) -> None:
+    for extra in plan.get("also", []):
+        _plant(extra)
     at = plan.get("at")
-    if at == "copy":
+    if at == "train_step":
+        from pbrl.preferences import PreferenceBuffer
+
+        _nth_call(PreferenceBuffer, "sample_with_lengths", plan)
+    elif at == "answer":
+        from pbrl.teacher import SyntheticTeacher
+
+        _nth_call(SyntheticTeacher, "answer", plan)
+    elif at == "copy":
         original = writer.iter_log
 
         def iter_log(*args, **kwargs):
@@ -117,6 +160,8 @@ def _child(request: dict) -> None:
         if "fsize" in plan:  # a file-size limit (RLIMIT_FSIZE): writes beyond it fail with EFBIG
             resource.setrlimit(resource.RLIMIT_FSIZE, (plan["fsize"], plan["fsize"]))
         _plant(plan)
+        if "usr2_marker" in plan:
+            _usr2_marker(plan["usr2_marker"])
         # As `python -m pipelines.train` runs it: Hydra finds conf/ relative to the __main__ file.
         sys.argv = [os.path.join(ROOT, "pipelines", "train.py"), *request["run"]]
         sys.modules["__main__"].__file__ = sys.argv[0]
@@ -173,7 +218,11 @@ class Client:
 
     def close(self) -> None:
         self.proc.stdin.close()
-        self.proc.wait(timeout=30)
+        try:
+            self.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:  # a loaded machine: the server's own exit is not under test
+            self.proc.kill()
+            self.proc.wait(timeout=60)
 
 
 def _warm_up() -> None:
