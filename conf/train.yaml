@@ -17,9 +17,9 @@ budget:
 
 hydra:
   run:
-    dir: runs/${task.name}/${condition.name}/seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${task.name}/${condition.name}/seed${seed}
+    subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/seed${seed}
   job:
     chdir: false

@@ -243,6 +243,8 @@ def _check_finite(node, prefix: str = "") -> None:
 def validate(cfg: RunConfig) -> RunConfig:
     """Raise ConfigError naming the first bad key; return cfg unchanged when all is well."""
     _check_finite(cfg)
+    _validate_names(cfg)
+    _validate_bounds(cfg)
     t, c = cfg.task, cfg.condition
     _check(isinstance(cfg.seed, int) and cfg.seed >= 0, "seed", cfg.seed, "an integer >= 0")
     _check(cfg.threads >= 1, "threads", cfg.threads, "an integer >= 1")
@@ -359,6 +361,142 @@ def _validate_human(tc: TeacherConfig) -> None:
             check(tc.host, tc.port)
         except BindError as err:
             raise ConfigError(f"invalid config: {err}") from err
+
+
+# --- Names used in paths, and bounds on a generation's work and memory (issue 21) ---------------
+
+# Config strings that become part of a path (run folders, sweep subdirs, file names).
+PATH_KEYS = ("task.name", "condition.name", "teacher.name", "query.name", "schedule.name", "model.init")
+
+
+def _get(cfg, key: str):
+    for part in key.split("."):
+        cfg = getattr(cfg, part)
+    return cfg
+
+
+def check_path_part(key: str, value) -> str:
+    """`value` unchanged if it is safe as one component of a path, else ConfigError naming `key`."""
+    text = str(value)
+    ok = text not in ("", ".") and not any(c in text for c in ("/", "\\", "\0")) and ".." not in text
+    _check(ok, key, value, "a non-empty name without a path separator (/ or \\) or '..' (it becomes part of the run's folder)")
+    return text
+
+
+def _validate_names(cfg: RunConfig) -> None:
+    for key in PATH_KEYS:
+        check_path_part(key, _get(cfg, key))
+
+
+# Every key that sets how much work or memory a generation takes: its allowed range. The ranges are
+# orders of magnitude above the paper's settings and keep a generation to seconds and about a GiB,
+# so that a stop request is honoured within a SLURM grace period. Derived limits below.
+BOUNDS: dict[str, tuple[float, float]] = {
+    "threads": (1, 256),
+    "budget.episodes": (1, 10**9),
+    "task.history": (1, 1024),
+    "task.hidden": (1, 4096),  # each layer; at most MAX_LAYERS layers
+    "task.population": (1, 4096),
+    "task.children": (1, 4096),
+    "task.max_steps": (1, 100_000),  # null: the env's own limit (checked with the episode length below)
+    **{f"task.{v}.{k}": r for v in MODEL_VARIANTS for k, r in (("channels", (1, 1024)), ("levels", (1, 16)), ("kernel_size", (1, 256)))},
+    "model.ensemble": (1, 64),
+    "train.batch_size": (1, 65_536),
+    "train.steps_per_generation": (0, 100_000),
+    "train.steps_per_preference": (0, 1000),
+    "schedule.patience": (1, 10_000),
+    "schedule.max_per_generation": (1, 10_000),
+    "schedule.episodes_per_preference": (0, 1e9),  # > 0, and at most MAX_QUERIES per generation (below)
+    "schedule.total": (1, 10**7),  # and at most MAX_QUERIES in anneal's first generation
+    "schedule.pretrain": (0, 10_000),
+    "query.candidates": (1, 10**6),
+    "eval.n_best": (1, 4096),
+    "log.chunk_size": (1024, 1 << 30),  # a chunk is held in memory until it is written
+}
+MAX_LAYERS = 16  # task.hidden
+MAX_QUERIES = 10_000  # preferences asked in one generation
+MAX_TRAIN_STEPS = 100_000  # gradient steps in one generation's training round
+MAX_STEPS = 1 << 24  # episode steps of one generation (training and eval episodes)
+MAX_POLICY_MACS = 1 << 34  # policy multiply-adds of one generation
+MAX_MODEL_FLOATS = 1 << 28  # activations of one model forward (prediction or training step): 1 GiB
+
+
+def _in_range(key: str, value, lo, hi) -> None:
+    kind = "a number" if isinstance(value, float) else "an integer"
+    _check(lo <= value <= hi, key, value, f"{kind} in [{lo:g}, {hi:g}]")
+
+
+def queries_per_generation(cfg: RunConfig) -> int:
+    """The most preferences one generation can ask under the schedule."""
+    s, n = cfg.schedule, cfg.episodes_per_generation
+    if s.name == "fixed_rate":
+        return math.floor(n / s.episodes_per_preference) + 1
+    if s.name == "anneal":  # the first generation asks most: the annealer is concave in the episodes
+        from pbrl.schedule import owed
+
+        return owed(cfg, n)
+    return s.max_per_generation
+
+
+def _validate_bounds(cfg: RunConfig) -> None:
+    for key, (lo, hi) in BOUNDS.items():
+        value = _get(cfg, key)
+        for v in value if isinstance(value, list) else [value]:
+            if v is not None and not (isinstance(v, float) and math.isnan(v)):  # NaN: _check_finite's message
+                _in_range(key, v, lo, hi)
+    _check(len(cfg.task.hidden) <= MAX_LAYERS, "task.hidden", cfg.task.hidden, f"at most {MAX_LAYERS} layers")
+    s, n = cfg.schedule, cfg.episodes_per_generation
+    if s.name == "fixed_rate":
+        lo = n / MAX_QUERIES
+        _check(
+            s.episodes_per_preference >= lo, "schedule.episodes_per_preference", s.episodes_per_preference,
+            f"a number in [{lo:g}, {BOUNDS['schedule.episodes_per_preference'][1]:g}]: at most {MAX_QUERIES} preferences per generation of {n} training episodes",
+        )  # fmt: skip
+    queries = queries_per_generation(cfg) if s.name != "anneal" or 0 <= s.pretrain <= s.total else 0
+    _check(
+        queries <= MAX_QUERIES, "schedule.total, schedule.pretrain", f"{s.total}, {s.pretrain}",
+        f"at most {MAX_QUERIES} preferences in a generation; anneal's first generation would ask {queries} (budget.episodes={cfg.budget.episodes})",
+    )  # fmt: skip
+    steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * queries
+    _check(
+        steps <= MAX_TRAIN_STEPS, "train.steps_per_generation, train.steps_per_preference",
+        f"{cfg.train.steps_per_generation}, {cfg.train.steps_per_preference}",
+        f"at most {MAX_TRAIN_STEPS} training steps in a generation (steps_per_generation + steps_per_preference x up to {queries} preferences)",
+    )  # fmt: skip
+    if cfg.query.name != "uniform" and cfg.query.candidates is None:
+        pairs = n * (n - 1) // 2
+        _check(pairs <= BOUNDS["query.candidates"][1], "query.candidates", None, f"an integer in [1, {BOUNDS['query.candidates'][1]:g}]: null scores all {pairs} pairs")
+    builtin = BUILTIN.get(cfg.task.name) if not cfg.task.env_id else None
+    if builtin is not None and cfg.condition.model in (None, *MODEL_VARIANTS):  # a gymnasium env's sizes: once inspected (pbrl.train.run)
+        validate_size(cfg, builtin.steps, builtin.obs_dim, builtin.act_dim)
+
+
+def validate_size(cfg: RunConfig, steps: int, obs_dim: int, act_dim: int) -> None:
+    """The limits that need the task's episode length and dimensions (a gymnasium env's are known
+    once it is inspected): episode steps, policy multiply-adds and model activations per generation.
+    ConfigError naming the keys, before any compute."""
+    t, n = cfg.task, cfg.episodes_per_generation + cfg.eval.n_best
+    keys = "task.population, task.children, eval.n_best" + (", task.max_steps" if t.env_id else "")
+    _check(n * steps <= MAX_STEPS, keys, f"{n} episodes of {steps} steps", f"at most {MAX_STEPS} episode steps per generation")
+    widths = [cfg.history * obs_dim, *t.hidden, act_dim]
+    params = sum(a * b + b for a, b in zip(widths, widths[1:]))
+    macs = params * n * steps
+    _check(
+        macs <= MAX_POLICY_MACS, "task.history, task.hidden, " + keys, f"{params} policy parameters x {n * steps} steps",
+        f"at most {MAX_POLICY_MACS} policy multiply-adds per generation",
+    )  # fmt: skip
+    m = cfg.model_spec
+    if m is None:
+        return
+    pad = (m.kernel_size - 1) * 2 ** (m.levels - 1)  # the causal padding of the widest dilation
+    sequences = max(cfg.episodes_per_generation, 2 * cfg.train.batch_size)
+    floats = cfg.model.ensemble * m.channels * sequences * (steps + pad) * 2 * m.levels
+    _check(
+        floats <= MAX_MODEL_FLOATS, f"train.batch_size, model.ensemble, task.{cfg.condition.model}",
+        f"{cfg.train.batch_size}, {cfg.model.ensemble}, {m.channels} channels x {m.levels} levels x kernel {m.kernel_size}",
+        f"at most {MAX_MODEL_FLOATS} floats of activations in one model forward (here {floats}: ensemble x channels x "
+        f"max(episodes per generation, 2 x batch_size) x (steps + padding {pad}) x 2 x levels)",
+    )  # fmt: skip
 
 
 def to_dict(cfg: RunConfig) -> dict:

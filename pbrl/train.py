@@ -29,7 +29,7 @@ import pbrl
 from pbrl import artifacts, checkpoint, ga, jobdir, query, return_model, schedule
 from pbrl import rng as rngs
 from pbrl import teacher as teachers
-from pbrl.config import RunConfig, to_dict, validate
+from pbrl.config import RunConfig, to_dict, validate, validate_size
 from pbrl.log.writer import RunLog
 from pbrl.models import bradley_terry as bt
 from pbrl.policy import PolicySpec, init_population
@@ -107,6 +107,7 @@ class Boundary:
 def run(cfg: RunConfig, out_dir: Path) -> Summary:
     validate(cfg)
     task = task_env(cfg.task)  # a gymnasium task's env is inspected here: bad input fails before anything is made
+    validate_size(cfg, task.steps, task.obs_dim, task.act_dim)
     with jobdir.open(Path(out_dir), to_dict(cfg)) as job:  # stop handlers, the lock, then skip / resume / start
         return _run(cfg, task, job)
 

@@ -15,7 +15,7 @@ model:
 hydra:
   sweep:
     dir: multirun/active
-    subdir: ${task.name}/${query.name}/${schedule.name}_${schedule.episodes_per_preference}/seed${seed}
+    subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:query.name}/${pbrl.path_part:schedule.name}_${schedule.episodes_per_preference}/seed${seed}
   sweeper:
     params:
       query: uniform,disagreement,entropy

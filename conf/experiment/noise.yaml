@@ -15,7 +15,7 @@
 hydra:
   sweep:
     dir: multirun/noise
-    subdir: ${task.name}/${condition.name}/${teacher.name}_mistake${teacher.eps_mistake}/seed${seed}
+    subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/${pbrl.path_part:teacher.name}_mistake${teacher.eps_mistake}/seed${seed}
   sweeper:
     params:
       teacher: oracle,mistake,mistake25,stochastic,myopic,equal

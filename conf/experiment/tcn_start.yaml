@@ -11,7 +11,7 @@
 hydra:
   sweep:
     dir: multirun/tcn_start
-    subdir: ${task.name}/${condition.name}/init_${model.init}-dropout_${model.dropout}/seed${seed}
+    subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/init_${pbrl.path_part:model.init}-dropout_${model.dropout}/seed${seed}
   sweeper:
     params:
       task: copy_memory
