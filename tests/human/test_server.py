@@ -1,6 +1,8 @@
 """The labelling page in a real browser against the server alone (no run): buttons and keyboard
 shortcuts give the labels, 403 without the token, 409 stale or repeated, 422 malformed, several
-tabs see one pending query and the first answer wins, and both canvases are drawn."""
+tabs see one pending query and the first answer wins, and both canvases are drawn. And against
+hostile requests: a Host that is not the bound address (DNS rebinding) is 403, bodies over 64 kB
+are 413, malformed or too-deep JSON is 422, and nothing prints a traceback."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-from pbrl.human.server import LabelServer  # noqa: E402
+from pbrl.human.server import MAX_BODY, LabelServer  # noqa: E402
 from pbrl.human.session import Session  # noqa: E402
 from pbrl.human.teacher import episode_payload  # noqa: E402
 
@@ -154,3 +156,55 @@ def test_screenshot_shows_both_episodes(served, page, task, tmp_path):
         if task == "pendulum_xy":  # the rod in gymnasium's (204, 77, 77)
             rod = (np.abs(pixels - np.array([204, 77, 77])).sum(axis=2) < 40).mean()
             assert rod > 0.003, f"the {side} pendulum's rod is not drawn ({rod:.4%})"
+
+
+def _raw(server: LabelServer, method: str, path: str, body: bytes | None = None, headers: dict | None = None,
+         chunked: bool = False) -> tuple[int, bytes]:  # fmt: skip
+    """One request as a browser tab or a script could send it (any Host header, any body; chunked:
+    without a Content-Length)."""
+    import http.client
+
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    try:
+        sep = "&" if "?" in path else "?"
+        data = iter([body[i : i + 8192] for i in range(0, len(body), 8192)]) if chunked else body
+        conn.request(method, f"{path}{sep}token={server.token}", body=data, headers=headers or {}, encode_chunked=chunked)
+        response = conn.getresponse()
+        return response.status, response.read()
+    finally:
+        conn.close()
+
+
+def test_host_header_must_name_the_bound_address(served):
+    """DNS rebinding: a page of evil.example whose name now resolves to 127.0.0.1 sends Host: evil.example."""
+    _, server = served
+    for host in (f"127.0.0.1:{server.port}", f"localhost:{server.port}", "127.0.0.1", f"[::1]:{server.port}"):
+        assert _raw(server, "GET", "/", headers={"Host": host})[0] == 200, host
+    for host in (f"evil.example:{server.port}", "evil.example", f"127.0.0.1.evil.example:{server.port}", ""):
+        assert _raw(server, "GET", "/", headers={"Host": host})[0] == 403, host
+    assert _raw(server, "POST", "/api/answer", b"{}", {"Host": "evil.example"})[0] == 403
+
+
+def test_wildcard_bind_answers_to_ip_literals_and_this_host_only():
+    from pbrl.human.server import allowed_hosts
+
+    names, any_ip = allowed_hosts("0.0.0.0")
+    assert any_ip and {"localhost", "127.0.0.1"} <= names and "evil.example" not in names
+    names, any_ip = allowed_hosts("192.0.2.7")
+    assert names == {"192.0.2.7"} and not any_ip
+
+
+def test_bodies_are_capped_and_bad_json_is_422_without_a_traceback(served, capfd):
+    session, server = served
+    q = session.post(_query("copy_memory", 0, np.random.default_rng(3)))
+    big = b'{"query_id": 1, "label": "first", "pad": "' + b"x" * MAX_BODY + b'"}'
+    assert _raw(server, "POST", "/api/answer", big)[0] == 413
+    assert _raw(server, "POST", "/api/answer", big, chunked=True)[0] == 413  # no length given: cut off while read
+    deep = b"[" * 30_000 + b"]" * 30_000  # under the cap, far deeper than Python's parser recurses
+    for body in (deep, b'{"query_id": ' + b"[" * 20_000, b"\xff\xfe\x00", json.dumps({"query_id": q, "label": ["first"]}).encode(),
+                 json.dumps({"query_id": q, "label": {"a": 1}}).encode(), b"1e999999", b'"' + b"\\ud800" + b'"'):  # fmt: skip
+        assert _raw(server, "POST", "/api/answer", body)[0] == 422, body[:40]
+    assert _raw(server, "GET", "/api/state?since=" + "9" * 5000)[0] == 422
+    assert _raw(server, "POST", "/api/answer", json.dumps({"query_id": q, "label": "first"}).encode())[0] == 200  # still serving
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "RecursionError" not in err, err
