@@ -23,3 +23,4 @@ hydra:
     subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/seed${seed}
   job:
     chdir: false
+  output_subdir: null  # pipelines/train.py writes .hydra/ itself, once the job directory's decision is made

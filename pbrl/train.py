@@ -20,6 +20,7 @@ import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -104,11 +105,14 @@ class Boundary:
     signal: dict
 
 
-def run(cfg: RunConfig, out_dir: Path) -> Summary:
+def run(cfg: RunConfig, out_dir: Path, on_start: Callable[[jobdir.Job], None] | None = None) -> Summary:
+    """The run in `out_dir`; `on_start(job)` once the directory's decision is made (not for a refused or skipped run)."""
     validate(cfg)
     task = task_env(cfg.task)  # a gymnasium task's env is inspected here: bad input fails before anything is made
     validate_size(cfg, task.steps, task.obs_dim, task.act_dim)
     with jobdir.open(Path(out_dir), to_dict(cfg)) as job:  # stop handlers, the lock, then skip / resume / start
+        if on_start is not None:
+            on_start(job)
         return _run(cfg, task, job)
 
 

@@ -10,18 +10,21 @@ import dataclasses
 import errno
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
 import hydra
 import hydra._internal.utils as _hydra_utils
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.utils import JobReturn, JobStatus
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from pbrl.checkpoint import CheckpointError
 from pbrl.config import ConfigError, RunConfig
-from pbrl.jobdir import AlreadyComplete, JobLocked
+from pbrl.jobdir import AlreadyComplete
+from pbrl.joblock import LockError
 from pbrl.train import NonFiniteError, RunInterrupted, run
 from pipelines.config_store import register
 
@@ -66,30 +69,80 @@ def os_error_line(err: OSError) -> str:
     return f"error: {where}: {cause}" + (f" [{code}]" if code else "")
 
 
-def _os_error_in(err: BaseException | None, depth: int = 6) -> OSError | None:
-    """The file-system error behind `err` (itself, or what caused it: Hydra wraps a read-only train.log
-    in a ValueError); None if there is none. An OSError without errno (Hydra's MissingConfigException) is not one."""
+def _cause_in(err: BaseException | None, kind: type, depth: int = 6) -> BaseException | None:
+    """The `kind` error behind `err` (itself, or what caused it: Hydra wraps a read-only train.log in a
+    ValueError, OmegaConf a resolver's ConfigError); None if there is none. An OSError without errno
+    (Hydra's MissingConfigException) is not one; a context the raiser suppressed (`from None`) is not followed."""
     while err is not None and depth > 0:
-        if isinstance(err, OSError) and err.errno is not None:
+        if isinstance(err, kind) and (kind is not OSError or err.errno is not None):
             return err
-        err, depth = err.__cause__ or err.__context__, depth - 1
+        err, depth = err.__cause__ or (None if err.__suppress_context__ else err.__context__), depth - 1
     return None
 
 
-def _one_line_os_errors(report):
-    """Hydra prints a traceback for any exception, its own job-directory set-up included; an OSError
-    becomes one line and exit code 2 instead (HYDRA_FULL_ERROR=1 keeps the traceback)."""
+class JobFailed(Exception):
+    """A job of a multirun failed with a one-line error (`line`). The job raises it instead of
+    printing; the sweep's own process prints it once (without Hydra's "Error executing job"), runs
+    the sweep's other jobs, and exits with `code` at the end. Pickles across launchers."""
+
+    def __init__(self, line: str, code: int = 2):
+        super().__init__(line, code)
+        self.line, self.code = line, code
+
+    def __str__(self) -> str:
+        return self.line
+
+
+_failed_jobs: list[JobFailed] = []  # in the sweep's process: the jobs reported so far
+
+
+def _fail(line: str, code: int = 2):
+    """Print `line` and exit with `code`; in a multirun, raise JobFailed for the sweep to report."""
+    if HydraConfig.get().mode == RunMode.MULTIRUN:
+        raise JobFailed(line, code)
+    print(line, file=sys.stderr)
+    sys.exit(code)
+
+
+def _report_failed_job(prop: property) -> property:
+    """JobReturn.return_value: a job that failed with JobFailed prints its line once and returns None,
+    so that the sweeper goes on; any other failure is Hydra's as before."""
+
+    def return_value(self):
+        if self.status == JobStatus.FAILED and isinstance(self._return_value, JobFailed):
+            print(self._return_value.line, file=sys.stderr)
+            _failed_jobs.append(self._return_value)
+            return None
+        return prop.fget(self)
+
+    return_value._pbrl = True
+    return property(return_value, prop.fset)
+
+
+def _one_line_errors(report):
+    """Hydra prints a traceback for any exception, its own job-directory set-up included; an OSError,
+    or a ConfigError from a resolver (`pbrl.path_part`), becomes one line and exit code 2 instead
+    (HYDRA_FULL_ERROR=1 keeps the traceback). A multirun whose jobs failed exits non-zero."""
 
     def run_and_report(func):
         def guarded():
             try:
-                return func()
+                result = func()
             except Exception as err:
-                cause = _os_error_in(err)
-                if cause is None or os.environ.get("HYDRA_FULL_ERROR") == "1":
+                os_error, config_error = _cause_in(err, OSError), _cause_in(err, ConfigError)
+                if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise
-                print(os_error_line(cause), file=sys.stderr)
-                sys.exit(2)
+                if os_error is not None or config_error is not None:
+                    print(os_error_line(os_error) if os_error is not None else f"error: {config_error}", file=sys.stderr)
+                    sys.exit(2)
+                if type(err).__module__.startswith("ray."):  # the launcher lost a job (a worker or node died)
+                    print(f"error: {type(err).__name__}: {str(err).strip().splitlines()[0]} (run the sweep again: "
+                          "complete jobs are skipped, the others resume)", file=sys.stderr)  # fmt: skip
+                    sys.exit(1)
+                raise
+            if _failed_jobs:
+                sys.exit(max(job.code for job in _failed_jobs))
+            return result
 
         return report(guarded)
 
@@ -98,34 +151,43 @@ def _one_line_os_errors(report):
 
 logging.raiseExceptions = False  # a full disk under train.log must not print the logging module's tracebacks
 if not getattr(_hydra_utils.run_and_report, "_pbrl", False):
-    _hydra_utils.run_and_report = _one_line_os_errors(_hydra_utils.run_and_report)
+    _hydra_utils.run_and_report = _one_line_errors(_hydra_utils.run_and_report)
     _hydra_utils.run_and_report._pbrl = True
+if not getattr(JobReturn.return_value.fget, "_pbrl", False):
+    JobReturn.return_value = _report_failed_job(JobReturn.return_value)
+
+
+def _write_hydra_dir(task_cfg: DictConfig, out_dir: Path) -> None:
+    """What Hydra writes into <job dir>/.hydra (config.yaml, hydra.yaml, overrides.yaml), written by
+    the run once the job directory's decision is made: a run that is refused or skipped leaves the
+    folder's .hydra/ as it was (conf/train.yaml sets hydra.output_subdir to null for this)."""
+    hydra_cfg = HydraConfig.instance().cfg  # {"hydra": ...}, as Hydra saves it
+    folder = out_dir / ".hydra"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, node in (("config.yaml", task_cfg), ("hydra.yaml", hydra_cfg), ("overrides.yaml", hydra_cfg.hydra.overrides.task)):
+        (folder / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="train")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
-        summary = run(to_run_config(cfg), out_dir)
+        summary = run(to_run_config(cfg), out_dir, on_start=lambda job: _write_hydra_dir(cfg, out_dir))
     except AlreadyComplete as err:
         log.info("skipped: %s", err)
         return
-    except JobLocked as err:
-        print(f"error: {err}", file=sys.stderr)  # not logged: the job's train.log is the holder's
-        if HydraConfig.get().mode == RunMode.MULTIRUN:
-            raise
-        sys.exit(2)
     except OSError as err:
         if err.filename is None:  # a write on an open file names no path: the job directory it is in
             err.filename = str(out_dir)
-        raise  # one line, exit 2 (see _one_line_os_errors)
-    except (ConfigError, CheckpointError, NonFiniteError) as err:
-        log.error("%s", err)
-        if HydraConfig.get().mode == RunMode.MULTIRUN:
-            raise  # Hydra marks the job failed, runs the sweep's other jobs, then exits non-zero
-        sys.exit(2)
+        _fail(os_error_line(err))
+    except (LockError, ConfigError, CheckpointError, NonFiniteError) as err:
+        _fail(f"error: {err}")  # printed, not logged: a refused run leaves the folder's train.log as it was
     except RunInterrupted as err:
+        for sig in (signal.SIGINT, signal.SIGTERM):  # stopping: a further signal must not raise on the way out
+            signal.signal(sig, signal.SIG_IGN)
         log.warning("%s", err)
+        if err.signal == "SIGUSR2":  # submitit's requeue signal: pbrl has stopped; submitit requeues the task
+            _hand_over_sigusr2()
         sys.exit(143 if err.signal == "SIGTERM" else 130)
     if summary.resumed_from is not None:
         log.info("resumed from the checkpoint at generation %d", summary.resumed_from)
@@ -134,6 +196,14 @@ def main(cfg: DictConfig) -> None:
         summary.generations, summary.episodes, summary.eval_episodes, summary.preferences,
         summary.mean_best8, summary.wall_s, summary.log_path,
     )  # fmt: skip
+
+
+def _hand_over_sigusr2() -> None:
+    """Call the SIGUSR2 handler that was installed before the run (submitit's checkpoint-and-requeue,
+    pbrl.signals); it requeues the task and exits."""
+    handler = signal.getsignal(signal.SIGUSR2)
+    if callable(handler):
+        handler(signal.SIGUSR2, None)
 
 
 if __name__ == "__main__":

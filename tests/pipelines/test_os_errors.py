@@ -33,7 +33,7 @@ def _one_line_error(server, job: Path, out: Path, plan: dict | None = None) -> s
     code = server.wait(server.start(job, out, plan))
     text = out.read_text()
     lines = [line for line in text.splitlines() if line.strip()]
-    assert code == 2 and "Traceback" not in text, text
+    assert code == 2 and "Traceback" not in text and "Error executing job" not in text, text  # Hydra's own line: not a second one
     errors = [line for line in lines if line.startswith("error: ")]
     assert len(errors) == 1, text
     return errors[0]
