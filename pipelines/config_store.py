@@ -1,7 +1,10 @@
-"""Registers pbrl's config dataclasses with Hydra's ConfigStore (the schema of conf/), and the resolver
-`${pbrl.path_part:KEY}`, which the run and sweep folders use for config strings: KEY's value, or a
-ConfigError naming KEY when the value would leave the folder (a separator, `..`), before Hydra
-creates any directory."""
+"""Registers pbrl's config dataclasses with Hydra's ConfigStore (the schema of conf/), and two resolvers:
+- `${pbrl.path_part:KEY}`, which the run and sweep folders use for config strings: KEY's value, or a
+  ConfigError naming KEY when the value would leave the folder (a separator, `..`), before Hydra
+  creates any directory;
+- `${pbrl.ray_object_store:ADDRESS}` (conf/hydra/launcher/pbrl_ray.yaml): hydra-ray-launcher's own
+  object store size for a local Ray instance (address null), none for a running cluster, which
+  Ray refuses a size for."""
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
@@ -13,8 +16,15 @@ def _path_part(key: str, *, _root_):
     return check_path_part(key, OmegaConf.select(_root_, key, throw_on_missing=True))
 
 
+RAY_LOCAL_OBJECT_STORE = 78_643_200  # hydra-ray-launcher 1.2.2's default (hydra_plugins/hydra_ray_launcher/_core.py)
+
+
+def _ray_object_store(address):
+    return RAY_LOCAL_OBJECT_STORE if address is None else None
+
+
 def register() -> None:
     ConfigStore.instance().store(name="run_config", node=RunConfig)
-    for name, resolver in (("pbrl.path_part", _path_part),):
+    for name, resolver in (("pbrl.path_part", _path_part), ("pbrl.ray_object_store", _ray_object_store)):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, resolver)

@@ -3,7 +3,8 @@
 #   python -m pipelines.train -m +experiment=quick hydra/launcher=pbrl_ray
 # Extends the plugin's config `ray` (schema RayLauncherConf). By default it starts a private
 # local Ray instance on this machine (address null) and stops it when the sweep ends; to use a
-# running cluster instead: hydra.launcher.ray.init.address=auto (or ray://<head>:10001).
+# running cluster instead (e.g. `ray start --head` on this machine): hydra.launcher.ray.init.address=auto
+# (or <head>:6379; tests/pipelines/test_ray_cluster.py runs it against a real `ray start --head`).
 # Each job is a Ray task with num_cpus 1, so Ray runs at most one job per CPU; Ray also starts
 # each worker with OMP_NUM_THREADS set to the task's num_cpus, so BLAS stays single-threaded.
 defaults:
@@ -13,6 +14,12 @@ ray:
   init:
     address: null          # null = start a local Ray instance; auto = connect to a running one
     include_dashboard: false
+    # The plugin sets object_store_memory (75 MB) when the key is absent, and Ray refuses any value
+    # when it connects to a running cluster: so the plugin's value for a local instance, none (the
+    # cluster's own) with an address. pipelines/config_store.py defines the resolver.
+    object_store_memory: ${pbrl.ray_object_store:${.address}}
   remote:
     num_cpus: 1            # one core per run (threads: 1 in conf/train.yaml)
     max_calls: 1           # a fresh worker process per job
+    max_retries: 3         # Ray's default: a job whose worker died runs again, and resumes from its
+                           # checkpoint in the same sweep; 0: it fails, and the sweep's next run resumes it
