@@ -23,3 +23,9 @@ array_parallelism: 64 # runs of the array allowed at once (the full grid is 64 r
 max_num_timeout: 0    # no automatic resubmission; re-run the same command to resume instead
 setup:                # shell lines run in the job before python starts: keep BLAS single-threaded
   - export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+# Signals (README "On a cluster"): submitit runs each task through srun, and srun answers a SIGTERM
+# of its own (pre-emption's default signal goes to the whole job, as `scancel --signal=TERM --full`
+# does) by killing the task: the run then resumes from its last checkpoint (`checkpoint.every`) when
+# the command is run again. A SIGTERM to the task alone (`scancel --signal=TERM <job>`) stops it
+# cleanly, and so does SIGUSR2 (submitit's signal, `signal_delay_s` before the time limit), which
+# pbrl_submitit_slurm_requeue.yaml turns into a requeue.
