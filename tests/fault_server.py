@@ -31,7 +31,9 @@ import signal
 import subprocess
 import sys
 import traceback
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
@@ -223,6 +225,22 @@ class Client:
         except subprocess.TimeoutExpired:  # a loaded machine: the server's own exit is not under test
             self.proc.kill()
             self.proc.wait(timeout=60)
+
+
+@contextmanager
+def serving(args: list[str]) -> Iterator[Client]:
+    """A fork server for runs of `args` (a module fixture: `with serving(ARGS) as s: yield s`)."""
+    server = Client(args)
+    try:
+        yield server
+    finally:
+        server.close()
+
+
+def reference_run(server: Client, folder: Path, timeout: float = 120) -> Path:
+    """Run `server`'s args, never interrupted, into folder/job; its log."""
+    assert server.wait(server.start(folder / "job", folder / "out.txt"), timeout) == 0, (folder / "out.txt").read_text()
+    return folder / "job" / "log.mcap"
 
 
 def _warm_up() -> None:

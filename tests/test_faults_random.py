@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fault_server import Client
+from fault_server import reference_run, serving
 from helpers import messages
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,18 +33,16 @@ TIME_BOUND_S = 240  # per campaign: a hang or a far too slow machine fails it; n
 
 @pytest.fixture(scope="module")
 def server():
-    s = Client(ARGS)
-    yield s
-    s.close()
+    with serving(ARGS) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")
 def reference(server, tmp_path_factory) -> tuple[dict, float]:
     """The uninterrupted run's messages, and how long a whole run takes here."""
-    job = tmp_path_factory.mktemp("reference")
     start = time.monotonic()
-    assert server.wait(server.start(job / "job", job / "out.txt")) == 0, (job / "out.txt").read_text()
-    return messages(job / "job" / "log.mcap")[1], time.monotonic() - start
+    log = reference_run(server, tmp_path_factory.mktemp("reference"))
+    return messages(log)[1], time.monotonic() - start
 
 
 def _plan(rng: np.random.Generator, sig: str) -> dict | None:

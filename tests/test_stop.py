@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from fault_server import Client
+from fault_server import reference_run, serving
 from helpers import messages
 from pbrl.log.reader import scan_log
 
@@ -24,16 +24,13 @@ WAIT_S = 600  # a bound on every wait, for a machine shared with other work
 
 @pytest.fixture(scope="module")
 def server():
-    s = Client(ARGS)
-    yield s
-    s.close()
+    with serving(ARGS) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")
 def reference(server, tmp_path_factory) -> dict:
-    d = tmp_path_factory.mktemp("reference")
-    assert server.wait(server.start(d / "job", d / "out.txt"), WAIT_S) == 0, (d / "out.txt").read_text()
-    return messages(d / "job" / "log.mcap")[1]
+    return messages(reference_run(server, tmp_path_factory.mktemp("reference"), WAIT_S))[1]
 
 
 def _stopped(server, job: Path, plan: dict, code: int) -> tuple[dict, dict, str]:

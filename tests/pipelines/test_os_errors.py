@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fault_server import Client
+from fault_server import reference_run, serving
 from helpers import messages
 
 ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=1280", "seed=6", "checkpoint.every=1", "log.progress=false"]
@@ -17,16 +17,14 @@ LEFTOVERS = ("checkpoint.pt", "checkpoint.pt.tmp", "log.resume.mcap", "log.resum
 
 @pytest.fixture(scope="module")
 def server():
-    s = Client(ARGS)
-    yield s
-    s.close()
+    with serving(ARGS) as s:
+        yield s
 
 
 @pytest.fixture(scope="module")
 def reference(server, tmp_path_factory):
-    d = tmp_path_factory.mktemp("reference")
-    assert server.wait(server.start(d / "job", d / "out.txt")) == 0, (d / "out.txt").read_text()
-    return messages(d / "job" / "log.mcap")[1], (d / "job" / "log.mcap").stat().st_size
+    log = reference_run(server, tmp_path_factory.mktemp("reference"))
+    return messages(log)[1], log.stat().st_size
 
 
 def _one_line_error(server, job: Path, out: Path, plan: dict | None = None) -> str:
