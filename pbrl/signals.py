@@ -6,8 +6,8 @@ checkpoint there and closes its log (`interrupted`). A second signal while the r
 on stderr and changes nothing: the stop goes on, with no traceback.
 
 SIGUSR2 is caught too, but only where a Python handler for it is already installed (submitit's
-requeue handler on SLURM): the run stops the same way, and the caller then hands the signal on to
-that handler (`handed_over`).
+requeue handler on SLURM): the run stops the same way, and the caller then calls that handler,
+which is restored on exit (pipelines/train.py).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import os
 import signal
 import threading
 from contextlib import contextmanager
-from typing import Callable, Iterator
+from typing import Iterator
 
 
 class Stopped(RuntimeError):
@@ -31,7 +31,6 @@ class StopRequest:
     def __init__(self) -> None:
         self.signal: str | None = None  # the first signal's name (SIGTERM, SIGINT, SIGUSR2)
         self.again: list[str] = []  # signals that arrived while the run was already stopping
-        self.handed_over: Callable | None = None  # the previous SIGUSR2 handler, for the caller to call after the stop
         self._previous: dict = {}
         self._armed = False
 
@@ -52,8 +51,6 @@ class StopRequest:
             os.write(2, f"pbrl: {name} again: already stopping after {self.signal} (checkpoint, then the log is closed)\n".encode())
             return
         self.signal = name
-        if signum == signal.SIGUSR2:
-            self.handed_over = self._previous.get(signal.SIGUSR2)
         if self._armed:
             self._armed = False
             raise Stopped(name)

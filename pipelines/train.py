@@ -187,8 +187,8 @@ def main(cfg: DictConfig) -> None:
             signal.signal(sig, signal.SIG_IGN)
         log.warning("%s", err)
         if err.signal == "SIGUSR2":  # submitit's requeue signal: pbrl has stopped; submitit requeues the task
-            _hand_over_sigusr2()
-        sys.exit(143 if err.signal == "SIGTERM" else 130)
+            _hand_over_sigusr2(str(err))
+        sys.exit({"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130))  # 128 + the signal's number
     if summary.resumed_from is not None:
         log.info("resumed from the checkpoint at generation %d", summary.resumed_from)
     log.info(
@@ -198,12 +198,16 @@ def main(cfg: DictConfig) -> None:
     )  # fmt: skip
 
 
-def _hand_over_sigusr2() -> None:
+def _hand_over_sigusr2(stopped: str) -> None:
     """Call the SIGUSR2 handler that was installed before the run (submitit's checkpoint-and-requeue,
-    pbrl.signals); it requeues the task and exits."""
+    pbrl.signals): it requeues the task and exits, or raises where it will not requeue (a task timed
+    out more often than max_num_timeout), which ends the job with one line."""
     handler = signal.getsignal(signal.SIGUSR2)
     if callable(handler):
-        handler(signal.SIGUSR2, None)
+        try:
+            handler(signal.SIGUSR2, None)
+        except Exception as err:  # noqa: BLE001 (submitit's UncompletedJobError)
+            _fail(f"error: {stopped}; not requeued: {err}", 140)
 
 
 if __name__ == "__main__":
