@@ -61,6 +61,11 @@ def _array_tasks(sweep: Path) -> dict[int, str]:
     return {int(m[2]): m[0] for m in found}
 
 
+def _task_logs(sweep: Path) -> str:
+    """What the sweep's tasks printed (submitit's <sweep>/.submitit/<task>/*_log.out and .err)."""
+    return "".join(p.read_text(errors="replace") for p in sorted((sweep / ".submitit").glob("*/*_log.*")))
+
+
 def _accounting() -> bool:
     return subprocess.run(["sacct", "-n", "-X", "-S", "now"], capture_output=True, timeout=60).returncode == 0
 
@@ -104,7 +109,7 @@ def test_a_sweep_equals_plain_runs_and_tasks_preempted_with_sigterm_resume_on_it
         assert second.wait(SWEEP_S) == 0, second.text()[-3000:]
     finally:
         second.stop()
-    assert second.text().count("resumed from the checkpoint") == 2
+    assert _task_logs(sweep).count("resumed from the checkpoint") == 2
     same_as_plain(sweep, plain)
 
 
@@ -120,8 +125,8 @@ def test_the_requeue_launcher_resumes_a_task_signalled_usr2_in_the_same_sweep(pl
         assert only.wait(SWEEP_S) == 0, only.text()[-3000:]
     finally:
         only.stop()
-    task_log = next((sweep / ".submitit" / task).glob("*_log.err")).read_text()
-    assert "Requeued job" in task_log and "resumed from the checkpoint" in only.text()
+    logs = _task_logs(sweep)
+    assert "Requeued job" in logs and "resumed from the checkpoint" in logs
     same_as_plain(sweep, {0: plain[0]})
 
 
