@@ -17,9 +17,10 @@ budget:
 
 hydra:
   run:
-    dir: runs/${task.name}/${condition.name}/seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/seed${seed}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${task.name}/${condition.name}/seed${seed}
+    subdir: ${pbrl.path_part:task.name}/${pbrl.path_part:condition.name}/seed${seed}
   job:
     chdir: false
+  output_subdir: null  # pipelines/train.py writes .hydra/ itself, once the job directory's decision is made
