@@ -7,6 +7,13 @@ that fails its CRC or does not decompress, an unknown record opcode, message ind
 statistics that disagree with the chunks) is read up to the damage and reported as damaged
 (`LogScan.damage` names the byte offset and the records lost); it is never `complete`. A file
 that is not MCAP raises LogError naming it.
+
+A log is also checked against pbrl's own schemas (`pbrl.log.schema.TOPICS`): a stored schema that
+declares a field of a pbrl topic with another type, label or number raises LogError naming the
+file, the field and both types (decoded by the file's schema, a double read as a float is 0.0). A
+log written by pbrl (one with its `pbrl` metadata or sealed records) whose chunk or summary CRC is 0
+(mcap: "not computed") is damaged and `LogScan.altered`: pbrl's writer always writes them, so a
+zero there means the bytes were rewritten without them.
 """
 
 from __future__ import annotations
@@ -28,7 +35,10 @@ from mcap.records import (
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
+from google.protobuf import descriptor_pb2
 from mcap_protobuf.decoder import DecoderFactory
+
+from pbrl.log import schema as pbrl_schema
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_LIMIT = 1 << 30
@@ -68,6 +78,50 @@ class _Damage(Exception):
     """Bytes that are present but wrong."""
 
 
+class _Altered(_Damage):
+    """A pbrl log whose bytes were rewritten without the CRCs pbrl's writer always writes."""
+
+
+_TYPE_NAMES = {v: k for k, v in descriptor_pb2.FieldDescriptorProto.Type.items()}
+
+
+def _field_type(kind: int, repeated: bool) -> str:
+    name = _TYPE_NAMES.get(kind, str(kind)).removeprefix("TYPE_").lower()
+    return f"repeated {name}" if repeated else name
+
+
+def schema_mismatch(topic: str, record: Schema | None) -> str:
+    """"" when a stored schema declares each of pbrl's fields of `topic` it holds with pbrl's type,
+    label and number (`pbrl.log.schema.TOPICS`; fields it lacks are the log version's business);
+    otherwise the first difference, naming the field and both types. Topics pbrl does not define: ""."""
+    if topic not in pbrl_schema.TOPICS or record is None or record.encoding != "protobuf":
+        return ""
+    message, fields = pbrl_schema.TOPICS[topic]
+    try:
+        files = descriptor_pb2.FileDescriptorSet.FromString(record.data)
+    except Exception as err:
+        return f"{topic}: its stored schema does not parse ({type(err).__name__})"
+    stored = None
+    for file in files.file:
+        for m in file.message_type:
+            if f"{file.package}.{m.name}".lstrip(".") == record.name:
+                stored = m
+    if stored is None:
+        return f"{topic}: its stored schema has no message {record.name!r}"
+    have = {f.name: f for f in stored.field}
+    for number, (name, kind) in enumerate(fields, start=1):
+        f = have.get(name)
+        if f is None:
+            continue
+        want = (pbrl_schema._TYPES[kind], kind.endswith("[]"), number)
+        got = (f.type, f.label == descriptor_pb2.FieldDescriptorProto.LABEL_REPEATED, f.number)
+        if got[:2] != want[:2]:
+            return f"{topic}.{name} is {_field_type(*got[:2])} in the file, {_field_type(*want[:2])} in pbrl's schema ({message})"
+        if got[2] != want[2]:
+            return f"{topic}.{name} is field number {got[2]} in the file, {want[2]} in pbrl's schema ({message})"
+    return ""
+
+
 @dataclass
 class LogScan:
     """What one pass over a log found: its metadata, and whether it ended cleanly."""
@@ -78,6 +132,7 @@ class LogScan:
     complete: bool = False
     error: str = ""  # why reading stopped early, for a truncated or damaged log
     damage: str = ""  # for a damaged log: where, why, and the records lost; never complete then
+    altered: bool = False  # the damage is a pbrl log rewritten without its CRCs (a zero CRC)
 
     @property
     def damaged(self) -> bool:
@@ -126,15 +181,18 @@ def _message_index(content: bytes) -> MessageIndex:
     return MessageIndex(channel_id, list(struct.iter_unpack("<QQ", content[_INDEX_HEAD.size :])))
 
 
-def _chunk_records(chunk: Chunk) -> list:
+def _chunk_records(chunk: Chunk, require_crc: bool = False) -> list:
     """The Message, Schema and Channel records of a chunk, its CRC checked (what mcap's
     breakup_chunk(chunk, validate_crc=True) returns, from the same decompressed bytes, but message
     records are parsed with one struct call each: most of a log's read time was mcap's field-by-field parsing). Raises on
-    anything else inside: pbrl writes nothing else there, so another opcode is damage."""
+    anything else inside: pbrl writes nothing else there, so another opcode is damage.
+    require_crc: a CRC field of 0 ("not computed", which mcap's check skips) is _Altered unless the data's CRC is 0."""
     stream, size = get_chunk_data_stream(chunk, validate_crc=True)  # mcap's decompression and CRC check
     if size != chunk.uncompressed_size:
         raise ValueError(f"chunk decompresses to {size} bytes, its header says {chunk.uncompressed_size}")
     data = stream.read(size)
+    if require_crc and chunk.uncompressed_crc == 0 and zlib.crc32(data) != 0:
+        raise _Altered("its CRC field is 0 (not computed), which pbrl's writer never writes")
     records, at, end = [], 0, len(data)
     while at < end:
         opcode, length = _HEAD.unpack_from(data, at)
@@ -202,6 +260,11 @@ def iter_log(
         footer = data_end = False
         sealed: list[tuple[str, int]] = []
         unsealed: list[tuple[str, int]] = []
+        checked: dict[tuple[str, str, bytes], str] = {}  # (topic, schema name, schema data) -> schema_mismatch
+
+        def by_pbrl() -> bool:
+            """Written by pbrl's writer (its metadata come first), so every CRC field is set."""
+            return bool(sealed) or "pbrl" in scan.metadata or "pbrl_labels" in scan.metadata
 
         def check_index() -> None:
             nonlocal chunk_counts
@@ -227,6 +290,12 @@ def iter_log(
                 elif isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel) and (in_chunk or rec.id not in channels):
+                    stored = schemas.get(rec.schema_id)
+                    key = (rec.topic, stored.name, stored.data) if stored is not None else (rec.topic, "", b"")
+                    if key not in checked:
+                        checked[key] = schema_mismatch(rec.topic, stored)
+                    if checked[key]:
+                        raise LogError(f"{path}: schema mismatch: {checked[key]}")
                     channels[rec.id] = (rec.topic, _decoder(path, rec, schemas, classes, factory))
 
         try:
@@ -252,7 +321,9 @@ def iter_log(
                 if isinstance(record, Chunk):
                     chunk_at, whole = reader.offset, reader.record_whole
                     try:
-                        inner = _chunk_records(record)
+                        inner = _chunk_records(record, require_crc=by_pbrl())
+                    except _Altered as err:
+                        raise _Altered(f"chunk at byte {chunk_at}: {err}") from None
                     except Exception as err:  # CRC mismatch, zstd/lz4 errors, a garbled record inside
                         if not whole:
                             raise  # a chunk cut short by a kill: truncation
@@ -273,12 +344,12 @@ def iter_log(
                         f"{record.message_count - total} records lost"
                     )
                 elif isinstance(record, Footer):
-                    _check_summary(f, record, reader.offset)
+                    _check_summary(f, record, reader.offset, by_pbrl())
                     footer = True
             check_index()
             scan.complete = footer
         except _Damage as err:
-            scan.damage = str(err)
+            scan.damage, scan.altered = str(err), isinstance(err, _Altered)
         except LogError:
             raise
         except _READ_ERRORS as err:
@@ -316,14 +387,21 @@ def _unread(f, channels: dict, counts: dict[str, int]) -> str:
     return ", ".join(f"{n} {t}" for t, n in sorted(diff.items()) if n > 0)
 
 
-def _check_summary(f, footer: Footer, footer_at: int) -> None:
-    """The summary section's CRC (the footer's summary_crc: summary start to the footer's own crc field)."""
-    if footer.summary_crc == 0 or footer.summary_start == 0:
+def _check_summary(f, footer: Footer, footer_at: int, required: bool = False) -> None:
+    """The summary section's CRC (the footer's summary_crc: summary start to the footer's own crc field).
+    required (a pbrl log): no summary, or a CRC field of 0 over data whose CRC is not 0, is _Altered."""
+    if footer.summary_start == 0:
+        if required:
+            raise _Altered("the footer points to no summary section, which pbrl's writer always writes")
+        return
+    if footer.summary_crc == 0 and not required:
         return
     here = f.tell()
     f.seek(footer.summary_start)
     data = f.read(footer_at + 1 + 8 + 8 + 8 - footer.summary_start)
     f.seek(here)
+    if footer.summary_crc == 0 and zlib.crc32(data) != 0:
+        raise _Altered("the summary's CRC field is 0 (not computed), which pbrl's writer never writes")
     if zlib.crc32(data) != footer.summary_crc:
         raise _Damage(f"the summary section (from byte {footer.summary_start}) fails its CRC check")
 
@@ -354,6 +432,69 @@ def _decoder(path, channel: Channel, schemas, classes, factory):
     if decoder is None:
         raise LogError(f"{path}: channel {channel.topic} has no protobuf schema")
     return decoder
+
+
+def summary_problems(path: Path) -> str:
+    """For a finished log, what its footer and summary section alone show to be wrong, without reading
+    a chunk's data: the summary's CRC (0 in a pbrl log, or not matching), a chunk whose CRC field is 0
+    (read from each chunk's header; such a chunk is decompressed to tell a real CRC of 0), a stored
+    schema that retypes one of pbrl's fields. "" when none (or when there is no summary to read)."""
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    with open(path, "rb") as f:
+        if not _ends_with_magic(f):
+            return ""
+        f.seek(-(len(MAGIC) + 1 + 8 + 20), 2)
+        head = f.read(1 + 8 + 20)
+        if head[0] != Opcode.FOOTER:
+            return "the file does not end with a footer record"
+        summary_start, _, summary_crc = struct.unpack("<QQI", head[9:])
+        footer_at = f.tell() - len(head)
+        pbrl = "pbrl" in _first_metadata_names(f)
+        try:
+            _check_summary(f, Footer(summary_start, 0, summary_crc), footer_at, pbrl)
+        except _Damage as err:
+            return str(err)
+        f.seek(0)
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception as err:
+            return f"the summary section does not parse ({type(err).__name__}: {err})"
+        if summary is None:
+            return ""
+        for channel in summary.channels.values():
+            problem = schema_mismatch(channel.topic, summary.schemas.get(channel.schema_id))
+            if problem:
+                return f"schema mismatch: {problem}"
+        if pbrl:
+            for index in summary.chunk_indexes:
+                f.seek(index.chunk_start_offset + 1 + 8 + 8 + 8 + 8)
+                (crc,) = struct.unpack("<I", f.read(4))
+                if crc == 0:
+                    f.seek(index.chunk_start_offset + 1 + 8)
+                    try:
+                        _chunk_records(Chunk.read(ReadDataStream(io.BytesIO(f.read(index.chunk_length - 9)))), require_crc=True)
+                    except _Altered as err:
+                        return f"chunk at byte {index.chunk_start_offset}: {err}"
+                    except Exception:
+                        pass  # anything else is the full read's business (--verify)
+    return ""
+
+
+def _first_metadata_names(f) -> set[str]:
+    """Names of the metadata records before the first chunk or message (where pbrl writes its own)."""
+    names = set()
+    f.seek(0)
+    try:
+        for record in _Records(f).records:
+            if isinstance(record, Metadata):
+                names.add(record.name)
+            if isinstance(record, (Chunk, Message, DataEnd)):
+                break
+    except (*_READ_ERRORS, _Damage):
+        pass
+    return names
 
 
 def scan_log(path: Path) -> LogScan:
