@@ -240,11 +240,18 @@ def _check_finite(node, prefix: str = "") -> None:
                 raise ConfigError(f"invalid config: {where}={v!r}; allowed: {allowed}")
 
 
+SEED_MAX = 2**63 - 1  # seeds are int64 wherever they are held (analysis tables, Parquet exports)
+
+
+def _check_seed(seed) -> None:
+    _check(isinstance(seed, int) and 0 <= seed <= SEED_MAX, "seed", seed, f"an integer in [0, 2**63 - 1 = {SEED_MAX}] (int64)")
+
+
 def validate(cfg: RunConfig) -> RunConfig:
     """Raise ConfigError naming the first bad key; return cfg unchanged when all is well."""
     _check_finite(cfg)
     t, c = cfg.task, cfg.condition
-    _check(isinstance(cfg.seed, int) and cfg.seed >= 0, "seed", cfg.seed, "an integer >= 0")
+    _check_seed(cfg.seed)
     _check(cfg.threads >= 1, "threads", cfg.threads, "an integer >= 1")
     _check(t.env_id != "???", "task.env_id", t.env_id, "a registered gymnasium id (task=gym needs task.env_id=...)")
     if not t.env_id:
