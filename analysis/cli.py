@@ -1,8 +1,23 @@
-"""What the analysis commands share on the command line."""
+"""What the analysis commands (and `pipelines.evaluate`, `pipelines.reproduce`) share on the command
+line: help with defaults, argument types that check their range, and one line per error.
+
+Every command's `main` is wrapped in `one_line_errors`: bad arguments, a missing path, a file that
+is not a pbrl log (`LogError`), `UsageError` and any file-system error (a full disk, a read-only
+folder) print one line, `error: ...`, on stderr and give exit code 2, without a traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import errno
+import functools
+import sys
+from typing import Callable
+
+
+class UsageError(ValueError):
+    """Input a command cannot work with (an empty folder, an option that does not fit the data); the
+    message names the path or option."""
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -13,3 +28,49 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         if action.required or action.default in (None, False, argparse.SUPPRESS, []) or not action.option_strings:
             return action.help or ""
         return super()._get_help_string(action)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line (`error: ...`), not the usage text and then the error."""
+
+    def error(self, message: str):
+        print(f"error: {message} (python -m {self.prog.removeprefix('python -m ')} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
+def positive(text: str) -> int:
+    """An integer >= 1 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be an integer >= 1")
+    return value
+
+
+def os_error_line(err: OSError) -> str:
+    """One line naming the path and the cause of a file-system error."""
+    code = errno.errorcode.get(err.errno, "") if err.errno else ""
+    where = err.filename if err.filename is not None else None
+    if err.filename2 is not None:
+        where = f"{where} -> {err.filename2}"
+    cause = err.strerror or str(err)
+    return f"error: {where + ': ' if where else ''}{cause}" + (f" [{code}]" if code else "")
+
+
+def one_line_errors(main: Callable[[list[str] | None], int]) -> Callable[[list[str] | None], int]:
+    """`main(argv) -> exit code`, with the errors of the module docstring as one line and exit code 2."""
+    from pbrl.log.reader import LogError
+
+    @functools.wraps(main)
+    def guarded(argv: list[str] | None = None) -> int:
+        try:
+            return main(argv)
+        except (UsageError, LogError) as err:
+            print(f"error: {err}", file=sys.stderr)
+        except OSError as err:
+            print(os_error_line(err), file=sys.stderr)
+        return 2
+
+    return guarded

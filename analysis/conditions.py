@@ -1,8 +1,11 @@
-"""How a condition is drawn and named, from what its logs say about it (not from its name).
+"""How a group of runs is drawn and named, from what its logs say about it (not from its name).
 
 As in the paper's figures: the colour is the model's kernel size (7: the return model, orange;
 1: the reward model, blue; none: the true return, green), the line is solid for a policy with
-memory (history > 1) and dashed for the memoryless one (history 1).
+memory (history > 1) and dashed for the memoryless one (history 1). A group is a condition with
+its settings (`analysis.groups`); where a condition of a task has several groups, the first keeps
+the kernel size's colour and the others take the next of OTHER_COLOURS, so no two lines of a panel
+look alike.
 """
 
 from __future__ import annotations
@@ -25,13 +28,17 @@ class Style:
     linestyle: str
 
 
-def style(condition: str, kernel_size: int | None, history: int, index: int = 0) -> Style:
-    """The look of one condition. index picks a fallback colour for kernel sizes outside the paper's."""
+def style(condition: str, kernel_size: int | None, history: int, index: int = 0, group: str | None = None, own_colour: bool = True) -> Style:
+    """The look of one group (`group`: its label; None: the condition alone). index picks the
+    fallback colour for kernel sizes outside the paper's, and for a condition's second and later
+    groups (own_colour False)."""
     k = None if kernel_size is None or pd.isna(kernel_size) else int(kernel_size)
-    colour = KERNEL_COLOURS.get(k, OTHER_COLOURS[index % len(OTHER_COLOURS)])
+    fallback = OTHER_COLOURS[index % len(OTHER_COLOURS)]
+    colour = KERNEL_COLOURS.get(k, fallback) if own_colour else fallback
     memory = "no memory" if history == 1 else f"memory {history}"
     kernel = f"K={k if k is not None else 'N/A'}"
-    return Style(f"{condition} ({kernel}, {memory})", f"{condition}\n{kernel}", colour, "--" if history == 1 else "-")
+    name = group or condition
+    return Style(f"{name} ({kernel}, {memory})", f"{name}\n{kernel}", colour, "--" if history == 1 else "-")
 
 
 def ordered(conditions) -> list[str]:
@@ -41,11 +48,28 @@ def ordered(conditions) -> list[str]:
     return known + sorted(c for c in conditions if c not in ORDER)
 
 
+def ordered_groups(frame: pd.DataFrame) -> list[str]:
+    """The groups of a frame with condition and group columns: by condition in the paper's order,
+    then by label."""
+    pairs = frame[["condition", "group"]].drop_duplicates()
+    rank = {c: i for i, c in enumerate(ordered(pairs["condition"]))}
+    return [g for _, g in sorted(zip(pairs["condition"].map(rank), pairs["group"]))]
+
+
 def styles(identity: pd.DataFrame) -> dict[tuple[str, str], Style]:
-    """(task, condition) -> Style, from a frame with task, condition, kernel_size, history columns.
-    A condition whose runs disagree on kernel size or history takes its first run's."""
+    """(task, group) -> Style, from a frame with task, condition, group, kernel_size, history columns.
+    A group whose runs disagree on kernel size or history takes its first run's."""
     out = {}
-    first = identity.drop_duplicates(["task", "condition"])
-    for i, row in enumerate(first.itertuples(index=False)):
-        out[(row.task, row.condition)] = style(row.condition, row.kernel_size, row.history, i)
+    first = identity.drop_duplicates(["task", "group"])
+    fallback = 0
+    for task, rows in first.groupby("task", sort=False):
+        seen: set[str] = set()
+        for group in ordered_groups(rows):
+            row = rows[rows["group"] == group].iloc[0]
+            own = row.condition not in seen
+            seen.add(row.condition)
+            k = None if pd.isna(row.kernel_size) else int(row.kernel_size)
+            if not own or k not in KERNEL_COLOURS:
+                fallback += 1
+            out[(task, group)] = style(row.condition, row.kernel_size, row.history, fallback - 1, group, own)
     return out

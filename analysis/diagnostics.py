@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from analysis import final as finals
 from analysis import metrics
 
-IDENT = ["run", "task", "condition", "seed"]
+IDENT = ["run", "task", "condition", "group", "seed"]
 
 
 def eval_predictions(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -91,7 +92,7 @@ def compute(episodes: pd.DataFrame, gens: pd.DataFrame, smooth_n: int = 1, point
 
 
 def _no_curves() -> pd.DataFrame:
-    return pd.DataFrame(columns=["task", "condition", "episodes", "mean", "q25", "q75", "runs"])
+    return pd.DataFrame(columns=[*metrics.GROUP, "episodes", "mean", "q25", "q75", "runs"])
 
 
 def scatter_figure(scatter: pd.DataFrame, styles):
@@ -105,9 +106,9 @@ def scatter_figure(scatter: pd.DataFrame, styles):
         if sub.empty:
             figures._empty(ax, "no eval episodes with a predicted return\n(logs from before they were kept, or no model)")
             continue
-        for condition in figures.ordered(sub["condition"]):
-            c = sub[sub["condition"] == condition]
-            st = styles[(task, condition)]
+        for group in figures.ordered_groups(sub):
+            c = sub[sub["group"] == group]
+            st = styles[(task, group)]
             ax.scatter(c["true_return"], c["predicted_return"], s=12, alpha=0.7, color=st.colour,
                        label=f"{st.label}: {len(c)} episodes, {figures._runs(c['run'].nunique())}")  # fmt: skip
         ax.set_title(f"{figures.task_title(task)}: last generation's eval episodes")
@@ -120,24 +121,31 @@ def scatter_figure(scatter: pd.DataFrame, styles):
     return fig
 
 
-def write(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int, smooth_n: int) -> list[str]:
+def smoothing_note(n: int) -> str:
+    """The captions' words for the curves' smoothing."""
+    if n <= 1:
+        return " Curves: raw, one value per generation."
+    return f" Curves: per-run rolling mean over {n} generations (`--smooth {n}`; `--smooth 1` for the raw curves), then mean and IQR over seeds."
+
+
+def write(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int, smooth_n: int, final_generations: int = finals.GENERATIONS) -> list[str]:
     """The figures and CSVs into `out`; returns the report's markdown lines for them."""
     from analysis import figures
 
     image = "png" if "png" in formats else formats[0]
-    smoothed = f" Curves: per-run rolling mean over {smooth_n} generations (`--smooth {smooth_n}`), then mean and IQR over runs." if smooth_n > 1 else ""
+    smoothed = smoothing_note(smooth_n)
     figures.save(scatter_figure(tables["eval_scatter"], styles), out, "eval_predictions", formats, dpi)
     figures.save(figures.lines(tables["rank_correlation_curves"], styles, "rank correlation (Spearman)",
-                               "Rank correlation on held-out eval episodes over training (mean over runs, IQR shaded)"), out, "rank_correlation", formats, dpi)  # fmt: skip
+                               "Rank correlation on held-out eval episodes over training (mean over seeds, IQR shaded)"), out, "rank_correlation", formats, dpi)  # fmt: skip
     figures.save(figures.lines(tables["accuracy_curves"], styles, "fresh preference accuracy",
                                "Fresh accuracy over training: the model's accuracy on each generation's new queries, before training on them"), out, "accuracy_curves", formats, dpi)  # fmt: skip
     figures.save(figures.lines(tables["loss_curves"], styles, "Bradley-Terry training loss",
                                "Training loss over training (each model round's mean)"), out, "loss_curves", formats, dpi)  # fmt: skip
     for name in ("eval_scatter", "rank_correlation", "rank_correlation_curves", "accuracy_curves", "loss_curves"):
         tables[name].to_csv(out / f"{name}.csv", index=False)
-    rho = tables["rank_correlation"]
-    final = (rho.sort_values("generation").groupby("run").tail(50).groupby(["task", "condition"])["rank_correlation"]
-             .agg(["mean", "count"]).reset_index().rename(columns={"mean": "rank_correlation_last_50_generations", "count": "generations"}))  # fmt: skip
+    per_run = finals.per_run(tables["rank_correlation"], final_generations, value="rank_correlation")
+    final = (per_run.groupby(["task", "group"], observed=True)
+             .agg(runs=("final", "size"), rank_correlation=("final", "mean"), generations=("final_generations", "max")).reset_index())  # fmt: skip
     from analysis import markdown
 
     return [
@@ -152,7 +160,8 @@ def write(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int,
         "Bradley-Terry loss sees only differences of returns, so each run's model has its own offset (and a scale "
         "set by the teacher's certainty, not by the task's rewards): the ordering is what can be right. Bottom: "
         "Spearman's rank correlation between the two over each generation's eval episodes (`rank_correlation.csv`; "
-        f"curves `rank_correlation_curves.csv`).{smoothed} Table: mean over each run's last 50 generations.",
+        f"curves `rank_correlation_curves.csv`).{smoothed} Table: each run's mean over its last {final_generations} generations "
+        "(the window of the final return), then the mean over seeds.",
         "",
         markdown.table(final) if len(final) else "_(no eval episodes with a predicted return)_",
         "",
@@ -163,7 +172,7 @@ def write(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int,
         f"![Training loss](loss_curves.{image})",
         "",
         "Fresh accuracy: each generation's queries predicted by the model before it trains on them (ties left out, "
-        "p = 0.5 counts half). Loss: each model round's mean Bradley-Terry loss on its minibatches. Mean over the runs "
-        f"of a condition, IQR shaded (`accuracy_curves.csv`, `loss_curves.csv`).{smoothed}",
+        "p = 0.5 counts half). Loss: each model round's mean Bradley-Terry loss on its minibatches. Mean over the seeds "
+        f"of a group, IQR shaded (`accuracy_curves.csv`, `loss_curves.csv`).{smoothed}",
         "",
     ]

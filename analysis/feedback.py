@@ -1,103 +1,54 @@
-"""Sweeps over the feedback settings (issue 9): teachers, query methods, schedules, ensembles.
+"""Sweeps over settings (issue 9 and after): teachers, query methods, schedules, ensembles, any key.
 
-For any set of runs whose configs differ within a task in a feedback key (FEEDBACK_KEYS: teacher,
-query, schedule, model.ensemble, train.label_noise; the condition too, but runs that differ only in
-it are the paper grid, whose report has this already), each run gets a `variant` label naming the
-values that differ, and the report shows:
+For every task where a condition holds several groups (`analysis.groups`: runs whose configs differ
+in a key other than the seed), the report shows the task's groups side by side:
 
-    final      per task and variant: final mean-of-best-8 (each run: the mean over its last
-               FINAL_FRACTION of generations), mean, sd, q25 and q75 over seeds; preferences
-               asked; accuracy of the model's fresh predictions against the labels the teacher
-               gave and against the oracle's labels; the teacher's own agreement with the oracle;
-               the fraction of skips
+    final      per task and group: the final mean-of-best-8 (`analysis.final`), mean, sd, q25 and
+               q75 over seeds; preferences asked; accuracy of the model's fresh predictions against
+               the labels the teacher gave and against the oracle's labels; the teacher's own
+               agreement with the oracle; the fraction of skips
     curves     mean-of-best-8 against training episodes and against preferences asked (mean, IQR)
     reach      preferences (and episodes) each run had asked when its mean-of-best-8, as a rolling
                mean over REACH_SMOOTH generations, first reached a fixed return level per task
 
 Level (`levels`, or by default per task): the 25th percentile of the runs' final returns, so that
 about three quarters of the runs reach it. Runs that never reach it count in `reached`, not in the mean.
+A folder whose groups are its conditions (the paper grid) gets no such section: Figure 2 and the
+runs table already are that comparison.
 """
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from analysis import figures, markdown, metrics
+from analysis import diagnostics, figures, markdown, metrics
+from analysis import final as finals
 
-FEEDBACK_KEYS = ("condition.name", "teacher.", "query.", "schedule.", "model.ensemble", "train.label_noise")
-FINAL_FRACTION = 0.1  # final return: mean over the last 10 % of a run's generations (at least one)
 REACH_SMOOTH = 10  # generations of the rolling mean whose crossing of the level counts
-ORACLE = {"gamma": 1.0, "skip_below": None, "beta": math.inf, "eps_mistake": 0.0, "eps_equal": 0.0}
 
 
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = json.dumps(v) if isinstance(v, list) else v
-    return out
-
-
-def _teacher(t: dict) -> str:
-    knobs = [f"{k}={t.get(k)}" for k, v in ORACLE.items() if t.get(k, v) != v]
-    return t["name"] + (f" ({', '.join(knobs)})" if knobs else "")
-
-
-def _schedule(s: dict) -> str:
-    if s["name"] == "fixed_rate":
-        return f"fixed_rate 1/{s['episodes_per_preference']:g}"
-    if s["name"] == "anneal":
-        return f"anneal L={s['total']}, pretrain={s['pretrain']}"
-    return s["name"]
-
-
-def variants(runs) -> pd.DataFrame:
-    """One row per run: run, task, variant (the feedback settings that differ within its task; "" if none)."""
-    rows = [{"run": r.run, "task": r.metadata["task"], "config": r.config} for r in runs]
-    out = []
-    for task in sorted({r["task"] for r in rows}):
-        group = [r for r in rows if r["task"] == task]
-        flats = [_flat(r["config"]) for r in group]
-        keys = set().union(*flats) if flats else set()
-        varying = {k for k in keys if k.startswith(FEEDBACK_KEYS) and len({json.dumps(f.get(k), default=str) for f in flats}) > 1}
-        for r in group:
-            c, parts = r["config"], []
-            if "condition.name" in varying:
-                parts.append(c["condition"]["name"])
-            if any(k.startswith("teacher.") for k in varying):
-                parts.append(_teacher(c.get("teacher", {"name": "oracle"})))
-            if any(k.startswith("query.") for k in varying):
-                q = c.get("query", {"name": "uniform"})
-                parts.append(q["name"] + (f" ({q['candidates']} candidates)" if q.get("candidates") else ""))
-            if any(k.startswith("schedule.") for k in varying):
-                parts.append(_schedule(c.get("schedule", {"name": "early_stopping"})))
-            if "model.ensemble" in varying:
-                parts.append(f"K={c['model'].get('ensemble', 1)}")
-            if "train.label_noise" in varying:
-                parts.append(f"label_noise={c['train'].get('label_noise', 0.0)}")
-            swept = varying - {"condition.name"}  # the condition alone is the paper grid's own report
-            out.append({"run": r["run"], "task": task, "variant": " · ".join(parts) if swept else ""})
-    return pd.DataFrame(out, columns=["run", "task", "variant"])
+def variants(identity: pd.DataFrame) -> pd.DataFrame:
+    """run, task, variant (the group label) of the runs of every task where some condition holds
+    several groups; empty when there is none. identity: one row per run (task, condition, group)."""
+    per = identity.groupby(["task", "condition"], observed=True)["group"].nunique()
+    tasks = sorted({task for (task, _), n in per.items() if n > 1})
+    out = identity[identity["task"].isin(tasks)][["run", "task", "group"]].rename(columns={"group": "variant"})
+    return out.astype({"run": str, "task": str, "variant": str}).reset_index(drop=True)
 
 
 def _with_variant(frame: pd.DataFrame, var: pd.DataFrame) -> pd.DataFrame:
     return frame.merge(var[["run", "variant"]], on="run", how="inner")
 
 
-def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame) -> pd.DataFrame:
+def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
     """Per task and variant: the final return over seeds and the accuracies (module docstring)."""
     g = _with_variant(gens.dropna(subset=["mean_best8"]), var).sort_values("generation")
-    n_gen = g.groupby("run")["generation"].transform("size")
-    rank = g.groupby("run").cumcount(ascending=False)  # 0 = the last generation
-    tail = g[rank < np.maximum(1, np.ceil(FINAL_FRACTION * n_gen))]
-    per_run = tail.groupby("run").agg(task=("task", "first"), variant=("variant", "first"), seed=("seed", "first"), final=("mean_best8", "mean"))
+    per_run = finals.per_run(g, final_generations).set_index("run")
+    per_run["variant"] = g.groupby("run")["variant"].first()
+    per_run = per_run[["task", "variant", "seed", "final"]]
     last = g.groupby("run").tail(1).set_index("run")
     per_run["preferences"] = last["preferences"]
     per_run["episodes"] = last["episodes"]
@@ -117,10 +68,8 @@ def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame
         per_run["skip_rate"] = by["skipped"].mean()
     rows = []
     for (task, variant), r in per_run.groupby(["task", "variant"], sort=True):
-        f = r["final"]
         row = {"task": task, "variant": variant, "runs": len(r), "seeds": ",".join(map(str, sorted(r["seed"]))),
-               "final_mean": f.mean(), "final_sd": f.std(ddof=1) if len(f) > 1 else np.nan,
-               "final_q25": f.quantile(0.25), "final_q75": f.quantile(0.75), "preferences": r["preferences"].mean(),
+               **finals.over_seeds(r.groupby("seed")["final"].mean()), "preferences": r["preferences"].mean(),
                "episodes_per_preference": (r["episodes"] / r["preferences"].where(r["preferences"] > 0)).mean()}  # fmt: skip
         for col in ("accuracy_given", "accuracy_oracle", "teacher_agreement", "skip_rate"):
             row[col] = r[col].mean() if col in r else np.nan
@@ -150,15 +99,16 @@ def reach_table(gens: pd.DataFrame, var: pd.DataFrame, per_run: pd.DataFrame, le
     return pd.DataFrame(rows, columns=["task", "variant", "level", "runs", "reached", "preferences_mean", "preferences_sd", "episodes_mean"])
 
 
-def compute(ds, levels: dict[str, float] | None = None, gens: pd.DataFrame | None = None) -> dict[str, pd.DataFrame] | None:
-    """The section's tables, or None when no feedback key differs between the runs of any task."""
-    var = variants(ds.runs)
-    if var.empty or (var["variant"] == "").all():
+def compute(ds, levels: dict[str, float] | None = None, gens: pd.DataFrame | None = None,
+            final_generations: int = finals.GENERATIONS, smooth_n: int = 1) -> dict[str, pd.DataFrame] | None:  # fmt: skip
+    """The section's tables, or None when no condition of any task holds several groups. The curves
+    are drawn from a per-run rolling mean over `smooth_n` generations."""
+    var = variants(ds.identity)
+    if var.empty:
         return None
-    var = var[var["variant"] != ""]
     gens = metrics.per_generation(ds.episodes, ds.preferences, ds.models) if gens is None else gens
-    final, per_run = final_table(gens, ds.preferences, var)
-    g = _with_variant(gens, var)
+    final, per_run = final_table(gens, ds.preferences, var, final_generations)
+    g = _with_variant(diagnostics.smooth(gens, ["mean_best8"], smooth_n), var)
     by = ["task", "variant"]
     return {
         "final": final,
@@ -174,8 +124,8 @@ def _colours(variants_: list[str]) -> dict[str, tuple]:
     return {v: cmap(i % cmap.N) for i, v in enumerate(variants_)}
 
 
-def final_figure(final: pd.DataFrame, per_run: pd.DataFrame):
-    """Per task: each variant's final return, a dot per seed, the mean (bar) and IQR (error bar)."""
+def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = finals.describe()):
+    """Per task: each variant's final return, a dot per seed, the mean (square) and IQR over seeds (bar)."""
     tasks = sorted(final["task"].unique())
     fig, axes = figures._panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
@@ -187,10 +137,12 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame):
             seeds = per_run[(per_run["task"] == task) & (per_run["variant"] == row["variant"])]["final"]
             ax.plot(np.full(len(seeds), i) + 0.15, seeds, ".", color=col[row["variant"]], alpha=0.6)
         ax.set_xticks(range(len(f)), f["variant"], rotation=35, ha="right", fontsize=7)
+        ax.set_xlim(-0.6, len(f) - 0.4)  # the first square and the last seed dots stay inside the frame
+        ax.margins(y=0.1)  # the highest and lowest dots too
         ax.set_title(figures.task_title(task))
         ax.set_ylabel("final mean-of-best-8 return")
         ax.grid(alpha=0.3)
-    fig.suptitle("Final return per setting: mean (square), interquartile range (bar), seeds (dots)", fontsize=10)
+    fig.suptitle(f"Final return per setting: mean over seeds (square), interquartile range (bar), seeds (dots)\n{definition}", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -202,28 +154,29 @@ def curves_figure(curves: pd.DataFrame, x: str, xlabel: str):
         sub = curves[curves["task"] == task]
         col = _colours(sorted(sub["variant"].unique()))
         for variant, c in sub.groupby("variant", sort=True):
-            ax.plot(c[x], c["mean"], color=col[variant], lw=1.2, label=f"{variant} ({int(c['runs'].max())} runs)")
+            ax.plot(c[x], c["mean"], color=col[variant], lw=1.2, label=f"{variant} ({figures._runs(int(c['runs'].max()))})")
             ax.fill_between(c[x], c["q25"], c["q75"], color=col[variant], alpha=0.15, lw=0)
         ax.set_title(figures.task_title(task))
         ax.set_xlabel(xlabel)
         ax.set_ylabel("mean-of-best-8 return")
         ax.grid(alpha=0.3)
-        figures._legend_below(ax, shaded="interquartile range between runs")
-    fig.suptitle(f"Return against {xlabel} (mean over runs)", fontsize=10)
+        figures._legend_below(ax, shaded="interquartile range between seeds")
+    fig.suptitle(f"Return against {xlabel} (mean over seeds)", fontsize=10)
     fig.tight_layout()
     return fig
 
 
 def section(ds, out: Path, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150, levels: dict[str, float] | None = None,
-            gens: pd.DataFrame | None = None) -> list[str]:  # fmt: skip
+            gens: pd.DataFrame | None = None, final_generations: int = finals.GENERATIONS, smooth_n: int = 1) -> list[str]:  # fmt: skip
     """Writes feedback_*.csv and figures into `out`; returns the report's section (markdown lines), [] without a sweep."""
-    tables = compute(ds, levels, gens)
+    tables = compute(ds, levels, gens, final_generations, smooth_n)
     if tables is None:
         return []
     out = Path(out)
     for name, frame in tables.items():
         frame.to_csv(out / f"feedback_{name}.csv", index=False)
-    figures.save(final_figure(tables["final"], tables["per_run"]), out, "feedback_final", formats, dpi)
+    definition = finals.describe(final_generations)
+    figures.save(final_figure(tables["final"], tables["per_run"], definition), out, "feedback_final", formats, dpi)
     figures.save(curves_figure(tables["curve_preferences"], "preferences", "preferences asked"), out, "feedback_curves_preferences", formats, dpi)
     figures.save(curves_figure(tables["curve_episodes"], "episodes", "training episodes"), out, "feedback_curves_episodes", formats, dpi)
     image = "png" if "png" in formats else formats[0]
@@ -233,10 +186,11 @@ def section(ds, out: Path, formats: tuple[str, ...] = ("png", "pdf"), dpi: int =
             final[c] = final[c].round(3)
     reach = tables["reach"].round(3)
     return [
-        "## Feedback settings (teacher, query, schedule)",
+        "## Settings compared (teacher, query, schedule, any key)",
         "",
-        f"Runs told apart by the feedback settings that differ within a task ({markdown.code(', '.join(FEEDBACK_KEYS))}). "
-        f"Final: each run's mean-of-best-8 averaged over its last {FINAL_FRACTION:.0%} of generations; mean, sd, q25 and q75 over seeds. "
+        "The groups of each task where a condition was run with several settings: runs are told apart by every config key "
+        "that differs between them except the seed (the label names the keys that differ within a condition). "
+        f"{definition[0].upper() + definition[1:]}; mean, sd, q25 and q75 over seeds. "
         "accuracy_given / accuracy_oracle: the model's fresh predictions (P(first) when asked) against the teacher's labels "
         "and against the oracle's (ties left out, p = 0.5 counts half); teacher_agreement: the teacher's answers equal to "
         "the oracle's (skips left out); skip_rate: pairs the teacher did not answer. Data: `feedback_final.csv`, per run `feedback_per_run.csv`.",
@@ -255,6 +209,7 @@ def section(ds, out: Path, formats: tuple[str, ...] = ("png", "pdf"), dpi: int =
         "",
         f"![Return against training episodes](feedback_curves_episodes.{image})",
         "",
-        "Curves: mean over runs, interquartile range shaded; data `feedback_curve_preferences.csv`, `feedback_curve_episodes.csv`.",
+        "Curves: mean over seeds, interquartile range shaded; data `feedback_curve_preferences.csv`, `feedback_curve_episodes.csv`."
+        + diagnostics.smoothing_note(smooth_n),
         "",
     ]

@@ -1,9 +1,9 @@
 """Figures 2-4 of the paper, drawn from the metric tables of `analysis.metrics` (matplotlib, Agg).
 
     figure2  mean-of-best-8 return against training episodes, one panel per task, one line per
-             condition (mean over runs, IQR shaded)
-    figure3  calibration curves (confidence against fraction correct) per task, one per model condition
-    figure4  error rate and training loss per model condition: pooled mean bars, IQR between runs
+             group (a condition with its settings, `analysis.groups`): mean over seeds, IQR shaded
+    figure3  calibration curves (confidence against fraction correct) per task, one per model group
+    figure4  error rate and training loss per model group: pooled mean bars, IQR between seeds
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from analysis.conditions import Style, ordered  # noqa: E402
+from analysis.conditions import Style, ordered_groups  # noqa: E402
 from pbrl.tasks import BUILTIN  # noqa: E402
 
 TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks.py)
@@ -56,13 +56,13 @@ def _empty(ax, text: str) -> None:
     ax.set_xticks([]), ax.set_yticks([])
 
 
-def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str = "episodes") -> Figure:
-    """curves: `metrics.curves` output (task, condition, x, mean, q25, q75, runs) of mean_best8."""
-    return lines(curves, styles, "mean-of-best-8 return", "Figure 2: return over training (mean over runs, IQR shaded)", x)
+def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str = "episodes", note: str = "") -> Figure:
+    """curves: `metrics.curves` output (task, condition, group, x, mean, q25, q75, runs) of mean_best8."""
+    return lines(curves, styles, "mean-of-best-8 return", "Figure 2: return over training (mean over seeds, IQR shaded)" + note, x)
 
 
 def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: str, title: str, x: str = "episodes") -> Figure:
-    """One panel per task, one line per condition (mean) with its IQR shaded, against `x`."""
+    """One panel per task, one line per group (mean over seeds) with its IQR shaded, against `x`."""
     tasks = sorted(curves["task"].unique()) or ["(no runs)"]
     fig, axes = _panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
@@ -70,9 +70,9 @@ def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: st
         if sub.empty:
             _empty(ax, "no runs")
             continue
-        for condition in ordered(sub["condition"]):
-            c = sub[sub["condition"] == condition]
-            st = styles[(task, condition)]
+        for group in ordered_groups(sub):
+            c = sub[sub["group"] == group]
+            st = styles[(task, group)]
             n = int(c["runs"].max())
             ax.plot(c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {_runs(n)}")
             ax.fill_between(c[x], c["q25"], c["q75"], color=st.colour, alpha=0.2, lw=0)
@@ -80,7 +80,7 @@ def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: st
         ax.set_xlabel("training episodes")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        _legend_below(ax, shaded="interquartile range between runs")
+        _legend_below(ax, shaded="interquartile range between seeds")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -96,9 +96,9 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
             _empty(ax, "no model runs")
             continue
         ax.plot([0.5, 1.0], [0.5, 1.0], color="0.6", ls=":", lw=1, label="calibrated")
-        for condition in ordered(sub["condition"]):
-            c = sub[sub["condition"] == condition]
-            st = styles[(task, condition)]
+        for group in ordered_groups(sub):
+            c = sub[sub["group"] == group]
+            st = styles[(task, group)]
             n_lo, n_hi = int(c["n"].min()), int(c["n"].max())
             per_bin = f"{n_lo}" if n_lo == n_hi else f"{n_lo}-{n_hi}"
             ax.plot(c["confidence"], c["accuracy"], marker="o", ms=3, color=st.colour, lw=1.2,
@@ -110,8 +110,8 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
         ax.set_ylabel("fraction correct")
         ax.grid(alpha=0.3)
         _legend_below(ax)
-    n_bins = int(calibration.groupby(["task", "condition"]).size().max()) if len(calibration) else 0
-    fig.suptitle(f"Figure 3: calibration ({n_bins} equal-count bins, all runs of a condition)", fontsize=10)
+    n_bins = int(calibration.groupby(["task", "group"]).size().max()) if len(calibration) else 0
+    fig.suptitle(f"Figure 3: calibration ({n_bins} equal-count bins, all runs of a group)", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -131,23 +131,25 @@ def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -
             if sub.empty:
                 _empty(ax, "no model runs")
                 continue
-            conditions = ordered(sub["condition"])
+            conditions = ordered_groups(sub)
             for k, condition in enumerate(conditions):
-                row = sub[sub["condition"] == condition].iloc[0]
+                row = sub[sub["group"] == condition].iloc[0]
                 st = styles[(task, condition)]
                 ax.bar(k, row["mean"], width=0.6, color=st.colour, alpha=0.85, label=st.label)
+                top = row["mean"]
                 if row["runs"] > 1 and np.isfinite(row["q25"]):
                     err = [[max(row["mean"] - row["q25"], 0.0)], [max(row["q75"] - row["mean"], 0.0)]]
                     ax.errorbar(k, row["mean"], yerr=err, fmt="none", ecolor="black", elinewidth=1, capsize=4)
-                ax.annotate(f"{row['mean']:.3f}", (k + 0.3, row["mean"]), xytext=(2, 0), textcoords="offset points", ha="left", va="center", fontsize=7)
+                    top = max(top, row["q75"])
+                ax.annotate(f"{row['mean']:.3f}", (k, top), xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=7)
             ax.set_xticks(range(len(conditions)), [styles[(task, c)].short for c in conditions], fontsize=8)
             ax.set_title(f"{task_title(task)}: {METRIC_TITLES[metric]}", fontsize=9)
             ax.set_xlabel("condition")
             ax.set_ylabel(METRIC_TITLES[metric])
-            ax.set_xlim(-0.6, len(conditions) - 0.1)  # room right of the last bar for its value label
-            ax.margins(y=0.18)  # room for the value labels under the title
+            ax.set_xlim(-0.6, len(conditions) - 0.4)  # the bars fill the panel; each value label sits above its bar
+            ax.margins(y=0.1)  # room for the value labels under the title
             ax.grid(alpha=0.3, axis="y")
-    fig.suptitle("Figure 4: mean over all records (bars); error bars: interquartile range of the runs' means (2+ runs)", fontsize=10)
+    fig.suptitle("Figure 4: mean over all records (bars); error bars: interquartile range of the seeds' means (2+ seeds)", fontsize=10)
     fig.tight_layout()
     return fig
 

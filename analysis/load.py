@@ -12,7 +12,11 @@ fields are left in the message unless asked for, which is what keeps a 100k-epis
 
 A truncated log (a killed run) is read up to its last complete chunk and announced with one
 `TruncatedLogWarning` naming the file and the number of records recovered. A file that cannot be a
-pbrl log raises `LogError` naming it; `load_dir` collects those as `BadLog` and goes on.
+pbrl log raises `LogError` naming it; `load_dir` collects those as `BadLog` and goes on. So does an
+altered log, whose records cannot be trusted anywhere: a stored schema that retypes a field (the
+reader's check against `pbrl.log.schema`), a pbrl log whose chunk or summary CRC is 0, an episode
+whose stored `true_return` is not the float64 sum of its stored rewards (`check_returns`), or a
+seed outside int64.
 """
 
 from __future__ import annotations
@@ -40,11 +44,12 @@ from pbrl.joblock import lock_holder
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
 
 LOG_NAME = "log.mcap"
-IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
+IDENTITY = ("run", "task", "condition", "group", "seed", "kernel_size", "history")  # group: analysis.groups
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
 # The metadata keys the analysis reads; a log without them is not one it understands.
 READABLE_VERSIONS = ("1", schema.SCHEMA_VERSION)  # version 1 (before issue 9) lacks /preference's feedback fields
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
+SEED_MIN, SEED_MAX = -(2**63), 2**63 - 1  # seeds are int64 columns (pbrl.config.validate keeps runs' seeds in [0, SEED_MAX])
 
 
 class TruncatedLogWarning(UserWarning):
@@ -94,6 +99,8 @@ class Run:
     tables: dict[str, pd.DataFrame]
     damage: str = ""  # for a damaged log (CRC or structure check failed): where and what was lost
     running: str = ""  # the live process holding the run's job directory (pbrl.jobdir.lock_holder)
+    wall_s: float = float("nan")  # seconds from the first to the last record read
+    group: str = ""  # what it is pooled with (analysis.groups; set by load_dir); "" means its condition
 
     @property
     def damaged(self) -> bool:
@@ -123,6 +130,7 @@ class Run:
             "run": self.run,
             "task": m["task"],
             "condition": m["condition"],
+            "group": self.group or m["condition"],
             "seed": int(m["seed"]),
             "kernel_size": int(m["kernel_size"]) if m["kernel_size"] else pd.NA,
             "history": int(m["history"]),
@@ -221,11 +229,19 @@ def load_run(
     scan = LogScan(path)
     read_arrays = arrays and "/episode" in wanted
     since = 0
+    sums: list[tuple[float, float]] = []  # per episode read: float64 sum of its stored rewards, and of their magnitudes
+    first = last = None
     try:
-        for topic, msg, _ in iter_log(path, topics=set(wanted), scan=scan):
+        for topic, msg, log_time in iter_log(path, topics=set(wanted), scan=scan):
             rows[topic].append(getters[topic](msg))
-            if read_arrays and topic == "/episode":
-                arrays_of.append(_episode_arrays(msg) if want_arrays is None or want_arrays(msg.generation, msg.role) else (None, None, None))
+            first = log_time if first is None else first
+            last = log_time
+            if topic == "/episode":
+                rewards = np.array(msg.rewards, dtype=np.float32)
+                sums.append((rewards.sum(dtype=np.float64), np.abs(rewards).sum(dtype=np.float64)))
+                if read_arrays:
+                    wanted_here = want_arrays is None or want_arrays(msg.generation, msg.role)
+                    arrays_of.append(_episode_arrays(msg, rewards) if wanted_here else (None, None, None))
             since += 1
             if progress is not None and since == 4096:
                 progress(since)
@@ -238,6 +254,10 @@ def load_run(
         raise LogError(f"{path}: corrupt log ({type(err).__name__}: {err})") from err
     if progress is not None and since:
         progress(since)
+    if scan.altered:
+        raise LogError(f"{path}: altered log ({scan.damage})")
+    if "/episode" in wanted:
+        check_returns(path, rows["/episode"], stored["/episode"], sums)
     frames = {}
     for topic, name in wanted.items():
         frame = pd.DataFrame.from_records(rows[topic], columns=stored[topic])
@@ -262,6 +282,7 @@ def load_run(
         tables=frames,
         damage=scan.damage,
         running=holder.describe() if (holder := lock_holder(path.parent)) is not None else "",
+        wall_s=(last - first) / 1e9 if first is not None else float("nan"),
     )
     if not run.complete:
         warnings.warn(
@@ -319,8 +340,35 @@ def load_dir(
         finally:
             if jobs > 1:
                 pool.shutdown(cancel_futures=True)
+    group_runs(ds.runs)
     ds.tables = {name: concat(ds.runs, name) for name in tables}
     return ds
+
+
+def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
+    """{log: group label} (`analysis.groups`) from the metadata alone of every log whose metadata
+    can be read, without reading their records (for commands that read one log at a time)."""
+    from analysis import groups
+
+    found = {}
+    for log in logs:
+        try:
+            meta = read_metadata(log)
+            _check_metadata(log, meta)
+        except (LogError, OSError):
+            continue
+        found[log] = (_run_name(log, root), meta["task"], meta["condition"], json.loads(meta["config"]))
+    labels = groups.assign({run: (task, condition, config) for run, task, condition, config in found.values()})
+    return {log: labels[run] for log, (run, *_) in found.items()}
+
+
+def group_runs(runs: list[Run]) -> None:
+    """Set each run's `group`: runs are pooled only over seeds (`analysis.groups`)."""
+    from analysis import groups
+
+    labels = groups.of_runs(runs)
+    for r in runs:
+        r.group = labels[r.run]
 
 
 def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables) -> tuple[Run | LogError, list]:
@@ -354,7 +402,7 @@ def _identity_frame(rows: list[dict]) -> pd.DataFrame:
 
 
 def _typed_identity(frame: pd.DataFrame) -> pd.DataFrame:
-    for col in ("run", "task", "condition"):
+    for col in ("run", "task", "condition", "group"):
         frame[col] = frame[col].astype("string")
     frame["seed"] = frame["seed"].astype("int64")
     frame["kernel_size"] = frame["kernel_size"].astype("Int64")
@@ -362,12 +410,34 @@ def _typed_identity(frame: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
-def _episode_arrays(msg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _episode_arrays(msg, rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     steps = msg.steps
     obs = np.asarray(msg.observations, dtype=np.float32).reshape(steps, msg.obs_dim)
     act = np.asarray(msg.actions, dtype=np.float32).reshape(steps, msg.act_dim)
-    rew = np.asarray(msg.rewards, dtype=np.float32)
-    return obs, act, rew
+    return obs, act, rewards
+
+
+RETURN_TOLERANCE = 1e-9  # relative to the sum of |r|: far above float64 rounding in any summation order, far below any edit that matters
+
+
+def check_returns(path: Path, rows: list[tuple], fields: list[str], sums: list[tuple[float, float]]) -> None:
+    """LogError naming the first episode whose stored true_return is not the float64 sum of its stored
+    rewards (within RETURN_TOLERANCE of their magnitudes; NaN and infinities must match exactly).
+    rows: the /episode rows as read (`fields` order); sums: per row, (sum of rewards, sum of |rewards|)."""
+    if not rows:
+        return
+    stored = np.fromiter((r[fields.index("true_return")] for r in rows), np.float64, len(rows))
+    total, size = (np.array(x, dtype=np.float64) for x in zip(*sums))
+    with np.errstate(invalid="ignore"):
+        ok = np.abs(stored - total) <= RETURN_TOLERANCE * size
+    ok |= (stored == total) | (np.isnan(stored) & np.isnan(total))
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        episode, generation = rows[i][fields.index("episode")], rows[i][fields.index("generation")]
+        raise LogError(
+            f"{path}: altered log: episode {episode} (generation {generation}) stores true_return {float(stored[i])!r} "
+            f"but its rewards sum to {float(total[i])!r}; {int((~ok).sum())} episode(s) disagree"
+        )
 
 
 def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
@@ -379,10 +449,13 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
             f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {', '.join(map(repr, READABLE_VERSIONS))}; schema mismatch"
         )
     try:
-        int(metadata["seed"]), int(metadata["history"]), int(metadata["kernel_size"] or 0)
+        seed = int(metadata["seed"])
+        int(metadata["history"]), int(metadata["kernel_size"] or 0)
         json.loads(metadata["config"])["task"]
     except (ValueError, TypeError, KeyError) as err:
         raise LogError(f"{path}: unreadable pbrl metadata ({type(err).__name__}: {err}); schema mismatch") from err
+    if not SEED_MIN <= seed <= SEED_MAX:
+        raise LogError(f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as")
 
 
 def _run_name(path: Path, root: Path | None) -> str:

@@ -7,8 +7,12 @@ row per run and generation / model round / bin, and the run-identity columns whe
                      preferences so far, preference accuracy, loss, preference rate
     outcomes         each preference's correctness and confidence
     calibration      equal-count confidence bins against fraction correct (Figure 3)
-    model_metrics    error rate and loss per condition: pooled mean and IQR between runs (Figure 4)
-    curves           a metric over training episodes, aligned across runs: mean and IQR (Figure 2)
+    model_metrics    error rate and loss per group: pooled mean and IQR between seeds (Figure 4)
+    curves           a metric over training episodes, aligned across runs: mean and IQR over seeds (Figure 2)
+
+Groups (`GROUP`) are the task, condition and `group` (`analysis.groups`): runs are pooled only over
+seeds. Where a group holds two runs of one seed (a copy of a log), they are averaged into one seed
+before any spread is taken, so a band or error bar is always between seeds.
 """
 
 from __future__ import annotations
@@ -18,9 +22,10 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from analysis import final as finals
 from analysis.load import IDENTITY
 
-GROUP = ["task", "condition"]
+GROUP = ["task", "condition", "group"]
 
 
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
@@ -89,16 +94,17 @@ def preference_rate(gens: pd.DataFrame, window: int = 50) -> pd.DataFrame:
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=cols)
 
 
-def run_summary(gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFrame) -> pd.DataFrame:
-    """One row per run: generations, episodes, preferences, final mean_best8, accuracy and error rate
-    over all the run's queries, mean loss over its rounds, and training episodes per preference."""
+def run_summary(gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
+    """One row per run: generations, episodes, preferences, final_mean_best8 (`analysis.final`),
+    accuracy and error rate over all the run's queries, mean loss over its rounds, and training
+    episodes per preference."""
     last = gens.sort_values("generation").groupby("run", sort=False).tail(1).set_index("run")
     ident = [c for c in IDENTITY if c in gens and c != "run"]
     out = last[ident].copy()
     out["generations"] = gens.groupby("run")["generation"].nunique()
     out["episodes"] = last["episodes"]
     out["preferences"] = last["preferences"]
-    out["final_mean_best8"] = last["mean_best8"]
+    out["final_mean_best8"] = finals.per_run(gens, final_generations).set_index("run")["final"]
     prefs = outcomes(preferences)
     out["accuracy"] = prefs.groupby("run", observed=True)["correct"].mean()
     out["error_rate"] = 1.0 - out["accuracy"]
@@ -152,8 +158,8 @@ def calibration(preferences: pd.DataFrame, bins: int = 20, by: list[str] = GROUP
 
 def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str] = GROUP) -> pd.DataFrame:
     """Figure 4: per `by` group and metric (error_rate, loss): `mean` over all records pooled (every
-    query of every run; every model round of every run), `q25`/`q75` between the runs' own means,
-    `runs`, `records`."""
+    query of every run; every model round of every run), `q25`/`q75` between the seeds' own means,
+    `runs` (seeds), `records`."""
     prefs = outcomes(preferences)
     rows = []
     for metric, frame, col in (("error_rate", prefs, "correct"), ("loss", models, "loss")):
@@ -162,7 +168,7 @@ def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str]
         values = 1.0 - frame[col] if metric == "error_rate" else frame[col]
         frame = frame.assign(_v=values)
         for key, g in frame.groupby(by, observed=True, sort=True):
-            per_run = g.groupby("run", observed=True)["_v"].mean().dropna()
+            per_run = g.groupby("seed" if "seed" in g else "run", observed=True)["_v"].mean().dropna()  # one mean per seed
             rows.append(
                 {
                     **dict(zip(by, _key(key))),
@@ -178,11 +184,12 @@ def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str]
 
 
 def curves(gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: list[str] = GROUP, points: int | None = 2000) -> pd.DataFrame:
-    """Figure 2: `y` against `x` per `by` group: mean over runs with the interquartile range.
+    """Figure 2: `y` against `x` per `by` group: mean over seeds with the interquartile range.
 
     Runs can have different x grids and lengths: each run is linearly interpolated onto the group's
     grid (the union of the runs' x values, thinned to about `points` values when longer) and is
-    NaN beyond its own last x, so the statistics at each x use the runs that reached it (`runs`).
+    NaN beyond its own last x, so the statistics at each x use the runs that reached it (`runs`:
+    how many seeds; runs of one seed are averaged into one first).
     Returns `by` columns, x, mean, q25, q75, runs.
     """
     parts = []
@@ -190,17 +197,17 @@ def curves(gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: l
         grid = np.unique(g[x].to_numpy(dtype=np.float64))
         if points is not None and len(grid) > points:
             grid = np.unique(np.concatenate([grid[:: int(np.ceil(len(grid) / points))], grid[-1:]]))
-        stack = []
+        seeds: dict[object, list[np.ndarray]] = {}
         for _, r in g.groupby("run", observed=True):
             r = r.sort_values(x)
             xs, ys = r[x].to_numpy(dtype=np.float64), r[y].to_numpy(dtype=np.float64)
             v = np.interp(grid, xs, ys)
             v[(grid < xs[0]) | (grid > xs[-1])] = np.nan
-            stack.append(v)
-        values = np.vstack(stack)
-        present = ~np.isnan(values)
+            seeds.setdefault(r["seed"].iloc[0] if "seed" in r else r["run"].iloc[0], []).append(v)
         with warnings.catch_warnings():  # all-NaN columns cannot occur: every grid x is some run's x
             warnings.simplefilter("ignore", RuntimeWarning)
+            values = np.vstack([np.nanmean(np.vstack(vs), axis=0) for vs in seeds.values()])
+            present = ~np.isnan(values)
             mean = np.nanmean(values, axis=0)
             q25, q75 = np.nanquantile(values, [0.25, 0.75], axis=0)
         table = pd.DataFrame({x: grid, "mean": mean, "q25": q25, "q75": q75, "runs": present.sum(axis=0)})

@@ -2,9 +2,12 @@
 with the paper's number or ordering, ours from the logs, and whether it holds.
 
 `claims(episodes, summary, generations, calibration, table1)` -> one row per claim. A claim whose runs
-are missing says so instead of guessing. "Final" is the mean-of-best-8 averaged over each run's last
-`FINAL_GENERATIONS` generations (one generation's value moves by the GA's noise), then mean ± sd over
-the seeds of a condition.
+are missing says so instead of guessing. "Final" is `analysis.final`'s (the mean-of-best-8 averaged
+over each run's last 100 generations), then mean ± sd over the seeds of a condition.
+
+`missing(identity)` says which runs the claims need that a folder lacks: both tasks with each of the
+four conditions, each condition a single group of seeds (`analysis.groups`); the report shows the
+claims only when nothing is missing.
 """
 
 from __future__ import annotations
@@ -12,7 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-FINAL_GENERATIONS = 100
+from analysis import final as finals
+
+TASKS = ("copy_memory", "pendulum_xy")
+CONDITIONS = ("true_return", "return_model", "reward_model", "no_memory")
 COPY_MEMORY_STEPS = 7  # rewards per Copy Memory episode (R_1..R_7)
 MEMORYLESS_BOUND = -1.25  # the best a memoryless Copy Memory policy can do: 0 on the random half, 1/2 on the zeros
 REWARD_MODEL_OPTIMUM = -1.0  # footnote 15: always 1/2 in the second half
@@ -34,23 +40,32 @@ WHY_NOT = {
 }
 
 
-def final_returns(generations: pd.DataFrame, last: int = FINAL_GENERATIONS) -> pd.DataFrame:
-    """Per run: task, condition, seed, final (mean of mean_best8 over its last `last` generations)."""
-    g = generations.dropna(subset=["mean_best8"]).sort_values("generation")
-    tail = g.groupby("run", sort=False, observed=True).tail(last)
-    out = tail.groupby("run", observed=True).agg(
-        task=("task", "first"), condition=("condition", "first"), seed=("seed", "first"), final=("mean_best8", "mean")
-    )
-    return out.reset_index()
+def missing(identity: pd.DataFrame) -> list[str]:
+    """What the claims need that the runs (one row per run: task, condition, group) lack; [] when nothing."""
+    out = []
+    for task in TASKS:
+        for condition in CONDITIONS:
+            groups = sorted(set(identity.loc[(identity["task"] == task) & (identity["condition"] == condition), "group"]))
+            if not groups:
+                out.append(f"{task} / {condition}: no runs")
+            elif len(groups) > 1:
+                out.append(f"{task} / {condition}: {len(groups)} settings ({'; '.join(groups)}), the claims need one")
+    return out
 
 
-def gap_at(generations: pd.DataFrame, task: str, a: str, b: str, fraction: float) -> float:
-    """mean over seeds of condition a minus that of b, at `fraction` of the budget (nearest generation)."""
+def final_returns(generations: pd.DataFrame, last: int = finals.GENERATIONS) -> pd.DataFrame:
+    """Per run: task, condition, seed, final (`analysis.final.per_run`)."""
+    return finals.per_run(generations, last)
+
+
+def gap_at(generations: pd.DataFrame, task: str, a: str, b: str, fraction: float, width: int = 100) -> float:
+    """mean over seeds of condition a minus that of b, around `fraction` of the budget: over the
+    `width` generations centred on the nearest generation."""
     g = generations[generations["task"] == task]
     if g.empty:
         return np.nan
     gen = int(round(fraction * (g["generation"].max())))
-    window = g[(g["generation"] >= gen - FINAL_GENERATIONS // 2) & (g["generation"] <= gen + FINAL_GENERATIONS // 2)]
+    window = g[(g["generation"] >= gen - width // 2) & (g["generation"] <= gen + width // 2)]
     means = window.groupby("condition", observed=True)["mean_best8"].mean()
     return float(means.get(a, np.nan) - means.get(b, np.nan))
 
@@ -61,8 +76,8 @@ def _fmt(mean: float, sd: float | None = None, digits: int = 3) -> str:
     return f"{mean:.{digits}g}" if sd is None or np.isnan(sd) else f"{mean:.{digits}g} ± {sd:.{digits - 1}g}"
 
 
-def _ordering(finals: pd.DataFrame, task: str) -> tuple[str, list[str]]:
-    t = finals[finals["task"] == task].groupby("condition", observed=True)["final"].agg(["mean", "std", "size"])
+def _ordering(per_run: pd.DataFrame, task: str) -> tuple[str, list[str]]:
+    t = per_run[per_run["task"] == task].groupby("condition", observed=True)["final"].agg(["mean", "std", "size"])
     order = list(t.sort_values("mean", ascending=False).index)
     text = " > ".join(f"{c} {_fmt(t.loc[c, 'mean'], t.loc[c, 'std'])} (n={int(t.loc[c, 'size'])})" for c in order)
     return text or "no runs", order
@@ -74,11 +89,13 @@ def claims(
     generations: pd.DataFrame,
     calibration: pd.DataFrame,
     table1_rows: list[dict],
+    final_generations: int = finals.GENERATIONS,
 ) -> pd.DataFrame:
     """The side-by-side table. table1_rows: dicts with task, variant, params, receptive_field_table1,
     receptive_field (one per task and trained model variant, from the logs' metadata)."""
-    finals = final_returns(generations)
-    stats = finals.groupby(["task", "condition"], observed=True)["final"].agg(["mean", "std", "size"])
+    last_n = final_generations
+    per_run = final_returns(generations, last_n)
+    stats = per_run.groupby(["task", "condition"], observed=True)["final"].agg(["mean", "std", "size"])
 
     def final(task: str, cond: str) -> tuple[float, float]:
         if (task, cond) not in stats.index:
@@ -96,7 +113,7 @@ def claims(
 
     # Figure 2 orderings (sections 5.1-5.3).
     for task in ("copy_memory", "pendulum_xy"):
-        text, order = _ordering(finals, task)
+        text, order = _ordering(per_run, task)
         want = ["true_return", "return_model", "reward_model", "no_memory"]
         ok = None if len(order) < 4 else order == want
         add("Fig. 2", f"{task}: final ordering of the conditions", " > ".join(want) + " (figure 2)", text, verdict(ok),
@@ -121,11 +138,11 @@ def claims(
         "holds means the gap is within one seed-sd")  # fmt: skip
 
     early = gap_at(generations, "copy_memory", "true_return", "return_model", 0.2)
-    late = gap_at(generations, "copy_memory", "true_return", "return_model", 1.0)
+    late = final("copy_memory", "true_return")[0] - final("copy_memory", "return_model")[0]
     ok = None if np.isnan(early) or np.isnan(late) else late < early
     add("5.2", "copy_memory: return model noticeably worse, closes the gap after some time",
-        "gap shrinks over training", f"true minus return model: {_fmt(early)} at 20 % of the budget, {_fmt(late)} at the end",
-        verdict(ok))  # fmt: skip
+        "gap shrinks over training", f"true minus return model: {_fmt(early)} at 20 % of the budget (the 100 generations around it), "
+        f"{_fmt(late)} at the end (finals)", verdict(ok))  # fmt: skip
 
     # Footnote 14: the optimum and the level reached.
     for cond in ("true_return", "return_model"):
@@ -139,15 +156,15 @@ def claims(
         e = eval_tr[eval_tr["condition"] == cond]
         if len(e):
             last = e.groupby("run", observed=True)["generation"].transform("max")
-            e = e[e["generation"] > last - FINAL_GENERATIONS]
+            e = e[e["generation"] > last - last_n]
         m, sd = (float(e["true_return"].mean()), float(e["true_return"].std())) if len(e) else (np.nan, np.nan)
         add("fn. 14", f"pendulum_xy {cond}: about -400 (sd 200), as on the fully observable original",
-            "-400 ± 200", f"{_fmt(m, sd)} (eval episodes of the last {FINAL_GENERATIONS} generations, all seeds)",
+            "-400 ± 200", f"{_fmt(m, sd)} (eval episodes of the last {last_n} generations, all seeds)",
             verdict(None if np.isnan(m) else abs(m + 400) <= 200))  # fmt: skip
 
     # Footnote 15: where the Copy Memory reward model and the memoryless policy sit.
     rw, rw_sd = final("copy_memory", "reward_model")
-    runs = finals[(finals["task"] == "copy_memory") & (finals["condition"] == "reward_model")]
+    runs = per_run[(per_run["task"] == "copy_memory") & (per_run["condition"] == "reward_model")]
     near = int(((runs["final"] - REWARD_MODEL_OPTIMUM).abs() <= 0.25).sum())
     add("fn. 15", "copy_memory reward model: stuck at the local optimum -1 (1/2 in the second half)",
         "-1", f"{_fmt(rw, rw_sd)}; {near} of {len(runs)} runs within 0.25 of -1", verdict(ok := None if np.isnan(rw) else abs(rw - REWARD_MODEL_OPTIMUM) <= 0.25),

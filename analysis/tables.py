@@ -1,15 +1,20 @@
 """Tables read from the logs: Table 1 (hyperparameters and parameter counts, from each log's
-metadata and its `config` JSON), the runs, and the seeds and conditions that are missing.
+metadata and its `config` JSON), the runs, and the seeds that are missing.
+
+Paths in these tables are relative to the folder analysed (`relative`), so a committed CSV names no
+machine's folders.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
+from pathlib import Path
 from typing import Callable
 
 import pandas as pd
 
-from analysis.conditions import ORDER, ordered
+from analysis import markdown
+from analysis.conditions import ordered, ordered_groups
 from analysis.load import BadLog, Run
 
 VARIANTS = ("return_model", "reward_model")  # the two TCN sizes of each task, Table 1's "x (y)"
@@ -93,9 +98,10 @@ def _sort_key(text: str):
 
 def table1_markdown(table: pd.DataFrame, titles: Callable[[str], str] = str) -> str:
     """Table 1 as the paper prints it: one column per task; the model rows as "return model (reward
-    model)", other rows so only where the two differ."""
+    model)", other rows so only where the two differ. Task titles and cells come from logs: escaped."""
     tasks = list(dict.fromkeys(table.columns.get_level_values("task")))
-    lines = ["| | " + " | ".join(titles(t) for t in tasks) + " |", "|---|" + "---|" * len(tasks)]
+    table = table.map(markdown.escape)
+    lines = ["| | " + " | ".join(markdown.escape(titles(t)) for t in tasks) + " |", "|---|" + "---|" * len(tasks)]
     section = None
     for (sec, name), row in table.iterrows():
         if sec != section:
@@ -110,16 +116,28 @@ def table1_markdown(table: pd.DataFrame, titles: Callable[[str], str] = str) -> 
     return "\n".join(lines)
 
 
-def runs_table(runs: list[Run], summary: pd.DataFrame) -> pd.DataFrame:
-    """One row per loaded run: identity, status, records, the `metrics.run_summary` columns, path."""
+def relative(path: Path, root: Path) -> str:
+    """`path` relative to the analysed folder (its name for the folder itself, or a file analysed alone)."""
+    path, root = Path(path), Path(root)
+    base = root if root.is_dir() else root.parent
+    try:
+        return path.resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return path.name
+
+
+def runs_table(runs: list[Run], summary: pd.DataFrame, root: Path | None = None) -> pd.DataFrame:
+    """One row per loaded run: identity, status, records, wall_s, the `metrics.run_summary` columns,
+    path (relative to `root` when given)."""
     base = pd.DataFrame(
         [
             {
                 **r.identity,
                 "status": r.status,
                 "records": r.records,
+                "wall_s": r.wall_s,
                 "note": r.error if not r.complete else "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"),
-                "path": str(r.path),
+                "path": relative(r.path, root) if root is not None else str(r.path),
             }
             for r in runs
         ]
@@ -128,9 +146,9 @@ def runs_table(runs: list[Run], summary: pd.DataFrame) -> pd.DataFrame:
         return base
     cols = [c for c in summary.columns if c not in base.columns or c == "run"]
     out = base.merge(summary[cols], on="run", how="left")
-    front = ["run", "task", "condition", "seed", "kernel_size", "history", "status", "records"]
+    front = ["run", "task", "condition", "group", "seed", "kernel_size", "history", "status", "records"]
     out = out[front + [c for c in out.columns if c not in front + ["note", "path"]] + ["note", "path"]]
-    return out.sort_values(["task", "condition", "seed", "run"], key=_condition_key, ignore_index=True)
+    return out.sort_values(["task", "condition", "group", "seed", "run"], key=_condition_key, ignore_index=True)
 
 
 def _condition_key(col: pd.Series) -> pd.Series:
@@ -141,32 +159,33 @@ def _condition_key(col: pd.Series) -> pd.Series:
 
 
 def seeds_table(runs: list[Run]) -> pd.DataFrame:
-    """Per task and condition: the seeds found, and the seeds missing compared with the other
-    conditions of the task (and the paper's four conditions, when a task lacks one entirely)."""
-    have: dict[str, dict[str, list[int]]] = defaultdict(lambda: defaultdict(list))
-    for r in runs:
-        have[r.metadata["task"]][r.metadata["condition"]].append(int(r.metadata["seed"]))
+    """Per task and group: the seeds found, the seeds missing compared with the task's other groups,
+    and seeds found twice. Only groups that have runs: a folder is not assumed to be any grid."""
+    ident = pd.DataFrame([r.identity for r in runs], columns=["task", "condition", "group", "seed"])
     rows = []
-    for task in sorted(have):
-        all_seeds = sorted({s for seeds in have[task].values() for s in seeds})
-        for condition in ordered([*ORDER, *have[task]]):
-            seeds = sorted(have[task].get(condition, []))
+    for task, t in ident.groupby("task", sort=True):
+        all_seeds = sorted(set(t["seed"]))
+        for group in ordered_groups(t):
+            g = t[t["group"] == group]
+            seeds = sorted(g["seed"])
             dupes = sorted({s for s in seeds if seeds.count(s) > 1})
             rows.append(
                 {
                     "task": task,
-                    "condition": condition,
+                    "condition": g["condition"].iloc[0],
+                    "group": group,
                     "runs": len(seeds),
                     "seeds": ", ".join(map(str, sorted(set(seeds)))),
                     "missing_seeds": ", ".join(str(s) for s in all_seeds if s not in seeds),
                     "duplicate_seeds": ", ".join(map(str, dupes)),
                 }
             )
-    return pd.DataFrame(rows, columns=["task", "condition", "runs", "seeds", "missing_seeds", "duplicate_seeds"])
+    return pd.DataFrame(rows, columns=["task", "condition", "group", "runs", "seeds", "missing_seeds", "duplicate_seeds"])
 
 
-def bad_table(bad: list[BadLog], truncated: list[Run]) -> pd.DataFrame:
-    """The logs left out (bad) and those read only in part (truncated), each with the reason."""
-    rows = [{"path": str(b.path), "problem": "unreadable, left out", "reason": b.reason} for b in bad]
-    rows += [{"path": str(r.path), "problem": f"truncated, {r.records} records recovered", "reason": r.error} for r in truncated]
+def bad_table(bad: list[BadLog], truncated: list[Run], root: Path | None = None) -> pd.DataFrame:
+    """The logs left out (bad: unreadable or altered) and those read only in part (truncated or damaged), each with the reason."""
+    where = (lambda p: relative(p, root)) if root is not None else str
+    rows = [{"path": where(b.path), "problem": "left out", "reason": b.reason.replace(str(b.path), where(b.path))} for b in bad]
+    rows += [{"path": where(r.path), "problem": f"{'damaged' if r.damaged else 'truncated'}, {r.records} records recovered", "reason": r.error} for r in truncated]
     return pd.DataFrame(rows, columns=["path", "problem", "reason"])

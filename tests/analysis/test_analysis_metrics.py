@@ -72,11 +72,11 @@ def test_equal_count_bins_hand_built():
     assert metrics.equal_count_bins([0.6, 0.7], [1.0, 0.0], 20)["n"].tolist() == [1, 1]
 
 
-def test_calibration_accumulates_all_runs_of_a_condition(ds):
+def test_calibration_accumulates_all_runs_of_a_group(ds):
     cal = metrics.calibration(ds.preferences, bins=20)
     out = metrics.outcomes(ds.preferences)
-    for (task, condition), group in cal.groupby(["task", "condition"]):
-        mine = out[(out["task"] == task) & (out["condition"] == condition)]
+    for (task, label), group in cal.groupby(["task", "group"]):
+        mine = out[(out["task"] == task) & (out["group"] == label)]
         counted = mine["correct"].notna().sum()
         assert group["n"].sum() == counted and len(group) == min(20, counted)
         assert group["n"].max() - group["n"].min() <= 1
@@ -84,15 +84,20 @@ def test_calibration_accumulates_all_runs_of_a_condition(ds):
         assert group["confidence"].is_monotonic_increasing
         # weighted by bin size, the bins give back the overall accuracy
         assert np.isclose((group["accuracy"] * group["n"]).sum() / counted, mine["correct"].mean())
-    assert cal[cal["condition"] == "return_model"].groupby("task")["runs"].first().to_dict() == {"copy_memory": 2, "pendulum_xy": 1}
+    # copy_memory's two return-model runs differ in budget.episodes: two groups of one run each, never pooled
+    rm = cal[cal["condition"] == "return_model"].groupby(["task", "group"])["runs"].first()
+    assert rm.to_dict() == {("copy_memory", "return_model · budget.episodes=480"): 1, ("copy_memory", "return_model · budget.episodes=640"): 1,
+                            ("pendulum_xy", "return_model"): 1}  # fmt: skip
+    rw = cal[cal["condition"] == "reward_model"].groupby(["task", "group"])["runs"].first()
+    assert rw.to_dict() == {("copy_memory", "reward_model"): 2, ("pendulum_xy", "reward_model"): 1}  # two seeds of one setting
 
 
 def test_model_metrics_pool_records_and_take_iqr_between_runs():
     prefs = pd.DataFrame({
-        "task": "t", "condition": "c", "run": ["a"] * 4 + ["b"] * 2 + ["c"] * 2,
+        "task": "t", "condition": "c", "group": "c", "run": ["a"] * 4 + ["b"] * 2 + ["c"] * 2, "seed": [0] * 4 + [1] * 2 + [2] * 2,
         "label": ["first"] * 8, "prob_first": [0.9, 0.9, 0.9, 0.1, 0.1, 0.1, 0.9, 0.1],
     })  # fmt: skip
-    models = pd.DataFrame({"task": "t", "condition": "c", "run": ["a", "a", "b", "c"], "loss": [1.0, 3.0, 4.0, 6.0]})
+    models = pd.DataFrame({"task": "t", "condition": "c", "group": "c", "run": ["a", "a", "b", "c"], "seed": [0, 0, 1, 2], "loss": [1.0, 3.0, 4.0, 6.0]})
     m = metrics.model_metrics(prefs, models).set_index("metric")
     # error rate pooled: 4 wrong of 8; per run 0.25, 1.0, 0.5 -> quartiles of those three
     assert m.loc["error_rate", "mean"] == 0.5 and m.loc["error_rate", "records"] == 8
@@ -105,8 +110,8 @@ def test_model_metrics_pool_records_and_take_iqr_between_runs():
 
 def test_curves_align_runs_of_different_lengths_and_grids():
     gens = pd.DataFrame({
-        "task": "t", "condition": "c",
-        "run": ["a"] * 3 + ["b"] * 5,
+        "task": "t", "condition": "c", "group": "c",
+        "run": ["a"] * 3 + ["b"] * 5, "seed": [0] * 3 + [1] * 5,
         "episodes": [32, 64, 96, 16, 32, 48, 64, 80],
         "mean_best8": [1.0, 2.0, 3.0, 10.0, 20.0, 30.0, 40.0, 50.0],
     })  # fmt: skip
@@ -116,6 +121,20 @@ def test_curves_align_runs_of_different_lengths_and_grids():
     assert c.loc[48, "mean"] == pytest.approx((1.5 + 30.0) / 2)  # a interpolated halfway
     assert c.loc[16, "mean"] == 10.0 and c.loc[96, "mean"] == 3.0
     assert c.loc[32, "q25"] == pytest.approx(1.0 + 0.25 * 19) and c.loc[32, "q75"] == pytest.approx(1.0 + 0.75 * 19)
+
+
+def test_spread_is_between_seeds_only():
+    """Two runs of one seed (a copied log) are one seed: averaged first, so they make no band."""
+    gens = pd.DataFrame({
+        "task": "t", "condition": "c", "group": "c", "run": ["a", "a", "copy", "copy", "b", "b"], "seed": [0, 0, 0, 0, 1, 1],
+        "episodes": [32, 64] * 3, "mean_best8": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0],
+    })  # fmt: skip
+    c = metrics.curves(gens).set_index("episodes")
+    assert c["runs"].tolist() == [2, 2]  # seeds, not runs
+    assert c.loc[32, "mean"] == pytest.approx((2.0 + 10.0) / 2)  # seed 0 = mean(1, 3)
+    assert c.loc[32, "q25"] == pytest.approx(2.0 + 0.25 * 8)
+    one_seed = metrics.curves(gens[gens["seed"] == 0]).set_index("episodes")
+    assert (one_seed["q25"] == one_seed["q75"]).all()  # a seed's two copies never look like two seeds
 
 
 def test_preference_rate_over_the_run_and_over_time(ds, gens):

@@ -61,14 +61,19 @@ def test_figure_data_aligns_runs_and_bins_predictions(produced):
     assert set(map(tuple, fig2[["task", "condition"]].drop_duplicates().to_numpy())) == {
         ("copy_memory", c) for c in ("return_model", "reward_model", "true_return", "no_memory")
     } | {("pendulum_xy", c) for c in ("return_model", "reward_model", "true_return")}
-    rm = fig2[(fig2["task"] == "copy_memory") & (fig2["condition"] == "return_model")].set_index("episodes")
-    assert rm.loc[480, "runs"] == 2 and rm.loc[640, "runs"] == 1  # seed 2 stopped at 480 episodes
-    assert (rm["q25"] <= rm["q75"]).all()
-    one = rm[rm["runs"] == 1]
-    assert len(one) and np.allclose(one["q25"], one["mean"]) and np.allclose(one["q75"], one["mean"])
+    # A folder mixing settings: copy_memory's return-model seeds 1 and 2 ran 640 and 480 episodes, so they
+    # are two groups, each its own line with no band, never "2 runs" of one condition.
+    rm = fig2[(fig2["task"] == "copy_memory") & (fig2["condition"] == "return_model")]
+    assert set(rm["group"]) == {"return_model · budget.episodes=640", "return_model · budget.episodes=480"}
+    assert (rm["runs"] == 1).all() and np.allclose(rm["q25"], rm["mean"]) and np.allclose(rm["q75"], rm["mean"])
+    assert rm.groupby("group")["episodes"].max().to_dict() == {"return_model · budget.episodes=640": 640, "return_model · budget.episodes=480": 480}
+    # Two seeds of one setting are one group, with a band between them; the killed copy of seed 2 is seed 2 again.
+    rw = fig2[(fig2["task"] == "copy_memory") & (fig2["condition"] == "reward_model")]
+    assert set(rw["group"]) == {"reward_model"} and (rw["runs"] == 2).all() and (rw["q25"] <= rw["q75"]).all()
+    assert (rw["q75"] - rw["q25"]).max() > 0
     fig3 = pd.read_csv(out / "figure3.csv")
     assert set(fig3["condition"]) == {"return_model", "reward_model"}
-    assert (fig3[fig3["task"] == "copy_memory"].groupby("condition").size() == 20).all()
+    assert (fig3[fig3["task"] == "copy_memory"].groupby("group").size() == 20).all()
     fig4 = pd.read_csv(out / "figure4.csv")
     assert set(fig4["metric"]) == {"error_rate", "loss"}
     assert ((fig4["mean"] > 0) & (fig4["mean"] < 2)).all()
@@ -99,17 +104,22 @@ def test_report_lists_runs_seeds_and_bad_logs(produced):
         if log.parent.parent.name != "broken":
             assert log.parent.relative_to(runs).as_posix() in text
     for name in ("empty", "foreign"):
-        assert str(runs / "broken" / name / "log.mcap") in text
-    assert "truncated (read in part): `" + str(runs / "broken" / "killed" / "log.mcap") in text
+        assert f"bad (left out): `broken/{name}/log.mcap`" in text  # paths relative to the folder analysed
+    assert "truncated (read in part): `broken/killed/log.mcap`" in text
+    assert str(runs) not in text.split("\n", 3)[3]  # beyond the header naming the folder, no machine path
     assert "log.incomplete-1.mcap" in text
-    assert "missing: pendulum_xy / no_memory: no runs" in text
+    assert "pendulum_xy / no_memory: no runs" in text  # the one line saying why the claims are not shown
+    assert "## The paper's claims beside ours" in text and "| claim |" not in text
     assert "missing: copy_memory / true_return: seeds 2 missing" in text
+    assert "missing: pendulum_xy / no_memory" not in text  # a condition never run is not a missing seed
     runs_csv = pd.read_csv(out / "runs.csv")
     assert len(runs_csv) == 10  # the 9 good runs and the truncated one
     assert runs_csv.set_index("run").loc["broken/killed", "status"] == "truncated"
     assert (runs_csv.drop(runs_csv.index[runs_csv["run"] == "broken/killed"])["status"] == "complete").all()
     bad = pd.read_csv(out / "bad_logs.csv")
     assert len(bad) == 3
+    assert set(bad["path"]) == {"broken/empty/log.mcap", "broken/foreign/log.mcap", "broken/killed/log.mcap"}
+    assert not runs_csv["path"].str.startswith("/").any() and str(runs) not in (out / "bad_logs.csv").read_text()
 
 
 def test_help_documents_every_option():

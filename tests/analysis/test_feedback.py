@@ -4,10 +4,11 @@ checked against a straightforward computation from the logs' messages."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from analysis import feedback
-from analysis.load import load_dir
+from analysis.load import group_runs, load_dir
 from helpers import compose_run, messages
 from pbrl.train import run
 
@@ -22,24 +23,30 @@ def sweep(tmp_path_factory):
     return root
 
 
+ORACLE = "return_model · teacher.eps_mistake=0.0, teacher.name=oracle"
+MISTAKE = "return_model · teacher.eps_mistake=0.25, teacher.name=mistake"
+
+
 def test_variants_name_what_differs(sweep):
-    var = feedback.variants(load_dir(sweep, progress=False).runs).set_index("run")["variant"].to_dict()
-    assert var == {"oracle/seed0": "oracle", "oracle/seed1": "oracle",
-                   "mistake25/seed0": "mistake (eps_mistake=0.25)", "mistake25/seed1": "mistake (eps_mistake=0.25)"}  # fmt: skip
-    # runs that differ only in the condition (the paper grid) get no section
-    same = [r for r in load_dir(sweep, progress=False).runs if r.run.startswith("oracle")]
-    assert (feedback.variants(same)["variant"] == "").all()
+    ds = load_dir(sweep, progress=False)
+    var = feedback.variants(ds.identity).set_index("run")["variant"].to_dict()
+    assert var == {"oracle/seed0": ORACLE, "oracle/seed1": ORACLE, "mistake25/seed0": MISTAKE, "mistake25/seed1": MISTAKE}
+    # runs that differ only in the seed are one group, the condition's, and get no section
+    same = [r for r in ds.runs if r.run.startswith("oracle")]
+    group_runs(same)
+    assert {r.group for r in same} == {"return_model"}
+    assert feedback.variants(pd.DataFrame([r.identity for r in same])).empty
 
 
 def test_final_and_accuracies_by_hand(sweep):
     tables = feedback.compute(load_dir(sweep, progress=False))
     final = tables["final"].set_index("variant")
-    for variant, teacher in (("oracle", "oracle"), ("mistake (eps_mistake=0.25)", "mistake25")):
+    for variant, teacher in ((ORACLE, "oracle"), (MISTAKE, "mistake25")):
         finals, acc_given, acc_oracle, agree = [], [], [], []
         for seed in (0, 1):
             _, log = messages(sweep / teacher / f"seed{seed}" / "log.mcap")
-            gens = [g["mean_best8"] for g in log["/generation"]]  # 10 generations: the last 10 % is the last one
-            finals.append(gens[-1])
+            gens = [g["mean_best8"] for g in log["/generation"]]  # 10 generations, all within the final's last 100
+            finals.append(np.mean(gens))
             prefs = log["/preference"]
             hit = lambda p, label: (p["prob_first"] > 0.5) == (label == "first")  # noqa: E731 (no ties, no p = 0.5 here)
             acc_given.append(np.mean([hit(p, p["label"]) for p in prefs]))
@@ -51,14 +58,14 @@ def test_final_and_accuracies_by_hand(sweep):
         assert row["accuracy_given"] == pytest.approx(np.mean(acc_given))
         assert row["accuracy_oracle"] == pytest.approx(np.mean(acc_oracle))
         assert row["teacher_agreement"] == pytest.approx(np.mean(agree))
-    assert final.loc["oracle", "teacher_agreement"] == 1.0 and final.loc["mistake (eps_mistake=0.25)", "teacher_agreement"] < 1.0
+    assert final.loc[ORACLE, "teacher_agreement"] == 1.0 and final.loc[MISTAKE, "teacher_agreement"] < 1.0
 
 
 def test_preferences_to_a_level(sweep):
     ds = load_dir(sweep, progress=False)
     tables = feedback.compute(ds, levels={"copy_memory": -2.4})
     reach = tables["reach"].set_index("variant")
-    for variant, teacher in (("oracle", "oracle"), ("mistake (eps_mistake=0.25)", "mistake25")):
+    for variant, teacher in ((ORACLE, "oracle"), (MISTAKE, "mistake25")):
         prefs = []
         for seed in (0, 1):
             _, log = messages(sweep / teacher / f"seed{seed}" / "log.mcap")

@@ -46,3 +46,12 @@ def test_verdicts_follow_the_numbers():
     assert row["holds"] == "yes" and "0.150" in row["pbrl"]
     assert c.loc["copy_memory return_model: parameters, receptive field", "holds"] == "yes"
     assert c.loc["pendulum_xy: final ordering of the conditions", "holds"] == "n/a"  # no runs: never guessed
+
+
+def test_claims_need_both_tasks_with_each_condition_as_one_group():
+    ident = pd.DataFrame([{"task": t, "condition": c, "group": c} for t in paper_claims.TASKS for c in paper_claims.CONDITIONS])
+    assert paper_claims.missing(ident) == []
+    one_run = ident.iloc[:1]
+    assert len(paper_claims.missing(one_run)) == 7 and "pendulum_xy / no_memory: no runs" in paper_claims.missing(one_run)
+    mixed = pd.concat([ident, pd.DataFrame([{"task": "copy_memory", "condition": "return_model", "group": "return_model · teacher.name=mistake"}])])
+    assert paper_claims.missing(mixed) == ["copy_memory / return_model: 2 settings (return_model; return_model · teacher.name=mistake), the claims need one"]

@@ -4,6 +4,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -14,7 +17,9 @@ from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
 from pbrl.train import run
 
-EVIL_TASK = "../../escaped"
+ROOT = Path(__file__).resolve().parents[2]
+
+EVIL_TASK = "../../<img src=x onerror=alert(1)>escaped"  # a path, and HTML for Table 1's header
 EVIL_CONDITION = r"$\foo{$ <script>alert(1)</script> [x](http://e)"
 EVIL_REASON = r"<img src=x onerror=alert(1)> $\frac{$"
 
@@ -50,6 +55,8 @@ def test_report_escapes_and_stays_inside_out(evil_dir):
     assert report.main([str(evil_dir / "runs"), "-o", str(out), "--formats", "png"]) in (0, None)
     md = (out / "report.md").read_text()
     assert "<script>" not in md and "<img" not in md and "&lt;script&gt;" in md
+    header = next(line for line in md.splitlines() if line.startswith("| | "))  # Table 1's header: the task titles
+    assert "&lt;img src=x onerror=alert(1)&gt;escaped" in header
     assert r"\$\\foo{\$" in md  # `$` escaped: no math, no markup
     assert (out / "figure2.png").stat().st_size > 0  # mathtext off: `$\foo{$` in a label did not crash it
     _inside(evil_dir, out)
@@ -61,3 +68,29 @@ def test_replay_stays_inside_out(evil_dir):
     files = list(out.iterdir())
     assert len(files) == 1 and files[0].suffix == ".rrd" and ".." not in files[0].name and "/" not in files[0].name
     _inside(evil_dir, out)
+
+
+def _run(name: str, task: str = "copy_memory", seed: int = 0):
+    from analysis.load import Run
+
+    return Run(path=Path(name) / "log.mcap", run=name, metadata={"task": task, "condition": "return_model", "seed": str(seed)},
+               end={}, complete=True, error="", tables={})  # fmt: skip
+
+
+def test_replay_names_never_collide(tmp_path):
+    runs = [_run("a/b/r"), _run("a_b/r"), _run("A_b/r"), _run("x", seed=1)]
+    paths = replay.outputs(runs, tmp_path)
+    assert len({p.name.casefold() for p in paths}) == 4  # distinct even on a case-insensitive file system
+    assert paths[3].name == "copy_memory-return_model-seed1.rrd"  # a name of its own stays as it was
+    assert all(p.parent == tmp_path for p in paths)
+
+
+def test_the_path_guard_is_a_real_check_also_under_python_O(tmp_path):
+    code = (
+        "import sys; from pathlib import Path; from analysis import replay; from analysis.load import Run\n"
+        "replay.safe_file_name = lambda text, limit=150: '../outside'\n"
+        "run = Run(Path('r/log.mcap'), 'r', {'task': 't', 'condition': 'c', 'seed': '0'}, {}, True, '', {})\n"
+        "try:\n    replay.outputs([run, run], Path(sys.argv[1]))\nexcept ValueError as err:\n    print('refused:', err)\n"
+    )
+    res = subprocess.run([sys.executable, "-O", "-c", code, str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert "refused:" in res.stdout and "would leave -o" in res.stdout, res.stdout + res.stderr
