@@ -9,7 +9,12 @@ the float32 values, which parse back to the same float32 numbers.
 
 Runs are read and written one at a time (a Parquet row group per run), so memory stays that of one
 run. Parquet files open with pandas (`pd.read_parquet`), polars (`pl.read_parquet`) and DuckDB
-(`SELECT * FROM 'OUT/episodes.parquet'`).
+(`SELECT * FROM 'OUT/episodes.parquet'`). `group` is the run's group (`analysis.groups`: the runs
+it is pooled with, which differ from it only in the seed), from every log's metadata read first.
+Logs that cannot be read, or whose records were altered, are skipped with one line each.
+
+The tables are complete or absent: written into a staging folder inside OUT and moved into place
+at the end, `complete.json` last (`analysis.outputs`), so a killed export leaves no partial table.
 """
 
 from __future__ import annotations
@@ -26,7 +31,9 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 from tqdm.auto import tqdm
 
-from analysis.load import IDENTITY, TABLES, LogError, concat, find_logs, load_run, scalar_dtypes, warning_lines
+from analysis.cli import Parser, UsageError, one_line_errors
+from analysis.load import TABLES, LogError, concat, find_logs, group_labels, load_run, scalar_dtypes, warning_lines
+from analysis.outputs import OutputFolder
 
 ARRAYS = ("observations", "actions", "rewards")
 _ARROW = {"int64": pa.int64(), "float64": pa.float64(), "object": pa.string(), "bool": pa.bool_()}
@@ -35,7 +42,7 @@ _ARROW = {"int64": pa.int64(), "float64": pa.float64(), "object": pa.string(), "
 def schema_of(table: str) -> pa.Schema:
     """The Arrow schema of one exported table (the same for every run, so files concatenate)."""
     fields = [
-        pa.field("run", pa.string()), pa.field("task", pa.string()), pa.field("condition", pa.string()),
+        pa.field("run", pa.string()), pa.field("task", pa.string()), pa.field("condition", pa.string()), pa.field("group", pa.string()),
         pa.field("seed", pa.int64()), pa.field("kernel_size", pa.int64()), pa.field("history", pa.int64()),
     ]  # fmt: skip
     fields += [pa.field(name, _ARROW[dtype]) for name, dtype in scalar_dtypes(TABLES[table]).items()]
@@ -82,44 +89,55 @@ def _csv_ready(t: pa.Table) -> pa.Table:
 
 def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True) -> dict[str, Path]:
     """Write the four tables of every log under `path` into `out`; returns table -> file. Logs that
-    cannot be read are skipped with a line on stderr."""
+    cannot be read are skipped with a line on stderr; UsageError when none can."""
     path, out = Path(path), Path(out)
     logs = find_logs(path)
     root = path if path.is_dir() else None
-    out.mkdir(parents=True, exist_ok=True)
-    files = {t: out / f"{t}.{fmt}" for t in TABLES}
-    writers: dict[str, object] = {}
-    try:
-        with warning_lines():
-            for log in tqdm(logs, desc="exporting", unit="run", disable=not progress):
-                try:
-                    run = load_run(log, root, arrays=True)
-                except LogError as err:
-                    print(f"skipped: {err}", file=sys.stderr)
-                    continue
-                for table in TABLES:
-                    t = to_arrow(concat([run], table), table)
-                    if fmt == "csv":
-                        t = _csv_ready(t)
-                    if table not in writers:
-                        writers[table] = (pq.ParquetWriter(files[table], t.schema, compression="zstd") if fmt == "parquet"
-                                          else pacsv.CSVWriter(files[table], t.schema))  # fmt: skip
-                    writers[table].write_table(t)
-    finally:
-        for w in writers.values():
-            w.close()
-    for table, file in files.items():  # a table no run had a row for still gets its (empty) file
-        if table not in writers:
-            t = pa.Table.from_pylist([], schema=schema_of(table))
-            if fmt == "parquet":
-                pq.write_table(t, file)
-            else:
-                pacsv.write_csv(_csv_ready(t), file)
-    return files
+    folder = OutputFolder(out, "analysis.export")
+    with folder as stage:
+        files = {t: stage / f"{t}.{fmt}" for t in TABLES}
+        labels = group_labels(logs, root)
+        writers: dict[str, object] = {}
+        exported, first_error = 0, ""
+        try:
+            with warning_lines():
+                for log in tqdm(logs, desc="exporting", unit="run", disable=not progress):
+                    try:
+                        run = load_run(log, root, arrays=True)
+                    except LogError as err:
+                        if len(logs) == 1:
+                            raise
+                        print(f"skipped: {err}", file=sys.stderr)
+                        first_error = first_error or str(err)
+                        continue
+                    run.group = labels.get(log, "")
+                    exported += 1
+                    for table in TABLES:
+                        t = to_arrow(concat([run], table), table)
+                        if fmt == "csv":
+                            t = _csv_ready(t)
+                        if table not in writers:
+                            writers[table] = (pq.ParquetWriter(files[table], t.schema, compression="zstd") if fmt == "parquet"
+                                              else pacsv.CSVWriter(files[table], t.schema))  # fmt: skip
+                        writers[table].write_table(t)
+        finally:
+            for w in writers.values():
+                w.close()
+        if not exported:
+            raise UsageError(first_error if len(logs) == 1 else f"{path}: none of its {len(logs)} log.mcap files could be exported (first: {first_error})")
+        for table, file in files.items():  # a table no run had a row for still gets its (empty) file
+            if table not in writers:
+                t = pa.Table.from_pylist([], schema=schema_of(table))
+                if fmt == "parquet":
+                    pq.write_table(t, file)
+                else:
+                    pacsv.write_csv(_csv_ready(t), file)
+        folder.commit()
+    return {t: out / f.name for t, f in files.items()}
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="python -m analysis.export",
         description="Export the episodes, preferences, model rounds and generations of every pbrl log under a folder as tables.",
     )
@@ -130,15 +148,11 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    try:
-        if not find_logs(args.path):
-            print(f"no log.mcap under {args.path}", file=sys.stderr)
-            return 1
-    except FileNotFoundError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    if not find_logs(args.path):
+        raise UsageError(f"{args.path}: no log.mcap in it or under it")
     files = export(args.path, args.out, args.format, progress=not args.no_progress and sys.stderr.isatty())
     for table, file in files.items():
         print(f"{table}: {file}")

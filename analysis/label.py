@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from analysis.cli import Parser, one_line_errors
 from analysis.load import find_logs, load_run, warning_lines
 from pbrl.log.reader import LogError
 
@@ -81,7 +82,7 @@ def announce(line: str) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m analysis.label", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog="python -m analysis.label", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", type=Path, help="a log.mcap, or a folder searched recursively for log.mcap files")
     p.add_argument("-o", "--output", type=Path, required=True, help="the labels file to write (must not exist)")
     p.add_argument("--pairs", choices=("queries", "random"), default="queries", help="the runs' own queries (default) or random pairs of one generation's training episodes")
@@ -93,6 +94,7 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:

@@ -30,7 +30,9 @@ generation (the newest shown), and the preferences; labels show on hover only.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -39,9 +41,10 @@ import pandas as pd
 import rerun as rr
 from tqdm.auto import tqdm
 
-from analysis.cli import HelpFormatter
 from analysis import metrics, selection
+from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, positive
 from analysis.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
+from analysis.outputs import OutputFolder, partial_file
 from pbrl import viewer, viewer_gym
 from pbrl.tasks import BUILTIN
 from pbrl.log.reader import read_metadata
@@ -77,10 +80,13 @@ def _load(path: Path, root: Path | None, chosen: set[int], progress: bool) -> Ru
 
 
 def write_recording(run: Run, generations: list[int], out: Path, timeline: str = "generation", frames: bool = True) -> Path:
-    """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path.
+    """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path. The
+    recording is built in memory and written in one go (a replay of `--generations all` of a long
+    Pendulum-xy run needs its few hundred MB of memory).
     frames: for a generic gymnasium task, episode 0 of each drawn generation also as the env's own
     rgb_array frames (`pbrl.viewer_gym.replay_frames`), where it has a renderer."""
     out.parent.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # rgb_array frames need no display; SDL would complain of XDG_RUNTIME_DIR per env
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))
     task = run.metadata["task"]
     episodes = run.tables["episodes"]
@@ -92,7 +98,8 @@ def write_recording(run: Run, generations: list[int], out: Path, timeline: str =
     n_eval = int(evals.groupby("generation").size().max()) if len(evals) else 8
     steps = int(run.metadata.get("steps_per_episode") or (evals["steps"].max() if len(evals) else 1))
     last = int(gens["generation"].max()) if len(gens) else 0
-    rec.save(out, default_blueprint=blueprint(task, generations, has, timeline, steps, n_eval, last_generation=last))
+    stream = rec.binary_stream()  # written by us at the end: rerun's own file sink hangs and leaves a partial file on a full disk
+    rec.send_blueprint(blueprint(task, generations, has, timeline, steps, n_eval, last_generation=last), make_active=False, make_default=True)
     rec.send_recording_name(f"{task} / {run.metadata['condition']} / seed {run.metadata['seed']}")
     rec.send_property("run", rr.AnyValues(
         task=task, condition=run.metadata["condition"], seed=int(run.metadata["seed"]), path=str(run.path),
@@ -109,6 +116,8 @@ def write_recording(run: Run, generations: list[int], out: Path, timeline: str =
     _preferences(rec, run.tables["preferences"])
     rec.flush()
     rec.disconnect()
+    with open(out, "wb") as f:  # an OSError (a full disk) is raised here, with the path
+        f.write(stream.read(flush=True) or b"")
     return out
 
 
@@ -151,18 +160,29 @@ def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
 
 def outputs(runs: list[Run], out: Path) -> list[Path]:
     """Where each run's .rrd goes: `out` itself for one run when it ends in .rrd, else
-    `out/<recording id>.rrd` (a run folder's path is appended when two runs share an id)."""
+    `out/<recording id>.rrd`. Names never collide: where two runs share a name (also when it differs
+    only in case, for case-insensitive file systems), each gets its run folder and a digest of the
+    folder's exact path appended (`a/b/r` and `a_b/r` make the same safe name, not the same digest).
+    ValueError for a name that would leave `out` (a real check, not an assert)."""
     if len(runs) == 1 and out.suffix == ".rrd":
         return [out]
     if out.suffix == ".rrd":
         raise ValueError(f"-o {out}: {len(runs)} runs need a folder for -o, not a .rrd file")
     names = [safe_file_name(recording_id(r)) for r in runs]
+    folded = [n.casefold() for n in names]
+    names = [
+        f"{name}--{safe_file_name(run.run, 100)}-{hashlib.sha256(run.run.encode()).hexdigest()[:12]}" if folded.count(name.casefold()) > 1 else name
+        for run, name in zip(runs, names)
+    ]
+    seen: set[str] = set()
     paths = []
-    for run, name in zip(runs, names):
-        if names.count(name) > 1:
-            name += "--" + safe_file_name(run.run)
+    for i, name in enumerate(names):
+        while name.casefold() in seen:  # only if two digests collide as well
+            name += f"-{i}"
+        seen.add(name.casefold())
         path = out / f"{name}.rrd"
-        assert path.resolve().parent == out.resolve(), path  # names from logs never leave -o
+        if path.resolve().parent != out.resolve():  # names from logs never leave -o
+            raise ValueError(f"{path}: a replay name made from a log would leave -o {out}")
         paths.append(path)
     return paths
 
@@ -178,7 +198,7 @@ def safe_file_name(text: str, limit: int = 150) -> str:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="python -m analysis.replay",
         description=(
             "Write a Rerun recording (.rrd) of each pbrl run: the metrics per generation, the eval episodes of "
@@ -188,7 +208,9 @@ def parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "Output: with one run and -o ending in .rrd, that file; otherwise -o is a folder (created) with one "
-            "<task>-<condition>-seed<seed>.rrd per run. GENERATIONS: comma-separated items: N (negative from the "
+            "<task>-<condition>-seed<seed>.rrd per run (runs that would share a name get their run folder and a digest "
+            "of it appended) and complete.json, written last. Files appear only once complete. GENERATIONS: "
+            "comma-separated items: N (negative from the "
             "end), a:b:c (Python slice over the run's generations, e.g. ::50), first, last, all, auto (about "
             "--count evenly spaced, first and last included). Example: --generations 0,10,100,last. Size: the "
             "metrics and preferences of a 100k-episode run take a few MB; each drawn generation adds about 0.16 MB "
@@ -200,7 +222,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("path", type=Path, help="a log.mcap, or a folder searched recursively for log.mcap files")
     p.add_argument("-o", "--out", type=Path, required=True, help="FILE.rrd (one run) or a folder (any number of runs)")
     p.add_argument("--generations", default="auto", help="which generations' eval episodes to draw (see below)")
-    p.add_argument("--count", type=int, default=selection.DEFAULT_COUNT, help="generations drawn by `auto`")
+    p.add_argument("--count", type=positive, default=selection.DEFAULT_COUNT, help="generations drawn by `auto`")
     p.add_argument("--timeline", default="generation", choices=["generation", "step", "episode", "training_episodes"],
                    help="the timeline the viewer opens on")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -209,38 +231,49 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     progress = not args.no_progress and sys.stderr.isatty()  # bars redraw; into a file they only clutter it
     logs = find_logs(args.path)
     if not logs:
-        print(f"no log.mcap under {args.path}", file=sys.stderr)
-        return 1
+        raise UsageError(f"{args.path}: no log.mcap in it or under it")
+    if args.out.suffix == ".rrd" and len(logs) > 1:
+        raise UsageError(f"-o {args.out}: {len(logs)} logs need a folder for -o, not a .rrd file")
     root = args.path if args.path.is_dir() else None
-    runs, picks, failed = [], [], 0
+    runs, picks, failed = [], [], []
     with warning_lines():
         for log in tqdm(logs, desc="runs", unit="run", disable=not progress or len(logs) == 1):
             try:
                 run, generations = read_run(log, root, args.generations, args.count, progress)
             except LogError as err:
+                if len(logs) == 1:
+                    raise
                 print(f"skipped: {err}", file=sys.stderr)
-                failed += 1
+                failed.append(str(err))
                 continue
             except ValueError as err:  # a bad --generations
-                print(f"{log}: {err}", file=sys.stderr)
-                return 2
+                raise UsageError(f"{log}: {err}") from None
             runs.append(run)
             picks.append(generations)
+    if not runs:
+        raise UsageError(f"{args.path}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {failed[0]})")
     try:
         paths = outputs(runs, args.out)
     except ValueError as err:
-        print(err, file=sys.stderr)
-        return 2
+        raise UsageError(str(err)) from None
+    if paths == [args.out]:
+        with partial_file(args.out) as tmp:
+            write_recording(runs[0], picks[0], tmp, args.timeline, frames=not args.no_frames)
+    else:
+        folder = OutputFolder(args.out, "analysis.replay")
+        with folder as stage:
+            for run, generations, path in zip(runs, picks, paths):
+                write_recording(run, generations, stage / path.name, args.timeline, frames=not args.no_frames)
+            folder.commit()
     for run, generations, path in zip(runs, picks, paths):
-        write_recording(run, generations, path, args.timeline, frames=not args.no_frames)
-        size = path.stat().st_size / 1e6
-        print(f"{run.run}: {len(generations)} generations drawn -> {path} ({size:.1f} MB)")
-    return 1 if failed and not runs else 0
+        print(f"{run.run}: {len(generations)} generations drawn -> {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    return 0
 
 
 if __name__ == "__main__":

@@ -3,8 +3,9 @@ final mean-of-best-8 per task, condition and the values of any config keys, over
 
 For a one-factor-at-a-time comparison such as the TCN's start (`+experiment=tcn_start` beside the
 paper grid): each run's final return is the mean of its /generation `mean_best8` over the
-`--last` generations ending at `--episodes` training episodes (default: the run's end), so runs
-of different budgets compare at the same point. Reads only /generation records (the live-logged
+`--final-generations` generations (`analysis.final`'s definition; `--last` is the same flag) ending
+at `--episodes` training episodes (default: the run's end), so runs of different budgets compare at
+the same point. Reads only /generation records (the live-logged
 values, which the test suite checks against the ones recomputed from episodes).
 """
 
@@ -17,8 +18,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from analysis import final as final_def
 from analysis import markdown
-from analysis.load import load_dir
+from analysis.cli import Parser, UsageError, one_line_errors, positive
+from analysis.load import find_logs, load_dir
+from analysis.outputs import partial_file
 
 
 def _get(config: dict, dotted: str):
@@ -27,11 +31,14 @@ def _get(config: dict, dotted: str):
     return config
 
 
-def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = 100) -> pd.DataFrame:
-    """One row per run: task, condition, seed, the keys' values, episodes (where measured), final."""
+def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = final_def.GENERATIONS) -> pd.DataFrame:
+    """One row per run: task, condition, seed, the keys' values, episodes (where measured), final.
+    UsageError naming the log when a folder holds logs but none readable."""
     rows = []
     for d in dirs:
         ds = load_dir(d, tables=("generations",), progress=False)
+        if ds.bad and not ds.runs:
+            raise UsageError(ds.bad[0].reason if len(ds.bad) == 1 else f"{d}: none of its {len(ds.bad)} log.mcap files is a readable pbrl log (first: {ds.bad[0].reason})")
         for run in ds.runs:
             g = run.tables["generations"].sort_values("generation")
             if episodes is not None:
@@ -57,23 +64,30 @@ def summarise(per_run: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     return out.reset_index()
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis.variants", description=__doc__.split("\n\n")[0])
+    p = Parser(prog="python -m analysis.variants", description=__doc__.split("\n\n")[0])
     p.add_argument("dirs", type=Path, nargs="+", help="folders searched for log.mcap files")
     p.add_argument("--keys", required=True, help="comma-separated dotted config keys, e.g. model.init,model.dropout")
-    p.add_argument("--episodes", type=int, default=None, help="compare at this many training episodes (default: each run's end)")
-    p.add_argument("--last", type=int, default=100, help="generations averaged for a run's final return")
+    p.add_argument("--episodes", type=positive, default=None, help="compare at this many training episodes (default: each run's end)")
+    p.add_argument("--final-generations", "--last", type=positive, default=final_def.GENERATIONS, dest="last", metavar="N",
+                   help="generations averaged for a run's final return")  # fmt: skip
     p.add_argument("-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)")
     args = p.parse_args(argv)
     keys = [k.strip() for k in args.keys.split(",") if k.strip()]
-    per_run = finals(args.dirs, keys, args.episodes, args.last)
+    for d in args.dirs:
+        if not find_logs(d):
+            raise UsageError(f"{d}: no log.mcap in it or under it")
+    try:
+        per_run = finals(args.dirs, keys, args.episodes, args.last)
+    except KeyError as err:
+        raise UsageError(f"--keys: {err.args[0]!r} is not a key of the runs' configs") from None
     if per_run.empty:
-        print("no runs found (or none reached --episodes)", file=sys.stderr)
-        return 2
+        raise UsageError("no runs found (or none reached --episodes)")
     table = summarise(per_run, keys)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(args.out, index=False)
-    per_run.drop(columns="run").to_csv(args.out.with_suffix(".runs.csv"), index=False)
+    with partial_file(args.out) as tmp, partial_file(args.out.with_suffix(".runs.csv")) as tmp_runs:
+        table.to_csv(tmp, index=False)
+        per_run.drop(columns="run").to_csv(tmp_runs, index=False)
     print(markdown.table(table.assign(sd=table["sd"].fillna(np.nan))))
     return 0
 

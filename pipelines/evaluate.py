@@ -8,32 +8,41 @@ the episode's seed and stepped with its actions, so it is the very same pendulum
 an animated trace plot; written by imageio.
 
     python -m pipelines.evaluate runs/demo/log.mcap --episodes 100 --video demo.gif
+
+Episodes that end early (gymnasium tasks) are drawn up to their own last step, and the saved model
+predicts them with the padding masked, as the run did. What `--video` needs (imageio; pygame for
+Pendulum-xy; imageio-ffmpeg for MP4) is checked before any episode is played. Errors are one line
+(`analysis.cli`): a missing path, a folder without log.mcap, a file that is not an MCAP log.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
 
+from analysis.cli import Parser, UsageError, one_line_errors, positive
 from pbrl import artifacts, rng as rngs
+from pbrl.log.reader import read_metadata
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="python -m pipelines.evaluate",
         description="Play a policy saved in a pbrl log on fresh episodes; print the true (and predicted) return.",
     )
-    p.add_argument("log", type=Path, help="a run's log.mcap (complete, or killed after a checkpoint)")
-    p.add_argument("--episodes", type=int, default=100, help="fresh episodes to play (default: 100)")
+    p.add_argument("log", type=Path, help="a run's log.mcap (complete, or killed after a checkpoint), or its run folder")
+    p.add_argument("--episodes", type=positive, default=100, help="fresh episodes to play (default: 100)")
     p.add_argument("--seed", type=int, default=0, help="decides the episodes' reset seeds (default: 0)")
     p.add_argument("--policy", default="best", help="`best` (highest selection signal) or a policy id of the kept population (default: best)")
     p.add_argument("--generation", type=int, default=None, help="a checkpoint's generation (default: the last saved)")
     p.add_argument("--video", type=Path, default=None, help="write OUT.gif or OUT.mp4 of the first episodes")
-    p.add_argument("--video-episodes", type=int, default=1, help="episodes drawn in the video (default: 1)")
-    p.add_argument("--fps", type=int, default=None, help="video frame rate (default: 30 for Pendulum-xy, 2 for Copy Memory)")
+    p.add_argument("--video-episodes", type=positive, default=1, help="episodes drawn in the video (default: 1)")
+    p.add_argument("--fps", type=positive, default=None, help="video frame rate (default: 30 for Pendulum-xy, 2 for Copy Memory)")
     return p
 
 
@@ -53,11 +62,10 @@ def pendulum_frames(actions: np.ndarray, seed: int, obs: np.ndarray | None = Non
     """gymnasium's Pendulum-v1 rgb_array frames of the episode with this reset seed and these actions
     (T, 1): a frame after the reset and after each step but the last. Checks on the way that
     gymnasium's pendulum is where ours was (obs (T, 2) = [cos θ, sin θ])."""
-    import os
-
     import gymnasium as gym
 
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")  # pygame draws off screen; no sound, no display needed
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     try:
         env = gym.make("Pendulum-v1", render_mode="rgb_array")
         state, _ = env.reset(seed=int(seed))
@@ -110,16 +118,18 @@ def trace_frames(obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> l
     return out
 
 
-def write_video(path: Path, images: list[np.ndarray], fps: int) -> None:
+def write_video(path: Path, images: list[np.ndarray], fps: int, suffix: str | None = None) -> None:
+    """GIF or MP4 by `suffix` (default: the path's own)."""
     try:
         import imageio.v3 as iio
     except ImportError as err:
         raise SystemExit("--video needs imageio: pip install -e '.[video]'") from err
     path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix.lower() == ".gif":
+    suffix = (suffix or path.suffix).lower()
+    if suffix == ".gif":
         # loop forever; Pillow would merge identical frames, which would break the one-frame-per-step count
         iio.imwrite(path, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0, optimize=False, disposal=2)
-    elif path.suffix.lower() == ".mp4":
+    elif suffix == ".mp4":
         try:
             iio.imwrite(path, np.stack(images), extension=".mp4", fps=fps, plugin="FFMPEG")
         except Exception as err:  # no ffmpeg backend
@@ -128,27 +138,49 @@ def write_video(path: Path, images: list[np.ndarray], fps: int) -> None:
         raise SystemExit(f"--video {path}: the file must end in .gif or .mp4")
 
 
+def video_needs(path: Path, task: str) -> str:
+    """What `--video path` lacks on this machine for this task ("" when nothing): checked before playing."""
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        return f"--video {path}: the file must end in .gif or .mp4"
+    missing = [name for name, module in (("imageio", "imageio"), ("pygame", "pygame")) if (name == "imageio" or task == "pendulum_xy") and find_spec(module) is None]
+    if missing:
+        return f"--video needs {' and '.join(missing)}: pip install -e '.[video]'"
+    if path.suffix.lower() == ".mp4" and find_spec("imageio_ffmpeg") is None:
+        return f"--video {path}: mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg), or write a .gif"
+    return ""
+
+
+def log_path(path: Path) -> Path:
+    """The log to read: `path`, or the log.mcap in a run folder; UsageError / LogError naming what is wrong."""
+    if path.is_dir():
+        if not (path / "log.mcap").is_file():
+            raise UsageError(f"{path}: a folder without log.mcap; give a run's log.mcap")
+        path = path / "log.mcap"
+    elif not path.exists():
+        raise FileNotFoundError(2, "no such file or folder", str(path))
+    read_metadata(path)  # LogError: "not an MCAP file", or no pbrl metadata
+    return path
+
+
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    if args.episodes < 1:
-        print(f"--episodes {args.episodes}: must be >= 1", file=sys.stderr)
-        return 2
-    if args.video is not None and args.video.suffix.lower() not in (".gif", ".mp4"):
-        print(f"--video {args.video}: the file must end in .gif or .mp4", file=sys.stderr)
-        return 2
+    log = log_path(args.log)
+    if args.video is not None and (problem := video_needs(args.video, read_metadata(log).get("task", ""))):
+        raise UsageError(problem)
     try:
-        art = artifacts.load(args.log, args.generation)
+        art = artifacts.load(log, args.generation)
         policy = artifacts.policy_from(art, args.policy)
     except (artifacts.ArtifactError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+        raise UsageError(str(err)) from None
     seeds = episode_seeds(args.seed, args.episodes)
     eps = policy.play(seeds)
     returns = eps.returns
-    print(f"{args.log}: policy {policy.policy_id} (generation {art.generation}, {art.meta['task']}, {art.meta['condition']})")
+    print(f"{log}: policy {policy.policy_id} (generation {art.generation}, {art.meta['task']}, {art.meta['condition']})")
     print(f"true return over {args.episodes} episodes (seed {args.seed}): {returns.mean():.4f} ± {returns.std(ddof=1) if args.episodes > 1 else 0.0:.4f} (mean ± sd)")
     if art.model_state:
-        predicted = artifacts.predict_returns(artifacts.model_from(art), eps.features())
+        masked = eps.lengths if (eps.lengths < eps.obs.shape[1]).any() else None  # the run masks padding only where episodes end early
+        predicted = artifacts.predict_returns(artifacts.model_from(art), eps.features(), masked)
         sd = predicted.std(ddof=1) if args.episodes > 1 else 0.0
         r = np.corrcoef(predicted, returns)[0, 1] if args.episodes > 2 and returns.std() > 0 and predicted.std() > 0 else float("nan")
         print(f"predicted return (the saved model): {predicted.mean():.4f} ± {sd:.4f} (mean ± sd); Pearson r with the true return {r:.3f}")
@@ -156,9 +188,13 @@ def main(argv: list[str] | None = None) -> int:
         n = min(args.video_episodes, args.episodes)
         images = []
         for i in range(n):
-            images += frames(art.meta["task"], policy.env_id, eps.obs[i], eps.actions[i], eps.rewards[i], int(seeds[i]))
+            t = int(eps.lengths[i])  # the episode's own steps: the rows after it are padding
+            images += frames(art.meta["task"], policy.env_id, eps.obs[i, :t], eps.actions[i, :t], eps.rewards[i, :t], int(seeds[i]))
         fps = args.fps or (30 if art.meta["task"] == "pendulum_xy" else 2)
-        write_video(args.video, images, fps)
+        from analysis.outputs import partial_file
+
+        with partial_file(args.video) as tmp:
+            write_video(tmp, images, fps, args.video.suffix)
         print(f"video: {n} episode(s), {len(images)} frames -> {args.video}")
     return 0
 

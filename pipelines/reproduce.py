@@ -11,7 +11,8 @@ It runs two commands, streaming their output, and prints both before it starts t
     python -m analysis.report <dir> -o <out>
 
 Re-running the same command resumes: jobs whose log is complete are skipped, incomplete ones
-run again (their partial log is kept aside in the job folder).
+resume from their last checkpoint (a job killed before its first checkpoint starts again, its
+partial log kept aside in the job folder).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import sys
 import time
 from importlib.util import find_spec
 from pathlib import Path
+
+from analysis.cli import Parser, UsageError, one_line_errors
 
 # --launcher choice -> (config in hydra/launcher, plugin module it needs, extra to pip install)
 LAUNCHERS: dict[str, tuple[str, str | None, str | None]] = {
@@ -55,12 +58,13 @@ overrides are Hydra overrides for pipelines.train, e.g.
   budget.episodes=6400     a smaller budget for every run
   hydra.launcher.n_jobs=4  a launcher setting
 
-resume: run the same command again; complete runs are skipped, incomplete ones re-run.
+resume: run the same command again; complete runs are skipped, incomplete ones resume from
+their last checkpoint (one killed before its first checkpoint starts again).
 """
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="python -m pipelines.reproduce",
         description=(
             "Run the paper's grid (2 tasks x 4 conditions x 8 seeds = 64 runs of 100k training\n"
@@ -124,12 +128,15 @@ def _figures(out: Path) -> list[Path]:
     return sorted(p for p in out.rglob("*") if p.suffix.lower() in (".png", ".pdf", ".svg"))
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_intermixed_args(argv)
     if args.no_report and args.report_only:
         parser.error("--no-report and --report-only exclude each other")
     train, report, sweep_dir, out = commands(args)
+    if args.report_only and not args.dry_run and not sweep_dir.is_dir():
+        raise UsageError(f"{sweep_dir}: no such folder; --report-only needs the grid's runs there (--sweep-dir)")
     if args.dry_run:
         if not args.report_only:
             print(shlex.join(train))
@@ -161,8 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     rc, wall = _run(report, env)
     if rc != 0:
-        print(f"report: exit {rc}", file=sys.stderr)
-        return rc
+        return rc  # the report printed its one line
     figures = _figures(out)
     print(f"report: {wall:.0f} s; {len(figures)} figure(s) in {out.resolve()}:")
     for f in figures:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from analysis import runs
@@ -23,7 +24,8 @@ def test_finished_runs_are_listed_complete_with_their_totals(runs_dir, run_specs
         assert row["generations"] == len(gens) == episodes // 32
         assert row["training_episodes"] == 32 * (episodes // 32)
         assert row["preferences"] == scan.counts.get("/preference", 0)
-        assert row["mean_best8"] == gens[-1].mean_best8
+        assert row["final"] == pytest.approx(np.mean([g.mean_best8 for g in gens[-100:]]), rel=1e-12)  # analysis.final's
+        assert row["reason"] == ""
         assert row["wall_s"] >= 0
 
 
@@ -69,3 +71,11 @@ def test_cli_formats(runs_dir, capsys):
 def test_cli_missing_folder(tmp_path, capsys):
     assert runs.main([str(tmp_path / "nope")]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+def test_final_generations_flag_changes_the_final(runs_dir, capsys):
+    src = runs_dir / "copy_memory" / "true_return" / "seed1" / "log.mcap"
+    gens = [m.mean_best8 for _, m, _ in iter_log(src, topics={"/generation"})]
+    assert runs.main([str(src.parent), "--csv", "--final-generations", "3"]) == 0
+    row = capsys.readouterr().out.splitlines()[1].split(",")
+    assert float(row[runs.COLUMNS.index("final")]) == pytest.approx(np.mean(gens[-3:]), rel=1e-12)

@@ -53,3 +53,39 @@ def test_bad_requests(log_only, capsys):
     assert "no policy 999999" in capsys.readouterr().err
     assert evaluate.main([str(log_only), "--video", "x.avi"]) == 2
     assert evaluate.main([str(log_only.parent / "missing.mcap")]) == 2
+
+
+@pytest.fixture(scope="module")
+def cartpole(tmp_path_factory):
+    """A CartPole return-model log, whose episodes end when the pole falls (most well before 500 steps)."""
+    pytest.importorskip("pygame")
+    out = tmp_path_factory.mktemp("cartpole")
+    run(compose_run(["task=cartpole_positions", "task.population=4", "task.children=4", "eval.n_best=2", "budget.episodes=16", "seed=2"]), out)
+    return out / "log.mcap"
+
+
+def test_a_gif_of_an_early_ending_episode_stops_at_its_end(cartpole, tmp_path, capsys):
+    iio = pytest.importorskip("imageio.v3")
+    gif = tmp_path / "cart.gif"
+    assert evaluate.main([str(cartpole.parent), "--episodes", "3", "--video", str(gif), "--video-episodes", "2"]) == 0  # a run folder names its log
+    eps = artifacts.load_policy(cartpole).play(evaluate.episode_seeds(0, 3))
+    assert (eps.lengths[:2] < 500).all()  # the case at hand: episodes that end before CartPole's 500 steps
+    assert iio.imread(gif, index=None).shape[0] == int(eps.lengths[:2].sum())  # not 2 x 500 padded frames
+    # the saved model predicts with the padding masked, as selection did
+    masked = artifacts.predict_returns(artifacts.load_model(cartpole), eps.features(), eps.lengths)
+    assert f"{masked.mean():.4f} ± {masked.std(ddof=1):.4f}" in capsys.readouterr().out
+
+
+def test_video_needs_are_checked_before_any_episode_is_played(log_only, tmp_path, capsys, monkeypatch):
+    def never(*a, **k):
+        raise AssertionError("episodes were played before the video's extra was checked")
+
+    monkeypatch.setattr(artifacts.Policy, "play", never)
+    real = evaluate.find_spec
+    monkeypatch.setattr(evaluate, "find_spec", lambda name: None if name in ("imageio", "imageio_ffmpeg") else real(name))
+    assert evaluate.main([str(log_only), "--video", str(tmp_path / "x.gif")]) == 2
+    assert "--video needs imageio: pip install -e '.[video]'" in capsys.readouterr().err
+    monkeypatch.setattr(evaluate, "find_spec", lambda name: None if name == "imageio_ffmpeg" else real(name))
+    assert evaluate.main([str(log_only), "--video", str(tmp_path / "x.mp4")]) == 2
+    assert "mp4 needs imageio-ffmpeg" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
