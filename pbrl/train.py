@@ -14,6 +14,7 @@ Per generation g:
 from __future__ import annotations
 
 import json
+import logging
 import math
 import sys
 import time
@@ -129,6 +130,8 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
             next_id=n_pop, episode=0, train_episodes=0, preferences=0, mean_best8=math.nan,
         )  # fmt: skip
     resumed_from = state.generation if job.payload is not None else None
+    if resumed_from is not None:
+        logging.getLogger("pbrl").info("resuming from the checkpoint at generation %d", resumed_from)  # at the start, not when it ends
 
     job.dir.mkdir(parents=True, exist_ok=True)
     train_env, eval_env = make_vec(cfg.task, n_children + n_pop), make_vec(cfg.task, n_best)

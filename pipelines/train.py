@@ -127,8 +127,6 @@ def main(cfg: DictConfig) -> None:
     except RunInterrupted as err:
         log.warning("%s", err)
         sys.exit(143 if err.signal == "SIGTERM" else 130)
-    if summary.resumed_from is not None:
-        log.info("resumed from the checkpoint at generation %d", summary.resumed_from)
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
         summary.generations, summary.episodes, summary.eval_episodes, summary.preferences,

@@ -48,7 +48,8 @@ def _resume_and_compare(job: Path, reference: dict) -> None:
         [sys.executable, "-m", "pipelines.train", *ARGS, f"hydra.run.dir={job}"], cwd=ROOT, capture_output=True, text=True
     )
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "resumed from the checkpoint at generation" in out.stdout + out.stderr
+    text = out.stdout + out.stderr
+    assert "resuming from the checkpoint at generation" in text and text.index("resuming from") < text.index("done:")  # said at the start
     scan, resumed = messages(job / "log.mcap")
     assert scan.complete and scan.metadata["pbrl_end"]["status"] == "complete"
     assert resumed == reference  # every message, field by field (timestamps aside)
