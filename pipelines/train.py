@@ -189,8 +189,6 @@ def main(cfg: DictConfig) -> None:
         if err.signal == "SIGUSR2":  # submitit's requeue signal: pbrl has stopped; submitit requeues the task
             _hand_over_sigusr2(str(err))
         sys.exit({"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130))  # 128 + the signal's number
-    if summary.resumed_from is not None:
-        log.info("resumed from the checkpoint at generation %d", summary.resumed_from)
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
         summary.generations, summary.episodes, summary.eval_episodes, summary.preferences,
