@@ -14,5 +14,6 @@ Modules, one job each:
     diagnostics the return model on held-out eval episodes; accuracy and loss curves (in the report)
     runs        the `analysis.runs` command: one line per run, from summaries and metadata
     export      the `analysis.export` command: every record as Parquet / CSV tables
-    cli         what the commands share (help formatting)
+    cache       the tables of `load` cached as Parquet beside each log, never stale (key: see the module)
+    cli         what the commands share (help formatting, --no-cache / --cache-dir)
 """

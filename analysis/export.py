@@ -5,7 +5,8 @@ logged record with the run's identity in front (`run`, `task`, `condition`, `see
 `history`), then the record's fields as in the log (README, "The MCAP log"). Episodes keep their
 arrays as list columns, flat and row-major as logged: `observations` (steps * obs_dim float32),
 `actions` (steps * act_dim), `rewards` (steps). In CSV (which has no lists) they are JSON arrays of
-the float32 values, which parse back to the same float32 numbers.
+the float32 values, which parse back to the same float32 numbers. `--no-arrays` leaves the arrays
+out; the tables then come from the cache of derived tables where it is valid (`analysis.cache`).
 
 Runs are read and written one at a time (a Parquet row group per run), so memory stays that of one
 run. Parquet files open with pandas (`pd.read_parquet`), polars (`pl.read_parquet`) and DuckDB
@@ -26,20 +27,23 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 from tqdm.auto import tqdm
 
+from analysis.cache import Cache
+from analysis.cli import add_cache_arguments, cache_of
 from analysis.load import IDENTITY, TABLES, LogError, concat, find_logs, load_run, scalar_dtypes, warning_lines
 
 ARRAYS = ("observations", "actions", "rewards")
 _ARROW = {"int64": pa.int64(), "float64": pa.float64(), "object": pa.string(), "bool": pa.bool_()}
 
 
-def schema_of(table: str) -> pa.Schema:
-    """The Arrow schema of one exported table (the same for every run, so files concatenate)."""
+def schema_of(table: str, arrays: bool = True) -> pa.Schema:
+    """The Arrow schema of one exported table (the same for every run, so files concatenate); the
+    episodes' array columns only with `arrays`."""
     fields = [
         pa.field("run", pa.string()), pa.field("task", pa.string()), pa.field("condition", pa.string()),
         pa.field("seed", pa.int64()), pa.field("kernel_size", pa.int64()), pa.field("history", pa.int64()),
     ]  # fmt: skip
     fields += [pa.field(name, _ARROW[dtype]) for name, dtype in scalar_dtypes(TABLES[table]).items()]
-    if table == "episodes":
+    if table == "episodes" and arrays:
         fields += [pa.field(name, pa.list_(pa.float32())) for name in ARRAYS]
     return pa.schema(fields)
 
@@ -55,7 +59,7 @@ def _list_column(arrays: pd.Series) -> pa.ListArray:
 
 def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
     """One run's table (with identity columns, as `analysis.load.concat` gives it) -> Arrow."""
-    schema = schema_of(table)
+    schema = schema_of(table, arrays=all(a in frame for a in ARRAYS))
     columns = []
     for f in schema:
         col = frame[f.name]
@@ -80,9 +84,10 @@ def _csv_ready(t: pa.Table) -> pa.Table:
     return t
 
 
-def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True) -> dict[str, Path]:
+def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True, arrays: bool = True, cache: Cache | None = Cache()) -> dict[str, Path]:
     """Write the four tables of every log under `path` into `out`; returns table -> file. Logs that
-    cannot be read are skipped with a line on stderr."""
+    cannot be read are skipped with a line on stderr. arrays: the episodes' per-step arrays too (read
+    from the logs); cache: as for `analysis.load.load_run`."""
     path, out = Path(path), Path(out)
     logs = find_logs(path)
     root = path if path.is_dir() else None
@@ -93,7 +98,7 @@ def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True) -
         with warning_lines():
             for log in tqdm(logs, desc="exporting", unit="run", disable=not progress):
                 try:
-                    run = load_run(log, root, arrays=True)
+                    run = load_run(log, root, arrays=arrays, cache=cache)
                 except LogError as err:
                     print(f"skipped: {err}", file=sys.stderr)
                     continue
@@ -110,7 +115,7 @@ def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True) -
             w.close()
     for table, file in files.items():  # a table no run had a row for still gets its (empty) file
         if table not in writers:
-            t = pa.Table.from_pylist([], schema=schema_of(table))
+            t = pa.Table.from_pylist([], schema=schema_of(table, arrays))
             if fmt == "parquet":
                 pq.write_table(t, file)
             else:
@@ -126,7 +131,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("path", type=Path, help="a folder searched recursively for log.mcap files, or one log")
     p.add_argument("-o", "--out", type=Path, required=True, help="output folder (created): episodes, preferences, models, generations")
     p.add_argument("--format", choices=["parquet", "csv"], default="parquet", help="file format (default: parquet)")
+    p.add_argument("--no-arrays", action="store_true", help="episodes without their per-step arrays (observations, actions, rewards)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_cache_arguments(p)
     return p
 
 
@@ -139,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    files = export(args.path, args.out, args.format, progress=not args.no_progress and sys.stderr.isatty())
+    files = export(args.path, args.out, args.format, progress=not args.no_progress and sys.stderr.isatty(), arrays=not args.no_arrays, cache=cache_of(args))
     for table, file in files.items():
         print(f"{table}: {file}")
     return 0

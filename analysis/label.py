@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from analysis.cli import add_cache_arguments, cache_of
 from analysis.load import find_logs, load_run, warning_lines
 from pbrl.log.reader import LogError
 
@@ -90,6 +91,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=0, help="0: any free port")
     p.add_argument("--labeler", default="", help="the name recorded when the page gives none")
+    add_cache_arguments(p)
     return p
 
 
@@ -117,16 +119,17 @@ def label(args) -> int:
     if not logs:
         raise LabelError(f"{args.source}: no log.mcap under it")
     root = args.source if args.source.is_dir() else None
+    cache = cache_of(args)  # the scalar tables; the chosen episodes' arrays always come from the log
     with warning_lines():
         try:
-            runs = [load_run(p, root, tables=("episodes", "preferences")) for p in logs]
+            runs = [load_run(p, root, tables=("episodes", "preferences"), cache=cache) for p in logs]
         except LogError as err:
             raise LabelError(str(err)) from err
         pairs = choose_pairs(runs, args.pairs, args.n, np.random.default_rng(args.seed))
         episodes = {}  # (run, episode) -> observations, actions, true_return
         for k, chosen in pairs.groupby("run"):
             gens = set(chosen["generation"].tolist())
-            full = load_run(logs[k], root, arrays=True, want_arrays=lambda g, role, gens=gens: g in gens and role != "eval", tables=("episodes",))
+            full = load_run(logs[k], root, arrays=True, want_arrays=lambda g, role, gens=gens: g in gens and role != "eval", tables=("episodes",), cache=cache)
             e = full.tables["episodes"]
             wanted = set(chosen["episode_a"]) | set(chosen["episode_b"])
             for r in e[e["episode"].isin(wanted)].itertuples(index=False):

@@ -35,6 +35,7 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
+from analysis.cache import Cache, log_key
 from pbrl.log import schema
 from pbrl.joblock import lock_holder
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -198,6 +199,7 @@ def load_run(
     want_arrays: Callable[[int, str], bool] | None = None,
     tables: Iterable[str] = tuple(TABLES),
     progress: Callable[[int], None] | None = None,
+    cache: Cache | None = Cache(),
 ) -> Run:
     """Read one log.
 
@@ -205,11 +207,20 @@ def load_run(
         role)` is true (all of them when it is None); the others hold None there.
     tables: which of TABLES to read.
     progress: called with the number of messages read since the last call (every 4096).
+    cache: where the tables are cached (`analysis.cache`; default beside the log), None: no cache.
+        Without arrays, a valid entry is read instead of the log; a complete read stores one.
     Raises LogError naming the file when it is not a readable pbrl log of this schema.
     """
     path = Path(path)
     if path.stat().st_size == 0:
         raise LogError(f"{path}: empty file")
+    tables = tuple(tables)
+    key = log_key(path) if cache is not None else None
+    hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
+    if hit is not None:
+        if progress is not None:
+            progress(sum(len(f) for f in hit.tables.values()))
+        return Run(path, _run_name(path, root), hit.metadata, hit.end, True, "", hit.tables, running=_running(path))
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     wanted = {TABLES[t]: t for t in tables}
@@ -247,6 +258,10 @@ def load_run(
         if "role" in frame:
             frame["role"] = frame["role"].astype("category")
         frames[name] = frame
+    running = _running(path)
+    end = scan.metadata.get("pbrl_end", {})
+    if key is not None and scan.complete and not scan.damage and end and not running:
+        cache.store(path, key, metadata, end, frames)  # before the arrays: they stay in the log
     if read_arrays:
         obs, act, rew = zip(*arrays_of) if arrays_of else ((), (), ())
         frames["episodes"]["observations"] = pd.Series(obs, dtype=object)
@@ -256,12 +271,12 @@ def load_run(
         path=path,
         run=_run_name(path, root),
         metadata=metadata,
-        end=scan.metadata.get("pbrl_end", {}),
+        end=end,
         complete=scan.complete,
         error=scan.error,
         tables=frames,
         damage=scan.damage,
-        running=holder.describe() if (holder := lock_holder(path.parent)) is not None else "",
+        running=running,
     )
     if not run.complete:
         warnings.warn(
@@ -275,6 +290,12 @@ def load_run(
     return run
 
 
+def _running(path: Path) -> str:
+    """The live process holding the log's job directory, described; empty when none does."""
+    holder = lock_holder(path.parent)
+    return holder.describe() if holder is not None else ""
+
+
 def load_dir(
     path: Path,
     arrays: bool = False,
@@ -282,13 +303,15 @@ def load_dir(
     tables: Iterable[str] = tuple(TABLES),
     progress: bool = True,
     jobs: int | None = None,
+    cache: Cache | None = Cache(),
 ) -> Dataset:
     """Load every log under `path` (or the one file). Bad logs are listed in `Dataset.bad`, truncated
     ones are loaded and also listed in `Dataset.truncated`.
 
     jobs: worker processes reading logs side by side (None: one per CPU this process may use, at
     most one per log; 1, or a `want_arrays` given: in this process). Each log is read whole by one
-    worker; the runs come back in file order, so the result does not depend on `jobs`."""
+    worker; the runs come back in file order, so the result does not depend on `jobs`.
+    cache: as for `load_run`."""
     root = Path(path)
     tables = tuple(tables)
     logs = find_logs(root)
@@ -299,11 +322,11 @@ def load_dir(
     jobs = 1 if want_arrays is not None else max(1, min(jobs, len(logs)))  # a callable need not pickle
     with tqdm(total=sum(p.stat().st_size for p in logs), unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
         if jobs == 1:
-            results = (_load_one(log, base, arrays, want_arrays, tables) for log in logs)
+            results = (_load_one(log, base, arrays, want_arrays, tables, cache) for log in logs)
         else:
             start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
             pool = concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context(start))
-            results = pool.map(_load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables)))
+            results = pool.map(_load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache)))
         try:
             for log, (outcome, caught) in zip(logs, results):
                 for w in caught:  # a worker's warnings (truncated logs), raised here as if read here
@@ -323,12 +346,12 @@ def load_dir(
     return ds
 
 
-def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables) -> tuple[Run | LogError, list]:
+def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables, cache) -> tuple[Run | LogError, list]:
     """load_run in a worker: the run (or the LogError naming the log) and the warnings it raised."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            outcome = load_run(log, base, arrays, want_arrays, tables)
+            outcome = load_run(log, base, arrays, want_arrays, tables, cache=cache)
         except LogError as err:
             outcome = err
     return outcome, caught
@@ -337,16 +360,13 @@ def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables) -
 def concat(runs: list[Run], name: str) -> pd.DataFrame:
     """One table over several runs, with the IDENTITY columns in front (run, task, condition as
     pandas strings; kernel_size nullable Int64, NA without a model)."""
-    parts = []
-    for r in runs:
-        frame = r.tables[name]
-        ident = r.identity
-        parts.append(pd.concat([pd.DataFrame({k: [v] * len(frame) for k, v in ident.items()}, index=frame.index), frame], axis=1))
-    if not parts:
+    if not runs:
         empty = pd.DataFrame({k: pd.Series(dtype=v) for k, v in scalar_dtypes(TABLES[name]).items()})
         return pd.concat([_identity_frame([]), empty], axis=1)
-    out = pd.concat(parts, ignore_index=True)
-    return _typed_identity(out)
+    body = pd.concat([r.tables[name] for r in runs], ignore_index=True)
+    rows = np.repeat(np.arange(len(runs)), [len(r.tables[name]) for r in runs])  # each row's run
+    front = _identity_frame([r.identity for r in runs]).take(rows).reset_index(drop=True)  # typed once per run, then repeated
+    return pd.concat([front, body], axis=1)
 
 
 def _identity_frame(rows: list[dict]) -> pd.DataFrame:

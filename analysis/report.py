@@ -26,7 +26,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from analysis.cli import HelpFormatter
+from analysis.cli import HelpFormatter, add_cache_arguments, cache_of
 from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, tables
 from analysis.conditions import styles as condition_styles
 from analysis.load import TABLES, Dataset, concat, find_logs, load_dir, warning_lines
@@ -241,6 +241,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--smooth", type=int, default=1, metavar="N", help="curves: rolling mean over N generations per run (1: none)")
     p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_cache_arguments(p)
     return p
 
 
@@ -251,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     if not find_logs(args.runs_dir):
         print(f"no {args.runs_dir / 'log.mcap'} nor any log.mcap under {args.runs_dir}", file=sys.stderr)
     with warning_lines():
-        ds = load_dir(args.runs_dir, progress=progress)
+        ds = load_dir(args.runs_dir, progress=progress, cache=cache_of(args))
     if args.exclude_truncated and ds.truncated:
         keep = [r for r in ds.runs if r.complete]
         ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})

@@ -18,6 +18,8 @@ import numpy as np
 import pandas as pd
 
 from analysis import markdown
+from analysis.cache import Cache
+from analysis.cli import add_cache_arguments, cache_of
 from analysis.load import load_dir
 
 
@@ -27,11 +29,12 @@ def _get(config: dict, dotted: str):
     return config
 
 
-def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = 100) -> pd.DataFrame:
-    """One row per run: task, condition, seed, the keys' values, episodes (where measured), final."""
+def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = 100, cache: Cache | None = Cache()) -> pd.DataFrame:
+    """One row per run: task, condition, seed, the keys' values, episodes (where measured), final.
+    cache: as for `analysis.load.load_run`."""
     rows = []
     for d in dirs:
-        ds = load_dir(d, tables=("generations",), progress=False)
+        ds = load_dir(d, tables=("generations",), progress=False, cache=cache)
         for run in ds.runs:
             g = run.tables["generations"].sort_values("generation")
             if episodes is not None:
@@ -64,9 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=None, help="compare at this many training episodes (default: each run's end)")
     p.add_argument("--last", type=int, default=100, help="generations averaged for a run's final return")
     p.add_argument("-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)")
+    add_cache_arguments(p)
     args = p.parse_args(argv)
     keys = [k.strip() for k in args.keys.split(",") if k.strip()]
-    per_run = finals(args.dirs, keys, args.episodes, args.last)
+    per_run = finals(args.dirs, keys, args.episodes, args.last, cache_of(args))
     if per_run.empty:
         print("no runs found (or none reached --episodes)", file=sys.stderr)
         return 2
