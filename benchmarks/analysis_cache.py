@@ -11,6 +11,8 @@ this order:
                             read and its tables written
     report, warm            the same cache folder again: no log read
     export --no-arrays, --no-cache and warm   Parquet tables of the same records
+    load_dir, --no-cache and warm             `analysis.load.load_dir` alone, timed inside the
+                            process (imports, metrics and figures left out): the report's reading part
 The cache lives in a temporary folder, so nothing is written beside the logs. The fastest of the
 repeats is kept for each; the JSON holds every measurement, and a .md beside it the table.
 """
@@ -29,7 +31,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-STEPS = ("report --no-cache", "report, cold", "report, warm", "export --no-arrays --no-cache", "export --no-arrays, warm")
+STEPS = ("report --no-cache", "report, cold", "report, warm", "export --no-arrays --no-cache", "export --no-arrays, warm",
+         "load_dir --no-cache", "load_dir, warm")  # fmt: skip
 
 
 def _tree_rss(root: int) -> int:
@@ -58,28 +61,41 @@ def _tree_rss(root: int) -> int:
     return total
 
 
-def measure(cmd: list[str]) -> dict:
-    """Wall time, peak RSS of the largest process and of the process tree, of one command."""
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    peak, done = [0], threading.Event()
+def measure(cmd: list[str], child_load: bool = False) -> dict:
+    """Wall time, peak RSS of the largest process and of the process tree, of one command
+    (child_load: the command prints {"load_s": ...}, which replaces the wall time)."""
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=out, stderr=err)
+        peak, done = [0], threading.Event()
 
-    def sample() -> None:
-        while not done.wait(0.05):
-            peak[0] = max(peak[0], _tree_rss(proc.pid))
+        def sample() -> None:
+            while not done.wait(0.05):
+                peak[0] = max(peak[0], _tree_rss(proc.pid))
 
-    sampler = threading.Thread(target=sample, daemon=True)
-    sampler.start()
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - start
-    done.set()
-    sampler.join()
-    err = proc.stderr.read().decode(errors="replace")
-    proc.stderr.close()
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}:\n{err[-2000:]}")
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        _, status, usage = os.wait4(proc.pid, 0)  # its own ru_maxrss (Popen.wait would not give it)
+        wall = time.perf_counter() - start
+        done.set()
+        sampler.join()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0), err.seek(0)
+        if proc.returncode != 0:
+            raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}:\n{err.read().decode(errors='replace')[-2000:]}")
+        if child_load:
+            wall = json.loads(out.read().decode().strip().splitlines()[-1])["load_s"]
     return {"wall_s": wall, "max_rss_mb": usage.ru_maxrss / 1024, "tree_rss_mb": peak[0] / 2**20}
+
+
+def child_load(runs: Path, cache: str) -> None:
+    """`--child-load`: time load_dir in this process and print {"load_s": ...}."""
+    from analysis.cache import Cache
+    from analysis.load import load_dir
+
+    start = time.perf_counter()
+    load_dir(runs, progress=False, cache=None if cache == "none" else Cache(Path(cache)))
+    print(json.dumps({"load_s": time.perf_counter() - start}))
 
 
 def commands(runs: Path, work: Path, cache: Path) -> dict[str, list[str]]:
@@ -93,6 +109,8 @@ def commands(runs: Path, work: Path, cache: Path) -> dict[str, list[str]]:
         "report, warm": [*report, *with_cache],
         "export --no-arrays --no-cache": [*export, "--no-cache"],
         "export --no-arrays, warm": [*export, *with_cache],
+        "load_dir --no-cache": [*py, "benchmarks.analysis_cache", str(runs), "--child-load", "none"],
+        "load_dir, warm": [*py, "benchmarks.analysis_cache", str(runs), "--child-load", str(cache)],
     }
 
 
@@ -124,7 +142,7 @@ def run(runs: Path, repeats: int) -> dict:
         with tempfile.TemporaryDirectory(prefix="pbrl-cache-bench-") as tmp:
             work, cache = Path(tmp), Path(tmp) / "cache"
             for step, cmd in commands(runs, work, cache).items():
-                m = measure(cmd)
+                m = measure(cmd, child_load=step.startswith("load_dir"))
                 result["measurements"][step].append(m)
                 print(f"repeat {r + 1}/{repeats} {step}: {m['wall_s']:.2f} s, peak RSS {m['max_rss_mb']:.0f} MB (tree {m['tree_rss_mb']:.0f} MB)", file=sys.stderr)
             result["cache_bytes"] = _folder_bytes(cache)
@@ -136,18 +154,20 @@ def run(runs: Path, repeats: int) -> dict:
 
 def table(result: dict) -> str:
     best = result["best"]
-    base = best["report --no-cache"]["wall_s"]
+    bases = {step.split()[0].rstrip(","): m["wall_s"] for step, m in best.items() if "--no-cache" in step}  # per command
     lines = [
         f"`python -m benchmarks.analysis_cache {result['runs_dir']}`: {result['logs']} logs, {result['log_bytes'] / 1e6:.0f} MB; "
         f"cache {result['cache_bytes'] / 1e6:.1f} MB; commit {result['commit']}; {result['machine']}; "
         f"load average {result['load_average_start']:.2f} at start, {result['load_average_end']:.2f} at the end; "
         f"fastest of {len(result['measurements']['report, warm'])} repeat(s).",
         "",
-        "| command | wall s | vs report --no-cache | peak RSS, largest process (MB) | peak RSS, all processes (MB) |",
+        "| command | wall s | vs the same with --no-cache | peak RSS, largest process (MB) | peak RSS, all processes (MB) |",
         "| --- | ---: | ---: | ---: | ---: |",
     ]
     for step, m in best.items():
-        ratio = f"{m['wall_s'] / base:.2f}x" if step.startswith("report") else ""
+        ratio = "" if "--no-cache" in step else f"{m['wall_s'] / bases[step.split()[0].rstrip(',')]:.2f}x"
+        if step.startswith("load_dir"):
+            step += " (in-process, no imports)"
         lines.append(f"| {step} | {m['wall_s']:.2f} | {ratio} | {m['max_rss_mb']:.0f} | {m['tree_rss_mb']:.0f} |")
     return "\n".join(lines) + "\n"
 
@@ -158,7 +178,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=1, help="rounds of all five measurements; the fastest of each is kept")
     p.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "analysis_cache.json",
                    help="where to write every measurement (a .md beside it gets the table)")  # fmt: skip
+    p.add_argument("--child-load", metavar="CACHE", help=argparse.SUPPRESS)  # a measurement's process: 'none' or a cache folder
     args = p.parse_args(argv)
+    if args.child_load:
+        child_load(args.runs_dir, args.child_load)
+        return 0
     if args.repeats < 1:
         p.error("--repeats must be >= 1")
     result = run(args.runs_dir.resolve(), args.repeats)
