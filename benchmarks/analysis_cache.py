@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -118,23 +117,16 @@ def _folder_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def run(runs: Path, repeats: int) -> dict:
     from analysis.load import find_logs
+    from benchmarks.speed import machine
 
     logs = find_logs(runs)
     if not logs:
         raise SystemExit(f"no log.mcap under {runs}")
     result = {
-        "runs_dir": str(runs), "logs": len(logs), "log_bytes": sum(p.stat().st_size for p in logs), "commit": _commit(),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
-        "load_average_start": os.getloadavg()[0], "measurements": {s: [] for s in STEPS},
+        "runs_dir": str(runs), "logs": len(logs), "log_bytes": sum(p.stat().st_size for p in logs), "machine": machine(),
+        "measurements": {s: [] for s in STEPS},
     }  # fmt: skip
     env_path = os.environ.get("PYTHONPATH", "")
     os.environ["PYTHONPATH"] = f"{ROOT}{os.pathsep}{env_path}" if env_path else str(ROOT)  # this checkout's analysis
@@ -147,7 +139,7 @@ def run(runs: Path, repeats: int) -> dict:
                 print(f"repeat {r + 1}/{repeats} {step}: {m['wall_s']:.2f} s, peak RSS {m['max_rss_mb']:.0f} MB (tree {m['tree_rss_mb']:.0f} MB)", file=sys.stderr)
             result["cache_bytes"] = _folder_bytes(cache)
             result["export_bytes"] = _folder_bytes(work / "export")
-    result["load_average_end"] = os.getloadavg()[0]
+    result["loadavg_end"] = os.getloadavg()
     result["best"] = {s: min(ms, key=lambda m: m["wall_s"]) for s, ms in result["measurements"].items()}
     return result
 
@@ -155,20 +147,21 @@ def run(runs: Path, repeats: int) -> dict:
 def table(result: dict) -> str:
     best = result["best"]
     bases = {step.split()[0].rstrip(","): m["wall_s"] for step, m in best.items() if "--no-cache" in step}  # per command
+    m = result["machine"]
     lines = [
         f"`python -m benchmarks.analysis_cache {result['runs_dir']}`: {result['logs']} logs, {result['log_bytes'] / 1e6:.0f} MB; "
-        f"cache {result['cache_bytes'] / 1e6:.1f} MB; commit {result['commit']}; {result['machine']}; "
-        f"load average {result['load_average_start']:.2f} at start, {result['load_average_end']:.2f} at the end; "
+        f"cache {result['cache_bytes'] / 1e6:.1f} MB; pbrl {m['git']}; {m['cpu']}, {m['cpus_online']} CPUs online; "
+        f"load average {m['loadavg_start'][0]:.2f} at start, {result['loadavg_end'][0]:.2f} at the end; "
         f"fastest of {len(result['measurements']['report, warm'])} repeat(s).",
         "",
         "| command | wall s | vs the same with --no-cache | peak RSS, largest process (MB) | peak RSS, all processes (MB) |",
         "| --- | ---: | ---: | ---: | ---: |",
     ]
-    for step, m in best.items():
-        ratio = "" if "--no-cache" in step else f"{m['wall_s'] / bases[step.split()[0].rstrip(',')]:.2f}x"
+    for step, b in best.items():
+        ratio = "" if "--no-cache" in step else f"{b['wall_s'] / bases[step.split()[0].rstrip(',')]:.2f}x"
         if step.startswith("load_dir"):
             step += " (in-process, no imports)"
-        lines.append(f"| {step} | {m['wall_s']:.2f} | {ratio} | {m['max_rss_mb']:.0f} | {m['tree_rss_mb']:.0f} |")
+        lines.append(f"| {step} | {b['wall_s']:.2f} | {ratio} | {b['max_rss_mb']:.0f} | {b['tree_rss_mb']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
