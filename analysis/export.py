@@ -66,9 +66,9 @@ def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
         if f.name in ARRAYS:
             columns.append(_list_column(col))
         elif f.name == "kernel_size":
-            columns.append(pa.array([None if pd.isna(v) else int(v) for v in col], type=pa.int64()))  # NA without a model
-        elif f.type == pa.string():
-            columns.append(pa.array(col.astype(str).tolist(), type=pa.string()))
+            columns.append(pa.array(col.astype("Int64"), type=pa.int64()))  # NA without a model: null
+        elif f.type == pa.string():  # pandas strings, categories (role) or str objects
+            columns.append(pa.array(col.to_numpy() if col.dtype == object else col).cast(pa.string()))
         else:
             columns.append(pa.array(col.to_numpy(), type=f.type))
     return pa.Table.from_arrays(columns, schema=schema)
