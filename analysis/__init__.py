@@ -17,5 +17,6 @@ Modules, one job each:
     runs        the `analysis.runs` command: one line per run, from summaries and metadata
     export      the `analysis.export` command: every record as Parquet / CSV tables
     outputs     outputs that are complete or absent (staging, rename, completion marker)
-    cli         what the commands share (help formatting, argument types, one-line errors)
+    cache       the tables of `load` cached as Parquet beside each log, never stale (key: see the module)
+    cli         what the commands share (help formatting, argument types, one-line errors, --no-cache / --cache-dir)
 """

@@ -36,7 +36,7 @@ from tqdm.auto import tqdm
 
 from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, tables
 from analysis import final as finals
-from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, positive
+from analysis.cli import HelpFormatter, Parser, UsageError, add_cache_arguments, cache_of, one_line_errors, positive
 from analysis.conditions import ordered_groups
 from analysis.conditions import styles as condition_styles
 from analysis.load import TABLES, Dataset, concat, find_logs, group_runs, load_dir, warning_lines
@@ -346,6 +346,7 @@ def parser() -> argparse.ArgumentParser:
     finals.add_argument(p, positive)
     p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_cache_arguments(p)
     return p
 
 
@@ -359,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     folder = OutputFolder(args.out, "analysis.report", main="report.md")
     with folder as stage:  # -o is made (and found writable) before any log is read
         with warning_lines():
-            ds = load_dir(args.runs_dir, progress=progress)
+            ds = load_dir(args.runs_dir, progress=progress, cache=cache_of(args))
         if not ds.runs:
             first = ds.bad[0].reason if ds.bad else "no runs"
             raise UsageError(first if len(logs) == 1 else f"{args.runs_dir}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {first})")

@@ -11,7 +11,6 @@ values, which the test suite checks against the ones recomputed from episodes).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -20,7 +19,8 @@ import pandas as pd
 
 from analysis import final as final_def
 from analysis import markdown
-from analysis.cli import Parser, UsageError, one_line_errors, positive
+from analysis.cache import Cache
+from analysis.cli import Parser, UsageError, add_cache_arguments, cache_of, one_line_errors, positive
 from analysis.load import find_logs, load_dir
 from analysis.outputs import partial_file
 
@@ -31,12 +31,14 @@ def _get(config: dict, dotted: str):
     return config
 
 
-def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = final_def.GENERATIONS) -> pd.DataFrame:
+def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = final_def.GENERATIONS,
+           cache: Cache | None = Cache()) -> pd.DataFrame:  # fmt: skip
     """One row per run: task, condition, seed, the keys' values, episodes (where measured), final.
-    UsageError naming the log when a folder holds logs but none readable."""
+    UsageError naming the log when a folder holds logs but none readable; cache: as for
+    `analysis.load.load_run`."""
     rows = []
     for d in dirs:
-        ds = load_dir(d, tables=("generations",), progress=False)
+        ds = load_dir(d, tables=("generations",), progress=False, cache=cache)
         if ds.bad and not ds.runs:
             raise UsageError(ds.bad[0].reason if len(ds.bad) == 1 else f"{d}: none of its {len(ds.bad)} log.mcap files is a readable pbrl log (first: {ds.bad[0].reason})")
         for run in ds.runs:
@@ -73,13 +75,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--final-generations", "--last", type=positive, default=final_def.GENERATIONS, dest="last", metavar="N",
                    help="generations averaged for a run's final return")  # fmt: skip
     p.add_argument("-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)")
+    add_cache_arguments(p)
     args = p.parse_args(argv)
     keys = [k.strip() for k in args.keys.split(",") if k.strip()]
     for d in args.dirs:
         if not find_logs(d):
             raise UsageError(f"{d}: no log.mcap in it or under it")
     try:
-        per_run = finals(args.dirs, keys, args.episodes, args.last)
+        per_run = finals(args.dirs, keys, args.episodes, args.last, cache_of(args))
     except KeyError as err:
         raise UsageError(f"--keys: {err.args[0]!r} is not a key of the runs' configs") from None
     if per_run.empty:
