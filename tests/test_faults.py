@@ -55,6 +55,7 @@ def _resume_and_compare(job: Path, reference: dict) -> None:
     assert not (job / "checkpoint.pt").exists() and not (job / "log.resume.mcap").exists()
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_gives_the_uninterrupted_log(tmp_path, reference):
     job = tmp_path / "job"
     proc = _start(job)
@@ -66,6 +67,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_log(tmp_path, reference):
     _resume_and_compare(job, reference)
 
 
+@pytest.mark.slow
 def test_sigterm_writes_checkpoint_and_closes_the_log(tmp_path, reference):
     job = tmp_path / "job"
     proc = _start(job)
@@ -80,6 +82,7 @@ def test_sigterm_writes_checkpoint_and_closes_the_log(tmp_path, reference):
     _resume_and_compare(job, reference)
 
 
+@pytest.mark.slow
 def test_killed_resume_resumes_again(tmp_path, reference):
     job = tmp_path / "job"
     for _ in range(2):  # kill the first run, then kill its resumption too
@@ -111,6 +114,7 @@ def _interrupted_job(tmp_path: Path) -> Path:
     return job
 
 
+@pytest.mark.slow
 def test_foreign_checkpoint_is_a_clear_error(tmp_path):
     job = _interrupted_job(tmp_path)
     before = (job / "log.mcap").read_bytes()
@@ -119,6 +123,7 @@ def test_foreign_checkpoint_is_a_clear_error(tmp_path):
     assert (job / "log.mcap").read_bytes() == before  # nothing touched
 
 
+@pytest.mark.slow
 def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
     job = _interrupted_job(tmp_path)
     (job / "checkpoint.pt").write_bytes(b"\x00garbage")

@@ -24,6 +24,8 @@ import pytest
 from fault_server import Client
 from helpers import messages
 
+pytestmark = pytest.mark.slow  # kill campaigns: dozens of runs killed and resumed
+
 ROOT = Path(__file__).resolve().parents[1]
 # 20 Copy Memory generations with the return model, a checkpoint (and artifacts) after each: about a second.
 ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=640", "seed=5", "checkpoint.every=1", "log.progress=false"]

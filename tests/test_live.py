@@ -28,6 +28,7 @@ def _entities(path):
 
 
 @pytest.mark.parametrize("task", ["copy_memory", "pendulum_xy"])
+@pytest.mark.slow
 def test_live_stream_matches_the_log(tmp_path, task):
     base = [f"task={task}", "condition=return_model", f"budget.episodes={32 * GENERATIONS}", "seed=2"]
     sink = tmp_path / "live.rrd"

@@ -71,6 +71,7 @@ def _contents(path):
 
 
 @pytest.mark.parametrize("task", TASKS)
+@pytest.mark.slow
 def test_same_seed_same_log(tmp_path, task):
     cfg = compose_run([f"task={task}", "budget.episodes=96", "seed=4"])
     run(cfg, tmp_path / "a")
@@ -119,6 +120,7 @@ def test_bad_config_fails_before_compute_naming_the_key(tmp_path, override, key)
     assert not (tmp_path / "job").exists()  # nothing was created, nothing computed
 
 
+@pytest.mark.slow
 def test_learning_copy_memory_true_return(tmp_path):
     # 150 generations on the true return: mean-of-best-8 must clearly rise over several seeds.
     gains = []

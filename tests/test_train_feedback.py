@@ -19,6 +19,7 @@ BASE = ["task=copy_memory", "budget.episodes=320", "seed=2"]
 
 
 @pytest.mark.parametrize("extra", NOISY, ids=["stochastic-disagreement", "mistake-entropy-fixed_rate"])
+@pytest.mark.slow
 def test_same_seed_same_log_and_kill_resume_gives_it_again(tmp_path, monkeypatch, extra):
     cfg = compose_run([*BASE, *extra, "checkpoint.every=3"])
     run(cfg, tmp_path / "a")
@@ -49,6 +50,7 @@ def test_same_seed_same_log_and_kill_resume_gives_it_again(tmp_path, monkeypatch
     assert c == a
 
 
+@pytest.mark.slow
 def test_what_the_log_says_about_noisy_hard_queries(tmp_path):
     run(compose_run([*BASE, "teacher=mistake25", "model.ensemble=3", "query=disagreement"]), tmp_path)
     scan, log = messages(tmp_path / "log.mcap")

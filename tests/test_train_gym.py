@@ -71,6 +71,7 @@ def test_mountaincar_position_only(tmp_path):
     assert all(-1.0 <= a <= 1.0 for e in episodes for a in e["actions"])  # clipped to the Box
 
 
+@pytest.mark.slow
 def test_same_seed_same_log(tmp_path):
     overrides = ["task=cartpole_positions", *SMALL, "task.max_steps=40", "budget.episodes=16"]
     for d, seed in (("a", 4), ("b", 4), ("c", 5)):
@@ -108,6 +109,7 @@ def test_bad_input_fails_before_compute(tmp_path, overrides, key):
     assert not (tmp_path / "job").exists()
 
 
+@pytest.mark.slow
 def test_interrupted_cartpole_run_resumes_to_the_same_log(tmp_path, monkeypatch):
     # The checkpoint keeps the buffer's episode lengths: a run stopped after generation 2 and run
     # again logs what an uninterrupted run logs.

@@ -45,6 +45,7 @@ def test_find_logs_recursive_and_single_file(runs_dir, run_specs, tmp_path):
         find_logs(tmp_path / "nope")
 
 
+@pytest.mark.slow
 def test_tables_hold_every_record_with_its_run_identity(runs_dir, run_specs):
     ds = load_dir(runs_dir, progress=False)
     assert not ds.bad and not ds.truncated and len(ds.runs) == len(run_specs)
@@ -76,6 +77,7 @@ def test_tables_hold_every_record_with_its_run_identity(runs_dir, run_specs):
     assert pd.isna(ds.identity.set_index("run").loc["copy_memory/true_return/seed1", "kernel_size"])
 
 
+@pytest.mark.slow
 def test_arrays_only_on_request_and_only_where_wanted(runs_dir):
     path = _log(runs_dir, "pendulum_xy", "return_model", 1)
     plain = load_run(path)
@@ -202,6 +204,7 @@ def test_single_bad_file_raises_naming_it(tmp_path):
         load_run(p)
 
 
+@pytest.mark.slow
 def test_load_dir_in_worker_processes_equals_in_process(runs_dir):
     one, two = load_dir(runs_dir, progress=False, jobs=1), load_dir(runs_dir, progress=False, jobs=2)
     assert [r.run for r in one.runs] == [r.run for r in two.runs] and len(one.runs) > 1

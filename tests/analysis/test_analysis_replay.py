@@ -96,6 +96,7 @@ def test_pendulum_strips_follow_the_observations(runs_dir, tmp_path):
     np.testing.assert_allclose(positions, np.stack([-sin, -cos], axis=1), atol=1e-6)
 
 
+@pytest.mark.slow
 def test_folder_replay_writes_one_file_per_run(runs_dir, tmp_path):
     out = tmp_path / "rrds"
     assert replay.main([str(runs_dir / "copy_memory"), "-o", str(out), "--generations", "::5", "--no-progress"]) == 0
@@ -117,6 +118,7 @@ def test_folder_replay_writes_one_file_per_run(runs_dir, tmp_path):
     assert not (tmp_path / "x.rrd").exists()
 
 
+@pytest.mark.slow
 def test_help_documents_every_option():
     res = subprocess.run([sys.executable, "-m", "analysis.replay", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert res.returncode == 0

@@ -18,6 +18,8 @@ from analysis import report, tables
 from analysis.load import load_dir
 from pbrl.log.reader import read_metadata
 
+pytestmark = pytest.mark.slow  # builds a whole report (figures, PDFs) over the shared runs
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

@@ -14,6 +14,8 @@ from helpers import compose_run
 from pbrl.joblock import JobLock
 from pbrl.train import run
 
+pytestmark = pytest.mark.slow  # runs holding job locks, damaged logs
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from analysis import export
 from helpers import messages
@@ -16,6 +17,7 @@ def _logged(runs_dir, task, condition, seed):
     return messages(runs_dir / task / condition / f"seed{seed}" / "log.mcap")[1]
 
 
+@pytest.mark.slow
 def test_parquet_round_trips_every_record_exactly(runs_dir, run_specs, tmp_path):
     files = export.export(runs_dir, tmp_path / "out", "parquet", progress=False)
     tables = {name: pd.read_parquet(path) for name, path in files.items()}

@@ -34,6 +34,7 @@ def _records(path):
     return [MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True, unquote_int64_if_possible=True) for _, m, _ in iter_log(path)]
 
 
+@pytest.mark.slow
 def test_label_a_saved_log_then_report(source, page, tmp_path, monkeypatch):
     out = tmp_path / "labels.mcap"
     urls: list[str] = []

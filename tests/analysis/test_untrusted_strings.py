@@ -14,6 +14,8 @@ from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
 from pbrl.train import run
 
+pytestmark = pytest.mark.slow  # a report and replays of logs with hostile names
+
 EVIL_TASK = "../../escaped"
 EVIL_CONDITION = r"$\foo{$ <script>alert(1)</script> [x](http://e)"
 EVIL_REASON = r"<img src=x onerror=alert(1)> $\frac{$"

@@ -93,7 +93,7 @@ def test_observe_selects_indices_and_one_hots_discrete_observations():
     assert x.shape == (16,) and x.sum() == 1.0 and x[0] == 1.0  # FrozenLake starts in state 0
 
 
-@pytest.mark.parametrize("vector", ["sync", "async"])
+@pytest.mark.parametrize("vector", ["sync", pytest.param("async", marks=pytest.mark.slow)])  # async: a process per sub-env
 def test_make_vec_gives_the_single_envs_observations(vector):
     t = task(env_id="CartPole-v1", observe=[0, 2], vector=vector)
     env = make_vec(t, 3)

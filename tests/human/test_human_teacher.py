@@ -109,6 +109,7 @@ def _url(urls: list, thread, result: dict) -> str:
     raise AssertionError(f"the run printed no labelling page URL: {result}")
 
 
+@pytest.mark.slow
 def test_browser_gives_the_oracle_answers(oracle, page, tmp_path, monkeypatch):
     urls: list[str] = []
     thread, result = _in_thread(compose_run([*RUN, "teacher=human", "teacher.labeler=tester"]), tmp_path, urls, monkeypatch)
@@ -124,6 +125,7 @@ def test_browser_gives_the_oracle_answers(oracle, page, tmp_path, monkeypatch):
     assert (row["answers"], row["human_oracle"]) == (len(oracle["/preference"]), 1.0)
 
 
+@pytest.mark.slow
 def test_cant_tell_is_a_skip_never_trained_on(browser, tmp_path, monkeypatch):
     urls: list[str] = []
     cfg = compose_run(["task=copy_memory", "budget.episodes=64", "schedule.max_per_generation=3", "teacher=human"])
@@ -190,6 +192,7 @@ def _proc_url(proc, lines) -> str:
     raise AssertionError("no labelling page URL")
 
 
+@pytest.mark.slow
 def test_kill_and_terminate_while_waiting_then_resume(oracle, browser, tmp_path, monkeypatch):
     prefs = oracle["/preference"]
     second_of = {}  # generation -> index of its second query (mid-generation: its first is answered)

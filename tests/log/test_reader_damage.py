@@ -79,6 +79,7 @@ def test_cut_in_a_chunk_is_truncation_not_damage(log):
     assert scan.counts == {"/episode": 8, "/generation": 2}
 
 
+@pytest.mark.slow
 def test_no_flipped_bit_passes_as_different_data(log, tmp_path):
     """Any single-bit flip is either detected (never complete) or changes nothing that is read."""
     path, _ = log

@@ -9,6 +9,7 @@ resumable from, and an old per-parameter state must load into the flat optimizer
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from helpers import compose_run
@@ -90,6 +91,7 @@ def test_checkpointed_optimizer_state_is_torch_per_parameter_state():
     _assert_equal(_params(model.net), _params(net))
 
 
+@pytest.mark.slow
 def test_resume_from_state_dict_and_from_an_old_per_parameter_state():
     straight = _model()
     straight.train_round(3, np.random.default_rng(9), 0)

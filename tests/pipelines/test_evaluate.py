@@ -23,6 +23,7 @@ def log_only(tmp_path_factory):
     return out / "log.mcap"
 
 
+@pytest.mark.slow
 def test_evaluate_prints_true_and_predicted_returns_and_writes_a_gif(log_only, tmp_path, capsys):
     iio = pytest.importorskip("imageio.v3")
     gif = tmp_path / "best.gif"

@@ -11,6 +11,8 @@ import pytest
 from fault_server import Client
 from helpers import messages
 
+pytestmark = pytest.mark.slow  # runs against a full disk, a size limit, a read-only mount, then resumed
+
 ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=1280", "seed=6", "checkpoint.every=1", "log.progress=false"]
 LEFTOVERS = ("checkpoint.pt", "checkpoint.pt.tmp", "log.resume.mcap", "log.resume.prev.mcap")
 

@@ -133,6 +133,7 @@ def joblib_sweep(tmp_path_factory) -> Path:
     return sweep
 
 
+@pytest.mark.slow
 def test_command_line_sweep_overrides_the_experiment_and_dirs_are_readable(joblib_sweep):
     # +experiment=paper sweeps 2 tasks x 4 conditions x 8 seeds; the command line's
     # condition=return_model and seed=0,1 replace those two entries, the experiment's task sweep
@@ -141,6 +142,7 @@ def test_command_line_sweep_overrides_the_experiment_and_dirs_are_readable(jobli
     assert (joblib_sweep / "multirun.yaml").exists()
 
 
+@pytest.mark.slow
 def test_jobs_in_one_worker_process_log_as_if_run_alone(joblib_sweep, tmp_path):
     order = [("copy_memory", 0), ("copy_memory", 1), ("pendulum_xy", 0), ("pendulum_xy", 1)]  # Hydra's job order
     pids = set()
@@ -168,6 +170,7 @@ def test_jobs_in_one_worker_process_log_as_if_run_alone(joblib_sweep, tmp_path):
 
 
 @pytest.mark.skipif(not installed("hydra_plugins.hydra_submitit_launcher"), reason="pip install -e '.[submitit]'")
+@pytest.mark.slow
 def test_submitit_local_multirun(tmp_path, joblib_sweep):
     sweep = tmp_path / "sweep"
     train(
@@ -194,6 +197,7 @@ def _ray_missing() -> str | None:
 
 
 @pytest.mark.skipif(_ray_missing() is not None, reason=str(_ray_missing()))
+@pytest.mark.slow
 def test_ray_multirun_on_a_local_instance(tmp_path, joblib_sweep):
     sweep = tmp_path / "sweep"
     train(
@@ -206,6 +210,7 @@ def test_ray_multirun_on_a_local_instance(tmp_path, joblib_sweep):
     assert_same_log(sweep / job, joblib_sweep / job)
 
 
+@pytest.mark.slow
 def test_joblib_workers_get_single_threaded_blas():
     """With n_jobs = cores (pbrl_joblib's -1), loky starts each worker with the BLAS/OpenMP thread
     variables at cores // n_jobs = 1, so numpy does not oversubscribe (torch: threads: 1)."""

@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import itertools
 
+import pytest
+
 from helpers import compose_run
 from pbrl.config import validate
 from test_sweeps import sweep_grid
+
+pytestmark = pytest.mark.slow  # composes every job of two sweeps
 
 TEACHERS = ["oracle", "mistake", "mistake25", "stochastic", "myopic", "equal"]
 

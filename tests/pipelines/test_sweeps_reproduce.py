@@ -48,6 +48,7 @@ def test_help_names_every_launcher():
     assert "--quick" in out.stdout and "resume" in out.stdout
 
 
+@pytest.mark.slow
 def test_end_to_end_tiny(tmp_path):
     """Two tiny runs through the whole pipeline: the grid, then the report over the sweep folder."""
     has_report = find_spec("analysis.report") is not None

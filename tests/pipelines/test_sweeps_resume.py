@@ -12,6 +12,8 @@ import pytest
 from helpers import messages
 from pbrl.log.reader import is_complete
 
+pytestmark = pytest.mark.slow  # sweeps run twice
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

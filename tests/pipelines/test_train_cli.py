@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from pbrl.log.reader import is_complete, read_metadata
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -13,6 +15,7 @@ def _train(*args):
     return subprocess.run([sys.executable, "-m", "pipelines.train", *args], cwd=ROOT, capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_writes_log_beside_hydra_dir_and_skips_a_complete_one(tmp_path):
     job = tmp_path / "job"
     args = ["task=pendulum_xy", "condition=return_model", "seed=3", "budget.episodes=64", f"hydra.run.dir={job}"]
@@ -27,6 +30,7 @@ def test_writes_log_beside_hydra_dir_and_skips_a_complete_one(tmp_path):
     assert (job / "log.mcap").stat().st_mtime_ns == before
 
 
+@pytest.mark.slow
 def test_bad_input_names_the_key_and_computes_nothing(tmp_path):
     out = _train("task=cartpole", f"hydra.run.dir={tmp_path / 'a'}")
     assert out.returncode != 0 and "task" in out.stderr and "pendulum_xy" in out.stderr  # lists the options
