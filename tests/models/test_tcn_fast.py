@@ -1,9 +1,9 @@
-"""The TCN's hand-written forward and backward (`_ConvStack`) against a straightforward float64 TCN.
+"""The TCN's hand-written forward and backward (`_ConvStack`) against the straightforward TCN.
 
-The reference is Bai et al.'s block written the plain way, in float64, member by member: weight
-norm by its formula g * v / ||v||, each causal convolution as F.pad on the left + F.conv1d, ReLU,
-dropout factors, the residual (1x1 conv where widths differ), the linear head, the masked sum;
-its gradients come from autograd. The fast path must agree within float32 rounding, outputs and
+The reference is `pbrl.models.tcn_reference`, run in float64: Bai et al.'s block written the
+plain way, member by member (weight norm by its formula g * v / ||v||, each causal convolution as
+F.pad on the left + F.conv1d, ReLU, dropout factors, the residual with a 1x1 conv where widths
+differ, the linear head, the sum over each episode's steps); its gradients come from autograd. The fast path must agree within float32 rounding, outputs and
 the gradients of every parameter and of the input, for Table 1's four sizes, one member and
 three, with and without variable lengths, with either grouping of the products (`_Taps`,
 `_Im2col`) forced.
@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from torch.nn import functional as F
-
-from pbrl.models import tcn
+from pbrl.models import tcn, tcn_reference
 from pbrl.models.tcn import TCN, TCNSpec, masked_sum
 
 SIZES = [  # (task model, spec, T)
@@ -24,32 +22,6 @@ SIZES = [  # (task model, spec, T)
     ("pendulum_xy return", TCNSpec(3, 12, 3, 7), 200),
     ("pendulum_xy reward", TCNSpec(3, 32, 3, 1), 200),
 ]
-
-
-def _reference(net: TCN, params: dict[str, torch.Tensor], x: torch.Tensor, scales: list[torch.Tensor] | None) -> torch.Tensor:
-    """params: the net's state dict as float64 leaves; x (K, B, T, C_in) float64 -> (K, B, T)."""
-    k, c = net.members, net.spec.channels
-    outs = []
-    for m in range(k):
-        rows = slice(m * c, (m + 1) * c)
-        h = x[m].transpose(1, 2)  # (B, C_in, T)
-        for i, block in enumerate(net.blocks):
-            stem = f"blocks.{i}"
-            inp = h
-            for j, name in enumerate(("conv1", "conv2")):
-                g = params[f"{stem}.{name}.conv.parametrizations.weight.original0"][rows]
-                v = params[f"{stem}.{name}.conv.parametrizations.weight.original1"][rows]
-                w = g * v / v.norm(dim=(1, 2), keepdim=True)
-                dilation = 2**i
-                pad = (net.spec.kernel_size - 1) * dilation
-                h = torch.relu(F.conv1d(F.pad(h, (pad, 0)), w, params[f"{stem}.{name}.conv.bias"][rows], dilation=dilation))
-                if scales is not None:
-                    h = h * scales[2 * i + j][m].transpose(0, 1)  # (C, B, T) -> (B, C, T)
-            if block.downsample is not None:
-                inp = F.conv1d(inp, params[f"{stem}.downsample.weight"][rows], params[f"{stem}.downsample.bias"][rows])
-            h = torch.relu(h + inp)
-        outs.append(h.transpose(1, 2) @ params["head.weight"][m] + params["head.bias"][m])  # (B, T)
-    return torch.stack(outs)
 
 
 def _check(net: TCN, x: torch.Tensor, lengths: torch.Tensor | None, scales: list[torch.Tensor] | None) -> None:
@@ -61,8 +33,8 @@ def _check(net: TCN, x: torch.Tensor, lengths: torch.Tensor | None, scales: list
 
     params = {name: p.detach().double().requires_grad_() for name, p in net.state_dict().items()}
     x64 = x.clone().requires_grad_()
-    ref = _reference(net, params, x64, None if scales is None else [s.double() for s in scales])
-    (masked_sum(ref, lengths) * coef).sum().backward()
+    ref = tcn_reference.forward(params, x64, None if scales is None else [s.double() for s in scales])
+    (tcn_reference.predicted_returns(ref, lengths) * coef).sum().backward()
 
     torch.testing.assert_close(fast.detach().double(), ref.detach(), rtol=1e-5, atol=1e-6 * float(ref.detach().abs().max()))
     grads = dict(net.named_parameters())
