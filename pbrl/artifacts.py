@@ -88,9 +88,13 @@ _NUMPY = {v: k for k, v in _DTYPES.items()}
 
 
 def _safetensors(tensors: dict[str, np.ndarray], meta: dict[str, str]) -> bytes:
-    """The safetensors layout, written here so the bytes are the same in every process (the
-    safetensors package orders its metadata map at random): JSON header with sorted keys, padded
-    with spaces to 8 bytes, then the arrays in name order, contiguous."""
+    """The safetensors layout: JSON header with sorted keys, padded with spaces to 8 bytes, then
+    the arrays in name order, contiguous.
+
+    Written here, not with the `safetensors` package, because the same run must give the same log
+    bytes: the package (0.8.0) serializes its metadata map, a Rust HashMap, in each process's
+    random order, so the same tensors give other bytes in another process
+    (tests/test_safetensors_bytes.py checks both). Any safetensors reader opens these bytes."""
     header: dict[str, object] = {"__metadata__": dict(sorted(meta.items()))}
     offset, blobs = 0, []
     for name in sorted(tensors):
