@@ -1,12 +1,9 @@
 """benchmarks.speed at tiny sizes: the targets table, the episode-length patch, the FLOP count, the
-scaling rows, the before worker. Structure and consistency only, never wall times."""
+scaling rows. Structure and consistency only, never wall times."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
-import pytest
 
 import pbrl.tasks
 import pbrl.train
@@ -22,31 +19,30 @@ def test_target_rows_against_hand_computed_ratios():
     measured = {
         "step_loop_ms": 400.0,
         "runs": {
-            "true_return_generation": {"after": _run(4.0), "before": _run(10.0)},  # 100x (met, at the goal), 40x
-            "return_model_generation": {"after": _run(40.0), "before": _run(50.0)},  # 10x: not met
-            "copy_memory_return_model": {"after": _run(9.0, 19.5), "before": _run(20.0, 47.0)},
+            "true_return_generation": _run(4.0),  # 100x: met, at the goal
+            "return_model_generation": _run(40.0),  # 10x: not met
+            "copy_memory_return_model": _run(9.0, 19.5),
         },
-        "logging": {"after": [{"task": "pendulum_xy", "overhead_inside_log_pct": 5.5, "overhead_pct": 2.0}],
-                    "before": [{"task": "pendulum_xy", "overhead_inside_log_pct": 3.0, "overhead_pct": 1.0}]},
-        "memory": {"after": [{"task": "pendulum_xy", "growth_mb": 10.0, "runs": [{"max_rss_mb": 400.0, "train_episodes": 1}]}]},
+        "logging": [{"task": "pendulum_xy", "overhead_inside_log_pct": 5.5, "overhead_pct": 2.0}],
+        "memory": [{"task": "pendulum_xy", "growth_mb": 10.0, "runs": [{"max_rss_mb": 400.0, "train_episodes": 1}]}],
         "model": {},
     }  # fmt: skip
     rows = {r["key"]: r for r in speed.target_rows(measured)}
     assert set(rows) == {"true_return_generation", "return_model_generation", "copy_memory_return_model", "logging", "memory"}
     t = rows["true_return_generation"]
-    assert (t["value"], t["before"], t["met"], t["goal"]) == (100.0, 40.0, True, ">= 100")
+    assert (t["value"], t["met"], t["goal"]) == (100.0, True, ">= 100")
     r = rows["return_model_generation"]
-    assert (r["value"], r["before"], r["met"]) == (10.0, 8.0, False)
+    assert (r["value"], r["met"]) == (10.0, False)
     c = rows["copy_memory_return_model"]
-    assert (c["value"], c["before"], c["met"], c["unit"]) == (19.5, 47.0, True, "s")
+    assert (c["value"], c["met"], c["unit"]) == (19.5, True, "s")
     lg = rows["logging"]
-    assert (lg["value"], lg["before"], lg["met"]) == (5.5, 3.0, False)
+    assert (lg["value"], lg["met"]) == (5.5, False)
     m = rows["memory"]
-    assert (m["value"], m["before"], m["met"]) == (2.5, None, True)  # 10 MB of 400 MB; no before measured
-    table = speed.targets_markdown({"targets": list(rows.values()), "before": {"commit": "abc1234 subject"}, "targets_setup": {"rounds": 1}})
-    assert table[2] == "| target | measured | goal | met | before (abc1234) | detail |"
+    assert (m["value"], m["met"]) == (2.5, True)  # 10 MB of 400 MB
+    table = speed.targets_markdown({"targets": list(rows.values()), "targets_setup": {"rounds": 1}})
+    assert table[2] == "| target | measured | goal | met | detail |"
     assert sum(line.startswith("| ") for line in table) == 2 + len(rows)
-    assert "| Pendulum-xy return-model generation vs the step loop | 10.0x | >= 14 | **no** | 8.0x |" in "\n".join(table)
+    assert "| Pendulum-xy return-model generation vs the step loop | 10.0x | >= 14 | **no** |" in "\n".join(table)
 
 
 def test_projected_grid_by_hand():
@@ -98,34 +94,18 @@ def test_scaling_rows_are_consistent():
     assert any(line.startswith("| true_return | 8 | 8 | 10 | 160 |") for line in lines)
 
 
-@pytest.mark.parametrize("rev", ["HEAD"])
-def test_before_worker_imports_the_old_tree(rev):
-    with speed.old_tree(rev) as (tree, commit):
-        assert (tree / "pbrl" / "__init__.py").is_file() and (tree / "conf" / "train.yaml").is_file()
-        with speed.Worker(tree, "before") as worker:
-            where = worker("info")
-            assert Path(where["pbrl"]).resolve().is_relative_to(tree.resolve())
-            assert Path(where["conf"]) == tree / "conf"
-            with pytest.raises(RuntimeError, match="KeyError"):
-                worker("no_such_measure")
-            assert worker("info") == where  # still serving after an error
-    assert not tree.exists()
-
-
 def _plain_tcn_flops(tcn: dict, episodes: int, steps: int) -> int:
-    """FlopCounterMode's count of the straightforward TCN (conv1d with left padding, 1x1 downsample,
-    linear head) on episodes x steps: what the hand count above must equal."""
+    """FlopCounterMode's count of the reference TCN (pbrl/models/tcn_reference.py: conv1d with left
+    padding, 1x1 downsample, the head at every step) on episodes x steps: what the hand count above
+    must equal."""
     import torch
-    from torch.nn import functional as F
     from torch.utils.flop_counter import FlopCounterMode
 
-    c_in, c, k = tcn["in_channels"], tcn["channels"], tcn["kernel_size"]
-    h = torch.zeros(episodes, c_in, steps)
-    with FlopCounterMode(display=False) as counter:
-        for level in range(tcn["levels"]):
-            d, width = 2**level, h.shape[1]
-            out = F.conv1d(F.pad(h, ((k - 1) * d, 0)), torch.zeros(c, width, k), dilation=d)
-            out = F.conv1d(F.pad(out.relu(), ((k - 1) * d, 0)), torch.zeros(c, c, k), dilation=d).relu()
-            h = (out + (F.conv1d(h, torch.zeros(c, width, 1)) if width != c else h)).relu()
-        F.linear(h.transpose(1, 2), torch.zeros(1, c))
+    from pbrl.models import tcn_reference
+    from pbrl.models.tcn import TCN, TCNSpec
+
+    params = TCN(TCNSpec(tcn["in_channels"], tcn["channels"], tcn["levels"], tcn["kernel_size"])).state_dict()
+    x = torch.zeros(1, episodes, steps, tcn["in_channels"])
+    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+        tcn_reference.forward(params, x)
     return counter.get_total_flops()
