@@ -2,7 +2,7 @@
 
 Writes OUT/episodes, OUT/preferences, OUT/models, OUT/generations (`.parquet` or `.csv`), one row per
 logged record with the run's identity in front (`run`, `task`, `condition`, `seed`, `kernel_size`,
-`history`), then the record's fields as in the log (README, "The MCAP log"). Episodes keep their
+`history`), then the record's fields as in the log (docs/reference/log.md). Episodes keep their
 arrays as list columns, flat and row-major as logged: `observations` (steps * obs_dim float32),
 `actions` (steps * act_dim), `rewards` (steps). In CSV (which has no lists) they are JSON arrays of
 the float32 values, which parse back to the same float32 numbers.

@@ -1,5 +1,5 @@
 """`python -m analysis.label LOG_OR_DIR -o labels.mcap [--pairs queries|random] [--n N]`: label
-pairs of saved logs by hand, on the labelling page of `teacher=human` (README "Labelling by hand").
+pairs of saved logs by hand, on the labelling page of `teacher=human` (docs/labelling.md).
 
 --pairs queries (default): exactly the pairs the runs asked their teacher (every /preference
 record), all of them or a uniform sample of --n; random: --n pairs of two distinct training

@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=640)
     p.add_argument("--task", default="copy_memory")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--full-run-preferences", type=int, default=7300, help="preferences of a default run (README: Copy Memory, 100k episodes, seed 0)")
+    p.add_argument("--full-run-preferences", type=int, default=7300, help="preferences of a default run (docs/method.md: Copy Memory, 100k episodes, seed 0)")
     args = p.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from helpers import compose_run

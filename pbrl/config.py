@@ -29,36 +29,34 @@ class ConfigError(ValueError):
 
 @dataclass
 class ModelSpecConfig:
-    """Size of one TCN (Table 1): neurons per layer, number of levels L, kernel size K."""
+    """Size of one TCN (Table 1)."""
 
-    channels: int = 4
-    levels: int = 2
-    kernel_size: int = 7
+    channels: int = 4  # neurons (channels) per layer, C
+    levels: int = 2  # temporal blocks L; block i has dilation 2^i
+    kernel_size: int = 7  # K; 1 makes every output see one step only: the reward model
 
 
 @dataclass
 class TaskConfig:
-    """One task with its Table 1 hyperparameters (or, for a gymnasium env, our own).
+    """One task with its Table 1 hyperparameters (or, for a gymnasium env, our own): a built-in task
+    (`pbrl.tasks.BUILTIN`), or with `env_id` set any registered gymnasium env (`task=gym`)."""
 
-    name: a built-in task (`pbrl.tasks.BUILTIN`), or, with env_id set, the task's name in logs,
-    run folders and figures. env_id: any registered gymnasium id (`task=gym`; "" for the built-ins).
-    observe: the indices of the env's observation vector the agent and the model see (null = all).
-    max_steps: the episode's time limit (null: the env's registered one). vector: gymnasium's
-    SyncVectorEnv (`sync`) or AsyncVectorEnv (`async`, one process per sub-env).
-    """
-
+    # a built-in task (copy_memory, pendulum_xy), or, with env_id set, the task's name in logs,
+    # run folders and figure panels
     name: str = "copy_memory"
-    env_id: str = ""
+    env_id: str = ""  # any registered gymnasium id (task=gym; popgym-... ids import POPGym first); "" for the built-ins
+    # the indices of the env's observation vector the policy and the model see (null: all; a
+    # Discrete observation is one-hot first); gymnasium envs only
     observe: Optional[list[int]] = None
-    max_steps: Optional[int] = None
-    vector: str = "sync"
-    history: int = 4  # policy history length H
-    hidden: list[int] = field(default_factory=lambda: [16, 16])
+    max_steps: Optional[int] = None  # the episode's time limit (null: the env's registered one); gymnasium envs only
+    vector: str = "sync"  # gymnasium's SyncVectorEnv (sync) or AsyncVectorEnv (async, a process per sub-env)
+    history: int = 4  # policy history length H: the policy sees the last H observations
+    hidden: list[int] = field(default_factory=lambda: [16, 16])  # the policy MLP's hidden layer widths
     sigma: float = 0.03  # mutation standard deviation
-    population: int = 16
-    children: int = 16
-    return_model: ModelSpecConfig = field(default_factory=ModelSpecConfig)
-    reward_model: ModelSpecConfig = field(default_factory=lambda: ModelSpecConfig(10, 2, 1))
+    population: int = 16  # parents kept each generation (each plays one training episode)
+    children: int = 16  # children made each generation: copies of uniformly drawn parents plus N(0, sigma^2) noise
+    return_model: ModelSpecConfig = field(default_factory=ModelSpecConfig)  # the return model's size
+    reward_model: ModelSpecConfig = field(default_factory=lambda: ModelSpecConfig(10, 2, 1))  # the reward model's size
     return_scale: float = 1.0  # typical spread of returns within a generation (teacher.return_scale's default)
     skip_below: Optional[float] = None  # the skip teacher's threshold for this task (conf/teacher/skip.yaml)
     question: str = "Which episode is better?"  # what a person labelling by hand is asked (teacher=human, analysis.label)
@@ -66,35 +64,30 @@ class TaskConfig:
 
 @dataclass
 class ConditionConfig:
-    """One experimental condition of section 4.2.
+    """One experimental condition of section 4.2 (set with `condition=`)."""
 
-    selection: what the GA selects on: `model` (predicted return) or `true_return`.
-    model: which of the task's TCN sizes is trained (`return_model`, `reward_model`); null without one.
-    history: overrides the task's history length (1 = the memoryless policy); null keeps it.
-    """
-
-    name: str = "return_model"
-    selection: str = "model"
-    model: Optional[str] = "return_model"
-    history: Optional[int] = None
+    name: str = "return_model"  # the condition's name in logs, run folders and figures
+    selection: str = "model"  # what the GA selects on: model (the predicted return) or true_return
+    model: Optional[str] = "return_model"  # which of the task's TCN sizes is trained; null without a model
+    history: Optional[int] = None  # overrides the task's history length (1: the memoryless policy); null keeps it
 
 
 @dataclass
 class ModelConfig:
-    """How the task's TCN starts and trains (README, "Choices"; the sizes are in the task).
+    """How the task's TCN starts and trains (the sizes are in the task)."""
 
-    init: `normal_0.01` (every convolution and head weight N(0, 0.01)) or `cited_code` (what Bai et
-    al.'s code effectively does: PyTorch's default for the weight-normed convolutions, N(0, 0.01)
-    for the 1x1 downsample and the head). dropout: after each ReLU of a block, training only.
-    """
-
+    # normal_0.01: every convolution and head weight N(0, 0.01); cited_code: what Bai et al.'s code
+    # effectively does (PyTorch's default for the weight-normed convolutions, N(0, 0.01) for the
+    # 1x1 downsample and the head)
     init: str = "normal_0.01"
-    dropout: float = 0.0
+    dropout: float = 0.0  # dropout probability after each ReLU of a block, training steps only
     ensemble: int = 1  # K members run as one batched model; selection uses their mean predicted return
 
 
 @dataclass
 class BudgetConfig:
+    """How long a run is."""
+
     episodes: int = 100_000  # training episodes (children + parents); eval episodes not counted
 
 
@@ -102,72 +95,66 @@ class BudgetConfig:
 class ModelTrainConfig:
     """Bradley-Terry training of the return model on minibatches from the preference buffer."""
 
-    lr: float = 3e-3
+    lr: float = 3e-3  # Adam's learning rate
     batch_size: int = 16  # preference pairs per minibatch, drawn uniformly with replacement
-    steps_per_generation: int = 0  # gradient steps in the training round after each generation ...
-    steps_per_preference: int = 1  # ... plus this many per preference asked in that generation
+    steps_per_generation: int = 0  # gradient steps in every training round, whatever was asked
+    steps_per_preference: int = 1  # gradient steps in a round per preference asked in it (added to steps_per_generation)
     label_noise: float = 0.0  # eps_n: P(a > b) = eps_n / 2 + (1 - eps_n) sigmoid(G_a - G_b)
 
 
 @dataclass
 class TeacherConfig:
-    """The synthetic teacher's B-Pref knobs (pbrl/teacher.py), applied in this order:
-    gamma (G = sum_t gamma^(T-t) r_t), skip_below, beta (inf: the higher G wins), eps_mistake,
-    eps_equal (a tie if |G_a - G_b| < eps_equal * return_scale). return_scale null: task.return_scale.
-    name `human` plugs in pbrl.human instead (issue 10)."""
+    """Who answers the queries: the synthetic teacher's B-Pref knobs (pbrl/teacher.py), applied in
+    the order gamma, skip_below, beta, eps_mistake, eps_equal; or, with name `human`, a person on
+    the local labelling page (pbrl/human)."""
 
-    name: str = "oracle"
-    gamma: float = 1.0
-    skip_below: Optional[float] = None
-    beta: float = float("inf")
-    return_scale: Optional[float] = None
-    eps_mistake: float = 0.0
-    eps_equal: float = 0.0
-    # teacher=human (pbrl/human): where the labelling page is served, how long a query may wait
-    # unanswered before it counts as skip (null: forever), and who labels when the page gives no name.
-    host: str = "127.0.0.1"
-    port: int = 0  # 0: any free port
-    timeout_s: Optional[float] = None
-    labeler: str = ""
+    name: str = "oracle"  # the preset's name (conf/teacher/); human: a person on the labelling page
+    gamma: float = 1.0  # discount of the judged return G = sum_t gamma^(T-t) r_t (the last step weighs 1)
+    skip_below: Optional[float] = None  # no answer (label skip) when both returns are below this; null: never
+    beta: float = float("inf")  # rationality: P(a preferred) = sigmoid(beta (G_a - G_b) / s); inf: the higher G wins
+    return_scale: Optional[float] = None  # s, the unit of return differences; null: task.return_scale
+    eps_mistake: float = 0.0  # probability that first and second are swapped (ties are not)
+    eps_equal: float = 0.0  # a tie if |G_a - G_b| < eps_equal * s
+    host: str = "127.0.0.1"  # teacher=human: where the labelling page is served
+    port: int = 0  # teacher=human: the page's port; 0: any free port
+    timeout_s: Optional[float] = None  # teacher=human: seconds a query may wait unanswered before it counts as skip; null: forever
+    labeler: str = ""  # teacher=human: the name recorded when the page gives none
 
 
 @dataclass
 class QueryConfig:
-    """Which pairs are asked (pbrl/query.py): uniform, disagreement or entropy over `candidates`
-    distinct pairs of the generation's training episodes (null: all of them)."""
+    """Which pairs are asked (pbrl/query.py)."""
 
-    name: str = "uniform"
-    candidates: Optional[int] = None
+    name: str = "uniform"  # uniform (two distinct training episodes), disagreement or entropy (need model.ensemble >= 2)
+    candidates: Optional[int] = None  # distinct pairs of the generation's training episodes that a query method scores; null: all
 
 
 @dataclass
 class ScheduleConfig:
-    """How many preferences are asked (pbrl/schedule.py; README, "Query schedule").
+    """How many preferences are asked (pbrl/schedule.py)."""
 
-    early_stopping: each generation asks one at a time and stops once the model has predicted
-    `patience` fresh ones in a row correctly, or after `max_per_generation`.
-    fixed_rate: one preference per `episodes_per_preference` training episodes.
-    anneal: rl-teacher's label annealer, `total` preferences over the budget, `pretrain` of them at once.
-    """
-
-    name: str = "early_stopping"
-    patience: int = 2
-    max_per_generation: int = 16
-    episodes_per_preference: float = 14.0
-    total: int = 1000
-    pretrain: int = 32
+    name: str = "early_stopping"  # early_stopping, fixed_rate or anneal
+    patience: int = 2  # early_stopping: stop asking once this many fresh preferences in a row were predicted right
+    max_per_generation: int = 16  # early_stopping: at most this many preferences per generation
+    episodes_per_preference: float = 14.0  # fixed_rate: one preference per this many training episodes
+    total: int = 1000  # anneal: preferences over the whole budget
+    pretrain: int = 32  # anneal: preferences asked at once in the first generation
 
 
 @dataclass
 class EvalConfig:
+    """How the mean-of-best-8 is measured."""
+
     n_best: int = 8  # policies re-run on fresh episodes after each generation
 
 
 @dataclass
 class LogConfig:
+    """What the run writes besides its MCAP log's records, and how."""
+
     chunk_size: int = 1 << 20  # bytes per MCAP chunk before it is closed (also closed every generation)
-    compression: str = "zstd"
-    progress: bool = True
+    compression: str = "zstd"  # the MCAP chunks' compression
+    progress: bool = True  # a progress bar on the terminal
     live: str = "off"  # `rerun`: stream metrics and eval episodes to a Rerun viewer while training (pbrl.live)
     live_addr: str = "spawn"  # spawn | rerun+http://HOST:PORT/proxy | PATH.rrd
     artifacts: bool = True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.artifacts)
@@ -175,12 +162,16 @@ class LogConfig:
 
 @dataclass
 class CheckpointConfig:
+    """Checkpoints for resuming."""
+
     every: int = 200  # generations between checkpoints (and one at SIGTERM / Ctrl-C / a failure)
 
 
 @dataclass
 class RunConfig:
-    seed: int = 0
+    """One run: the task, the condition and everything else."""
+
+    seed: int = 0  # decides everything: the named random streams are derived from it (pbrl/rng.py)
     threads: int = 1  # torch intra-op threads; 1 so that parallel jobs do not oversubscribe cores
     task: TaskConfig = field(default_factory=TaskConfig)
     condition: ConditionConfig = field(default_factory=ConditionConfig)

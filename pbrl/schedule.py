@@ -1,4 +1,4 @@
-"""How many preferences a generation asks (config group `schedule`). README, "Query schedule".
+"""How many preferences a generation asks (config group `schedule`). docs/method.md, "Query schedule".
 
 early_stopping (the paper gives no formula): ask one at a time; before a preference joins the
     buffer it tests the model, which has not seen it; stop once the model has predicted `patience`

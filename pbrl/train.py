@@ -37,7 +37,7 @@ from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn, nanmean
 from pbrl.rollout import rollout
 from pbrl.tasks import TaskEnv, make_vec, task_env
 
-# Choices the paper leaves open, written into every log's metadata (README "Choices").
+# Choices the paper leaves open, written into every log's metadata (docs/method.md, "Choices the paper leaves open").
 CHOICES = {
     "policy_init": "PyTorch nn.Linear default: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases",
     "history_order": "oldest to newest observation, zero-padded at episode start",

@@ -1,5 +1,5 @@
 # @package _global_
-# Query selection and query budgets (issue 9; README "Noisy teachers and query budgets"): the
+# Query selection and query budgets (issue 9; results/active/README.md): the
 # return model as an ensemble of K = 3 (for every query method, so that only the choice of pairs
 # differs) x {uniform, disagreement, entropy} x {early_stopping, fixed_rate 1/14, fixed_rate 1/28}
 # x 4 seeds, one task per command (the budgets differ):

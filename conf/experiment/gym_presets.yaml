@@ -1,5 +1,5 @@
 # @package _global_
-# The gymnasium presets of conf/task/ (README "Any POMDP: gymnasium tasks"): each preset x the
+# The gymnasium presets of conf/task/ (docs/gym.md): each preset x the
 # return model and the true return x 4 seeds = 40 short runs of 1600 training episodes (50 generations).
 #
 #   python -m pipelines.train -m +experiment=gym_presets hydra/launcher=pbrl_joblib

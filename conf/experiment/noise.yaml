@@ -1,5 +1,5 @@
 # @package _global_
-# Inaccurate teachers (issue 9; README "Noisy teachers and query budgets"): the return model (the
+# Inaccurate teachers (issue 9; results/noise/README.md): the return model (the
 # default condition) with each teacher preset x 4 seeds, one task per command (the budgets differ):
 #
 #   python -m pipelines.train -m +experiment=noise task=copy_memory budget.episodes=12800 hydra/launcher=pbrl_joblib

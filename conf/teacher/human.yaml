@@ -1,4 +1,4 @@
-# A person is the teacher, on a local labelling page (pbrl/human; README "Labelling by hand").
+# A person is the teacher, on a local labelling page (pbrl/human; docs/labelling.md).
 # The run prints the page's URL (with a per-run token) before the first query.
 name: human
 host: 127.0.0.1

@@ -1,4 +1,4 @@
-"""A person as the teacher: a local labelling page (issue 10; README "Labelling by hand").
+"""A person as the teacher: a local labelling page (issue 10; docs/labelling.md).
 
 `make(cfg)` is what `pbrl.teacher.make` calls for `teacher=human`: it binds the page's server
 (a ConfigError naming teacher.host / teacher.port if it cannot), prints the page's URL with the

@@ -33,19 +33,19 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
         "Episode",
         [
             ("episode", "uint64"),  # global index over all episodes of the run, eval included
-            ("generation", "uint64"),
+            ("generation", "uint64"),  # the generation the episode was played in (from 0)
             ("role", "string"),  # child | parent | eval
             ("policy_id", "uint64"),  # unique per individual; a child gets a new one
             ("parent_id", "int64"),  # the id a child was copied from; -1 for parent and eval
-            ("reset_seed", "uint64"),
-            ("steps", "uint32"),
-            ("obs_dim", "uint32"),
-            ("act_dim", "uint32"),
+            ("reset_seed", "uint64"),  # the seed the env was reset with: with the actions, the episode replays from it
+            ("steps", "uint32"),  # the episode's length T (a gymnasium task's episodes may end early)
+            ("obs_dim", "uint32"),  # observation values per step, as the policy and the model see them
+            ("act_dim", "uint32"),  # action values per step (a Discrete action is one-hot)
             ("observations", "float[]"),  # steps * obs_dim: O_0 .. O_{T-1}, the inputs of A_0 .. A_{T-1}
             ("actions", "float[]"),  # steps * act_dim, as applied (clipped to the action space)
             ("rewards", "float[]"),  # steps: R_1 .. R_T
             ("true_return", "double"),  # sum of rewards, accumulated in float64
-            ("predicted_return", "double"),  # model conditions, child and parent; NaN otherwise
+            ("predicted_return", "double"),  # the model that selected this generation (eval episodes too); NaN without a model
             ("selection_signal", "double"),  # what the GA ranked this episode by; NaN for eval
         ],
     ),
@@ -53,13 +53,13 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
         "Preference",
         [
             ("preference", "uint64"),  # index over the run
-            ("generation", "uint64"),
-            ("episode_a", "uint64"),
-            ("episode_b", "uint64"),
+            ("generation", "uint64"),  # the generation whose training episodes were compared
+            ("episode_a", "uint64"),  # the first episode shown (its `/episode` index)
+            ("episode_b", "uint64"),  # the second episode shown
             ("label", "string"),  # what the teacher said: first | second | tie | skip (skip: never trained on)
             ("prob_first", "double"),  # the model's P(a > b) at the moment of asking (members' mean returns)
-            ("return_a", "double"),  # true returns of the two episodes
-            ("return_b", "double"),
+            ("return_a", "double"),  # the first episode's true return
+            ("return_b", "double"),  # the second episode's true return
             ("oracle_label", "string"),  # what the perfect teacher says from the true returns: first | second | tie
             ("source", "string"),  # synthetic | human
             ("query_score", "double"),  # the query method's score for the pair; NaN for a uniform draw
@@ -71,12 +71,12 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
         "ModelRound",
         [
             ("round", "uint64"),  # one round per generation: the queries, then the training steps
-            ("generation", "uint64"),
+            ("generation", "uint64"),  # the generation the round followed
             ("episodes", "uint64"),  # training episodes so far
             ("preferences", "uint64"),  # preferences asked so far (= buffer size + skipped)
             ("queries", "uint32"),  # preferences asked this round (skips included)
-            ("fresh_accuracy", "double"),  # accuracy on this round's queries before training on them
-            ("loss", "double"),  # mean Bradley-Terry loss over this round's minibatches
+            ("fresh_accuracy", "double"),  # accuracy on this round's queries (against the given labels) before training on them
+            ("loss", "double"),  # mean Bradley-Terry loss over this round's minibatches (and the ensemble's members)
             ("train_accuracy", "double"),  # accuracy on this round's minibatches from the buffer
             ("steps", "uint32"),  # gradient steps this round
             ("decision", "string"),  # why asking stopped: patience | max_per_generation (early_stopping), fixed_rate | anneal
@@ -86,15 +86,47 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
     "/generation": (
         "Generation",
         [
-            ("generation", "uint64"),
+            ("generation", "uint64"),  # from 0
             ("episodes", "uint64"),  # training episodes so far, this generation included
-            ("preferences", "uint64"),
+            ("preferences", "uint64"),  # preferences asked so far, skips included
             ("mean_best8", "double"),  # mean true return of the eval episodes of the n_best policies
             ("best_signal", "double"),  # highest selection signal among the kept population
             ("mean_signal", "double"),  # mean selection signal of the kept population
-            ("eval_episodes", "uint32"),
+            ("eval_episodes", "uint32"),  # evaluation episodes played this generation
         ],
     ),
+}
+
+
+# The metadata records, key -> meaning; every value is a string. `pbrl` is written first (so a
+# truncated log has it) by pbrl.train._metadata, `pbrl_end` when the file is closed (RunLog.close).
+METADATA: dict[str, str] = {
+    "pbrl_version": "the version of pbrl that wrote the log",
+    "schema_version": "this schema's version (`SCHEMA_VERSION`)",
+    "config": "the resolved run config as JSON (`pbrl.config.RunConfig`)",
+    "task": "`task.name`",
+    "condition": "`condition.name`",
+    "seed": "`seed`",
+    "selection": "`condition.selection`: model or true_return",
+    "history": "the policy's history length H (`condition.history`, else `task.history`)",
+    "kernel_size": "the trained TCN's kernel size K; empty without a model",
+    "model_channels": "the trained TCN's channels C; empty without a model",
+    "model_levels": "the trained TCN's levels L; empty without a model",
+    "policy_params": "parameters of one policy",
+    "model_params": "parameters of one ensemble member; empty without a model",
+    "receptive_field": "the steps one output of the TCN sees, 2(K - 1)(2^L - 1) + 1; empty without a model",
+    "receptive_field_table1": "the paper's Table 1 formula, (K - 1)(2^L - 1) + 1; empty without a model",
+    "ensemble": "`model.ensemble` (members K); empty without a model",
+    "teacher": "`teacher.name`",
+    "query": "`query.name`",
+    "schedule": "`schedule.name`",
+    "steps_per_episode": "the longest episode (every episode, for the built-in tasks)",
+    "choices": "the choices the paper leaves open, as JSON (`pbrl.train.CHOICES`)",
+}
+END_METADATA: dict[str, str] = {
+    "status": "complete (the whole budget), interrupted (SIGTERM, Ctrl-C) or failed",
+    "generations": "generations completed",
+    "reason": "why an interrupted or failed run stopped: the signal, or the error",
 }
 
 

@@ -1,0 +1,143 @@
+"""The documentation: the generated reference pages are up to date, and they and the hand-written
+pages cover what the code defines (every config key, log field, metadata key and open choice)."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import typing
+from pathlib import Path
+
+import pytest
+
+from helpers import compose_run
+from pbrl.config import RunConfig
+from pbrl.log.schema import END_METADATA, METADATA, TOPICS
+from pbrl.policy import PolicySpec
+from pbrl.return_model import TrueReturn
+from pbrl.tasks import task_env
+from pbrl.train import CHOICES, _metadata
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def gen_docs():
+    spec = importlib.util.spec_from_file_location("gen_docs", ROOT / "scripts" / "gen_docs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def pages(gen_docs) -> dict[str, str]:
+    return gen_docs.render()
+
+
+def test_generated_pages_are_up_to_date(gen_docs, pages):
+    for name, text in pages.items():
+        path = gen_docs.PAGES[name]
+        assert path.read_text() == text, f"{path.relative_to(ROOT)} is out of date: run python scripts/gen_docs.py"
+
+
+def _keys(cls, prefix: str = "") -> list[str]:
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            out += _keys(hints[f.name], f"{prefix}{f.name}.")
+        else:
+            out.append(f"{prefix}{f.name}")
+    return out
+
+
+def _as_typed(value) -> str:
+    """A value as a Hydra override writes it (by hand: null, true, [16,16], inf, '' and quotes around spaces)."""
+    if value is None or isinstance(value, bool):
+        return {None: "null", True: "true", False: "false"}[value]
+    if isinstance(value, list):
+        return "[" + ",".join(map(str, value)) + "]"
+    if value == float("inf"):
+        return "inf"
+    if value == "":
+        return "''"
+    return f"'{value}'" if isinstance(value, str) and " " in value else str(value)
+
+
+def test_config_reference_has_every_key_with_its_default(pages):
+    text = pages["config"]
+    cfg = dataclasses.asdict(compose_run(["log.progress=true"]))  # what `python -m pipelines.train` runs
+    keys = _keys(RunConfig)
+    assert len(keys) > 60
+    for key in keys:
+        value = cfg
+        for part in key.split("."):
+            value = value[part]
+        shown = _as_typed(value)
+        row = next((line for line in text.splitlines() if line.startswith(f"| `{key}` |")), None)
+        assert row is not None, f"{key} is not in the configuration reference"
+        assert row.split(" | ")[1] == f"`{shown}`", (key, shown, row)
+        assert row.split(" | ")[3].strip(" |"), f"{key} has no meaning"
+
+
+def test_config_reference_allowed_values_are_what_validate_says(pages):
+    # a few checks of pbrl.config.validate, copied here by hand from its source
+    rows = {line.split(" | ")[0][3:-1]: line for line in pages["config"].splitlines() if line.startswith("| `")}
+    assert "a number in [0, 1)" in rows["model.dropout"]
+    assert "normal_0.01, cited_code" in rows["model.init"]
+    assert "an integer in [1, task.population=16]" in rows["eval.n_best"]  # an f-string, filled in with the defaults
+    assert "model.ensemble >= 2 for query={query.name}" in rows["query.name"]  # in a branch the defaults do not take
+    assert "zstd, lz4, none" in rows["log.compression"]
+
+
+def test_config_groups_list_every_option_with_what_it_changes(pages):
+    text = pages["config"]
+    for group in ("task", "condition", "teacher", "query", "schedule", "experiment", "hydra/launcher"):
+        for path in (ROOT / "conf" / group).glob("*.yaml"):
+            assert f"| `{path.stem}`" in text, f"{group}={path.stem} is not in the configuration reference"
+    row = next(line for line in text.splitlines() if line.startswith("| `pendulum_xy` |"))
+    assert "`task.history=8`" in row and "`task.hidden=[32,64]`" in row and "`task.sigma=0.1`" in row  # conf/task/pendulum_xy.yaml
+
+
+def test_log_reference_has_every_field_and_metadata_key(pages):
+    text = pages["log"]
+    for topic, (_, fields) in TOPICS.items():
+        assert f"## `{topic}`" in text
+        for number, (field, kind) in enumerate(fields, start=1):
+            assert f"| {number} | `{field}` | `{kind}` |" in text, f"{topic}.{field}"
+    for key in (*METADATA, *END_METADATA):
+        assert f"| `{key}` |" in text
+
+
+def test_every_metadata_key_a_run_writes_is_documented():
+    cfg = compose_run(["condition=true_return"])
+    meta = _metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
+    assert set(meta) == set(METADATA)
+    cfg = compose_run([])
+    from pbrl.return_model import make
+    from pbrl import rng as rngs
+
+    te = task_env(cfg.task)
+    model = make(cfg, te.obs_dim, te.act_dim, te.steps, rngs.streams(0))
+    assert set(_metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), model, te)) == set(METADATA)
+
+
+def test_every_open_choice_is_on_the_method_page():
+    text = (ROOT / "docs" / "method.md").read_text()
+    for key in CHOICES:
+        assert f"| `{key}` |" in text, f"choice {key} is not in docs/method.md"
+
+
+def test_every_page_of_the_site_is_in_the_nav_and_exists():
+    import yaml
+
+    nav = yaml.safe_load((ROOT / "mkdocs.yml").read_text())["nav"]
+
+    def files(items):
+        for item in items:
+            for value in item.values():
+                yield from files(value) if isinstance(value, list) else [value]
+
+    listed = set(files(nav))
+    present = {str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md")}
+    assert listed == present
