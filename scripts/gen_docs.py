@@ -35,6 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from pbrl import config as config_module  # noqa: E402
+from pbrl.checkpoint import _flatten as flatten  # noqa: E402  (nested dict -> dotted keys)
 from pbrl.config import RunConfig  # noqa: E402
 from pbrl.log import schema  # noqa: E402
 
@@ -227,16 +228,6 @@ def plain(cfg) -> dict:
     from omegaconf import OmegaConf
 
     return OmegaConf.to_container(cfg, resolve=False, throw_on_missing=False)
-
-
-def flatten(d: dict, prefix: str = "") -> dict[str, object]:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def cli_value(v) -> str:
