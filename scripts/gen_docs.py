@@ -297,17 +297,17 @@ def config_page() -> str:
         "`schedule=early_stopping`; see [Config groups](#config-groups) for what each option changes). "
         "Allowed values that depend on other keys are shown as they come out with these defaults.\n",
     ]
+    hints = typing.get_type_hints(RunConfig)
+    top = {f.name for f in dataclasses.fields(RunConfig) if not dataclasses.is_dataclass(hints[f.name])}
+    out.append("## Top level\n")
+    out += _key_table("", RunConfig, flat, comments, allowed, only=top)
     for section in dataclasses.fields(RunConfig):
-        hints = typing.get_type_hints(RunConfig)
         kind = hints[section.name]
-        if not dataclasses.is_dataclass(kind):
+        if section.name in top:
             continue
         out.append(f"## `{section.name}`\n")
         out.append(group_intro(kind) + "\n")
         out += _key_table(section.name + ".", kind, flat, comments, allowed)
-    top = [f for f in dataclasses.fields(RunConfig) if not dataclasses.is_dataclass(typing.get_type_hints(RunConfig)[f.name])]
-    out.append("## Top level\n")
-    out += _key_table("", RunConfig, flat, comments, allowed, only={f.name for f in top})
     out += groups_section(flat)
     return "\n".join(out).rstrip() + "\n"
 
