@@ -17,6 +17,8 @@ from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
 from pbrl.train import run
 
+pytestmark = pytest.mark.slow  # a report and replays of logs with hostile names
+
 ROOT = Path(__file__).resolve().parents[2]
 
 EVIL_TASK = "../../<img src=x onerror=alert(1)>escaped"  # a path, and HTML for Table 1's header
