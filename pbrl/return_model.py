@@ -114,33 +114,42 @@ class ReturnModel:
     def train_round(self, steps: int, rng: np.random.Generator, generation: int) -> tuple[np.ndarray, np.ndarray]:
         """`steps` Adam steps, each on one bootstrap minibatch per member; the losses and training
         accuracies (steps,), each the mean over members."""
-        losses, probs, labels = [], [], []
+        losses, accuracies = [], []
         k, batch = self.members, self.batch_size
         if self.dropout:
             self.net.train()
         for _ in range(steps):
-            pairs, targets, lengths = self.buffer.sample_with_lengths(rng, (k, batch))  # (K, B, 2, T, C), (K, B), (K, B, 2)
+            items, labels, lengths = self.buffer.sample_with_lengths(rng, (k, batch))  # (K, B, Q, T, C), (K, B, ...), (K, B, Q)
+            q = items.shape[2]
             lengths = lengths.flatten(1, 2) if self.buffer.variable else None  # padded steps masked
-            g_a, g_b = self.net.predict_member_returns(pairs.flatten(1, 2), lengths).view(k, batch, 2).unbind(2)  # both sides in one forward
-            loss = self._loss(g_a, g_b, targets)
+            returns = self.net.predict_member_returns(items.flatten(1, 2), lengths).view(k, batch, q)  # all episodes in one forward
+            loss = self._loss(returns, labels)
             if not torch.isfinite(loss):
                 raise NonFiniteError(f"non-finite training loss in generation {generation}, round {generation}")
-            self._params.grad.zero_()  # every parameter's .grad is a view into it
-            loss.backward()
-            self.optimizer.step()
+            self._step(loss)
             with torch.no_grad():
-                probs.append(bt.prob_first(g_a, g_b).double().numpy())
+                accuracies.append(nanmean(self._hits(returns, labels)))
             losses.append(float(loss.detach()) / k)
-            labels.append(targets.numpy())
         if self.dropout:
             self.net.eval()
-        return np.array(losses), np.array([nanmean(c) for c in bt.correct(np.array(probs), np.array(labels))])
+        return np.array(losses), np.array(accuracies)
 
-    def _loss(self, g_a: torch.Tensor, g_b: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-        """Sum over members of each member's mean loss; g_a, g_b, targets (K, B)."""
+    def _loss(self, returns: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+        """Sum over members of each member's mean loss; returns (K, B, 2), targets (K, B)."""
+        g_a, g_b = returns.unbind(2)
         if self.members == 1 and self.label_noise == 0.0:
             return bt.loss(g_a[0], g_b[0], targets[0])  # the single model's exact numbers
         return bt.member_losses(g_a, g_b, targets, self.label_noise).sum()
+
+    def _hits(self, returns: torch.Tensor, targets: torch.Tensor) -> np.ndarray:
+        """Training hits (bt.correct: 1, 0, 0.5 at p = 0.5, NaN for ties) of a minibatch; returns (K, B, 2)."""
+        g_a, g_b = returns.unbind(2)
+        return bt.correct(bt.prob_first(g_a, g_b).double().numpy(), targets.numpy())
+
+    def _step(self, loss: torch.Tensor) -> None:
+        self._params.grad.zero_()  # every parameter's .grad is a view into it
+        loss.backward()
+        self.optimizer.step()
 
     # -- state -------------------------------------------------------------------------------
     def snapshot(self) -> dict:
@@ -186,8 +195,15 @@ class ReturnModel:
 
 
 def make(cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]) -> ReturnModel | TrueReturn:
-    """The condition's signal: a ReturnModel when it selects on a model, else TrueReturn."""
-    return TrueReturn() if cfg.model_spec is None else ReturnModel(cfg, obs_dim, act_dim, steps, rng)
+    """The condition's signal: a ReturnModel when it selects on a model (one that learns from
+    rankings or graded pairs with query.k > 2 or teacher.grades: pbrl/shapes/model.py), else TrueReturn."""
+    if cfg.model_spec is None:
+        return TrueReturn()
+    if cfg.query.k > 2 or cfg.teacher.grades:
+        from pbrl.shapes.model import make as shaped
+
+        return shaped(cfg, obs_dim, act_dim, steps, rng)
+    return ReturnModel(cfg, obs_dim, act_dim, steps, rng)
 
 
 def _flatten_parameters(net: torch.nn.Module) -> tuple[torch.nn.Parameter, list[torch.Size]]:
