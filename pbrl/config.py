@@ -13,7 +13,7 @@ from typing import Optional
 from pbrl.tasks import BUILTIN
 
 INITS = ("normal_0.01", "cited_code")  # pbrl.models.tcn.INITS, without importing torch here
-TEACHERS = ("oracle", "stochastic", "myopic", "mistake", "skip", "equal", "human")  # conf/teacher/ presets
+TEACHERS = ("oracle", "stochastic", "myopic", "mistake", "skip", "equal", "graded", "human")  # conf/teacher/ presets
 QUERIES = ("uniform", "disagreement", "entropy")
 SCHEDULES = ("early_stopping", "fixed_rate", "anneal")
 TASKS = tuple(BUILTIN)  # the built-in tasks of the registry; any other name needs task.env_id (task=gym)
@@ -107,6 +107,7 @@ class ModelTrainConfig:
     steps_per_generation: int = 0  # gradient steps in the training round after each generation ...
     steps_per_preference: int = 1  # ... plus this many per preference asked in that generation
     label_noise: float = 0.0  # eps_n: P(a > b) = eps_n / 2 + (1 - eps_n) sigmoid(G_a - G_b)
+    ranking_loss: str = "plackett_luce"  # query.k > 2: plackett_luce (the ranking's likelihood) | pairwise (its implied pairs)
 
 
 @dataclass
@@ -123,6 +124,10 @@ class TeacherConfig:
     return_scale: Optional[float] = None
     eps_mistake: float = 0.0
     eps_equal: float = 0.0
+    # Graded pairs (pbrl/grades.py): ascending thresholds, in units of return_scale, on the judged
+    # return difference: below the first an answer is "equal", then each threshold passed is one
+    # grade stronger (1 to 3 of them: better / much better / slightly better first). [] = no grades.
+    grades: list[float] = field(default_factory=list)
     # teacher=human (pbrl/human): where the labelling page is served, how long a query may wait
     # unanswered before it counts as skip (null: forever), and who labels when the page gives no name.
     host: str = "127.0.0.1"
@@ -138,6 +143,8 @@ class QueryConfig:
 
     name: str = "uniform"
     candidates: Optional[int] = None
+    k: int = 2  # episodes per query: 2 = a pair (the paper); k > 2 = a ranking of k episodes (pbrl/rankings)
+    top: Optional[int] = None  # k > 2: the teacher ranks only its best `top` episodes (null: all k)
 
 
 @dataclass
@@ -295,6 +302,7 @@ def validate(cfg: RunConfig) -> RunConfig:
         cfg.schedule.max_per_generation,
         f"an integer >= schedule.patience ({cfg.schedule.patience})",
     )
+    _validate_shape(cfg)  # before _validate_feedback: query.candidates' bound needs a valid query.k
     _validate_feedback(cfg)
     _validate_human(cfg.teacher)
     _check(
@@ -336,13 +344,40 @@ def _validate_feedback(cfg: RunConfig) -> None:
         _check(m.ensemble >= 2, "query.name, model.ensemble", f"{q.name}, {m.ensemble}", f"model.ensemble >= 2 for query={q.name}")
     n = cfg.episodes_per_generation
     _check(
-        q.candidates is None or 1 <= q.candidates <= n * (n - 1) // 2, "query.candidates", q.candidates,
-        f"null (all) or an integer in [1, {n * (n - 1) // 2}] (distinct pairs of {n} training episodes)",
+        q.candidates is None or 1 <= q.candidates <= math.comb(n, q.k), "query.candidates", q.candidates,
+        f"null (all) or an integer in [1, {math.comb(n, q.k)}] (distinct {'pairs' if q.k == 2 else f'sets of {q.k}'} of {n} training episodes)",
     )  # fmt: skip
     _check(s.name in SCHEDULES, "schedule.name", s.name, ", ".join(SCHEDULES))
     _check(s.episodes_per_preference > 0, "schedule.episodes_per_preference", s.episodes_per_preference, "a number > 0")
     _check(s.total >= 1, "schedule.total", s.total, "an integer >= 1")
     _check(0 <= s.pretrain <= s.total, "schedule.pretrain", s.pretrain, f"an integer in [0, schedule.total={s.total}]")
+
+
+RANKING_LOSSES = ("plackett_luce", "pairwise")
+MAX_CANDIDATE_SETS = 5000  # query.candidates=null with k > 2 scores every k-set: at most this many
+MAX_ENTROPY_K = 6  # entropy over rankings sums over k! orders
+
+
+def _validate_shape(cfg: RunConfig) -> None:
+    """Rankings of query.k episodes and graded pairs (issue 24, pbrl/shapes)."""
+    q, tc, n = cfg.query, cfg.teacher, cfg.episodes_per_generation
+    _check(isinstance(q.k, int) and 2 <= q.k <= n, "query.k", q.k, f"an integer in [2, {n}] (episodes per query, at most the generation's {n})")
+    _check(q.top is None or (q.k > 2 and 1 <= q.top < q.k), "query.top", q.top, "null (a full ranking), or with query.k > 2 an integer in [1, query.k - 1]")
+    _check(cfg.train.ranking_loss in RANKING_LOSSES, "train.ranking_loss", cfg.train.ranking_loss, ", ".join(RANKING_LOSSES))
+    if q.k > 2:
+        _check(cfg.train.label_noise == 0.0, "train.label_noise, query.k", f"{cfg.train.label_noise}, {q.k}", "label_noise 0 with rankings (the noise-aware loss is for pairs)")
+        if q.name != "uniform":
+            _check(q.candidates is not None or math.comb(n, q.k) <= MAX_CANDIDATE_SETS, "query.candidates", q.candidates,
+                   f"an integer with query.k={q.k}: all {math.comb(n, q.k)} sets are more than {MAX_CANDIDATE_SETS} to score")  # fmt: skip
+        if q.name == "entropy":
+            _check(q.k <= MAX_ENTROPY_K, "query.k", q.k, f"at most {MAX_ENTROPY_K} with query=entropy (its sum runs over k! rankings)")
+    g = tc.grades
+    ok = all(isinstance(t, (int, float)) and t >= 0 for t in g) and all(a < b for a, b in zip(g, g[1:])) and len(g) <= 3
+    _check(ok, "teacher.grades", g, "[] or 1 to 3 strictly increasing thresholds >= 0, in units of the return scale")
+    if g:
+        _check(q.k == 2, "teacher.grades, query.k", f"{g}, {q.k}", "grades for pairs only (query.k=2)")
+        _check(tc.eps_equal == 0.0, "teacher.grades, teacher.eps_equal", f"{g}, {tc.eps_equal}", "eps_equal 0 with grades (the first threshold is the equal band)")
+        _check(cfg.train.label_noise == 0.0, "teacher.grades, train.label_noise", f"{g}, {cfg.train.label_noise}", "label_noise 0 with grades (the noise-aware loss is Bradley-Terry's)")
 
 
 def _validate_human(tc: TeacherConfig) -> None:

@@ -19,7 +19,10 @@ The synthetic teacher has B-Pref's knobs (Lee et al. 2021), applied in this orde
   3. beta: finite, a prefers with P = 1 / (1 + exp(-beta (G_a - G_b) / s)); inf, the higher G wins,
      equal G is a tie;
   4. eps_mistake: first/second is flipped with this probability (ties are not);
-  5. eps_equal: if |G_a - G_b| < eps_equal * s the answer is a tie.
+  5. eps_equal: if |G_a - G_b| < eps_equal * s the answer is a tie;
+  6. grades (graded pairs, pbrl/shapes/grades.py): |G_a - G_b| / s below the first threshold is a
+     tie, else the answer's grade is the number of thresholds it reaches.
+Rankings of K > 2 episodes: `rank`, with the same knobs (pbrl/shapes/teacher.py).
 s = the run's return scale. Its randomness comes from the run's "teacher" stream only.
 `oracle_labels` is the perfect teacher (true returns compared), logged beside every answer.
 """
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbrl.config import RunConfig, TeacherConfig
+from pbrl.shapes import grades as grading
 
 ANSWERS = ("first", "second", "tie", "skip")
 
@@ -66,6 +70,7 @@ class Answer:
     label: str  # first | second | tie | skip
     response_s: float = math.nan  # seconds a person took; NaN for synthetic
     labeler: str = ""  # who answered; "" for synthetic
+    grade: int = 0  # teacher.grades: the strength of a first/second answer, 1 .. G (pbrl/shapes/grades.py); 0 for none
 
 
 def oracle_labels(return_a: np.ndarray, return_b: np.ndarray) -> list[str]:
@@ -116,7 +121,17 @@ class SyntheticTeacher:
         # Each episode on its own: a gymnasium task's episodes may differ in length (gamma^(T-t) with its own T).
         g = [judged_returns(np.asarray(r)[None], np.array([ret]), self.cfg.gamma)[0]
              for r, ret in ((query.rewards_a, query.return_a), (query.rewards_b, query.return_b))]  # fmt: skip
-        return Answer(self.labels(np.array(g[:1]), np.array(g[1:]))[0])
+        label = self.labels(np.array(g[:1]), np.array(g[1:]))[0]
+        if not self.cfg.grades:
+            return Answer(label)
+        label, grade = grading.graded(label, g[0] - g[1], self.cfg.grades, self.scale)
+        return Answer(label, grade=grade)
+
+    def rank(self, query):
+        """A ranking of query.k > 2 episodes (pbrl/shapes/teacher.py): a RankAnswer."""
+        from pbrl.shapes.teacher import rank
+
+        return rank(self.cfg, self.scale, self.rng, query)
 
     def close(self) -> None:
         pass

@@ -35,6 +35,8 @@ from pbrl.models import bradley_terry as bt
 from pbrl.policy import PolicySpec, init_population
 from pbrl.return_model import NonFiniteError, ReturnModel, TrueReturn, nanmean
 from pbrl.rollout import rollout
+from pbrl import shapes
+from pbrl.shapes import loop as shapes_loop
 from pbrl.tasks import TaskEnv, make_vec, task_env
 
 # Choices the paper leaves open, written into every log's metadata (README "Choices").
@@ -264,13 +266,15 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
 
 def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: int, train_episodes: int) -> int:
     """Ask this generation's preferences (schedule, query, teacher), log each, train on the answered
-    ones; returns the preferences asked so far in the run."""
+    ones; returns the preferences asked so far in the run. Rankings of query.k > 2: pbrl/shapes/loop.py."""
     cfg, rng, log, model = parts.cfg, parts.rng, parts.log, parts.signal
+    if cfg.query.k > 2:
+        return shapes_loop.feedback(parts, g, eps, pred, first_train, preferences, train_episodes)
     n, predicted, true_returns = eps.returns.shape[0], pred.predicted, eps.returns
     plan = schedule.Plan(cfg, preferences, train_episodes)
     selector = query.Selector(cfg.query.name, cfg.query.candidates, rng["query"], pred.members, n)
     first = preferences
-    answered_a, answered_b, targets, hits = [], [], [], []
+    answered_a, answered_b, targets, hits, grades = [], [], [], [], []
     while plan.more():
         probe = plan.probe()
         i, j, score = (*query.uniform_pair(rng["query"], n), math.nan) if probe else selector.next()
@@ -288,15 +292,17 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
             label=answer.label, prob_first=float(p), return_a=ask.return_a, return_b=ask.return_b,
             oracle_label=teachers.oracle_labels(true_returns[i : i + 1], true_returns[j : j + 1])[0],
             source=parts.teacher.source, query_score=score, response_s=answer.response_s, labeler=answer.labeler,
+            grade=answer.grade,
         )  # fmt: skip
         if parts.teacher.source == "human":
             log.flush()  # a person's answer is on disk the moment it arrives
         preferences += 1
         hits.append(hit)
         if answer.label != "skip":  # a skipped pair is logged, never trained on
-            answered_a.append(i), answered_b.append(j), targets.append(bt.LABELS[answer.label])
+            answered_a.append(i), answered_b.append(j), targets.append(bt.LABELS[answer.label]), grades.append(answer.grade)
     a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
-    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b])
+    graded = {"grades": np.array(grades, dtype=np.int64)} if cfg.teacher.grades else {}  # pbrl/shapes/model.py's GradedModel
+    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b], **graded)
     steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(targets)
     losses, accuracies = model.train_round(steps, rng["minibatch"], g)
     log.model_round(
@@ -327,7 +333,7 @@ def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn
         "query": cfg.query.name,
         "schedule": cfg.schedule.name,
         "steps_per_episode": str(task.steps),  # the longest episode (a gymnasium task's may end earlier)
-        "choices": json.dumps(CHOICES, sort_keys=True),
+        "choices": json.dumps({**CHOICES, **shapes.choices(cfg)}, sort_keys=True),  # rankings, grades: pbrl/shapes
     }
 
 

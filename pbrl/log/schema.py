@@ -10,11 +10,23 @@ from __future__ import annotations
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 PACKAGE = "pbrl.log"
-SCHEMA_VERSION = "2"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler
+SCHEMA_VERSION = "4"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler; 4: /ranking, /preference.grade
 # What a version-1 log lacks, and the value analysis reads for it (analysis/load.py).
 V1_DEFAULTS: dict[str, dict[str, object]] = {
     "/preference": {"oracle_label": None, "source": "synthetic", "query_score": float("nan"), "response_s": float("nan"), "labeler": ""},
 }  # oracle_label None: the same as label (version 1 had only the perfect teacher)
+V4_ADDED: dict[str, dict[str, object]] = {"/preference": {"grade": 0}}  # what logs before version 4 lack (0: no grade)
+
+
+def missing_fields(version: str) -> dict[str, dict[str, object]]:
+    """topic -> {field: the value analysis reads} for the fields a log of schema `version` lacks."""
+    out: dict[str, dict[str, object]] = {}
+    for added, since in ((V1_DEFAULTS, 2), (V4_ADDED, 4)):
+        if int(version) < since:
+            for topic, fields in added.items():
+                out.setdefault(topic, {}).update(fields)
+    return out
+
 
 _F = descriptor_pb2.FieldDescriptorProto
 _TYPES = {
@@ -25,6 +37,9 @@ _TYPES = {
     "string": _F.TYPE_STRING,
     "bool": _F.TYPE_BOOL,
     "float[]": _F.TYPE_FLOAT,
+    "uint64[]": _F.TYPE_UINT64,
+    "uint32[]": _F.TYPE_UINT32,
+    "double[]": _F.TYPE_DOUBLE,
 }
 
 # topic -> (message name, [(field, type)]). Field numbers follow list order; append only.
@@ -65,6 +80,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("query_score", "double"),  # the query method's score for the pair; NaN for a uniform draw
             ("response_s", "double"),  # seconds a person took to answer; NaN for synthetic
             ("labeler", "string"),  # who answered (human teacher); "" for synthetic
+            ("grade", "uint32"),  # teacher.grades: the answer's strength, 1 (weakest) .. G; 0 for none (ungraded, tie, skip)
         ],
     ),
     "/model": (
@@ -95,6 +111,26 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("eval_episodes", "uint32"),
         ],
     ),
+    "/ranking": (  # query.k > 2 (pbrl/shapes): one message per ranking query, in place of /preference
+        "Ranking",
+        [
+            ("preference", "uint64"),  # the query's index over the run (the counter /preference uses for pairs)
+            ("generation", "uint64"),
+            ("episodes", "uint64[]"),  # the k episodes' global indices, in the order shown (positions 0 .. k-1)
+            ("label", "string"),  # ranked | skip (skip: never trained on)
+            ("order", "uint32[]"),  # the ranked positions, best first (all k, or the top ones of a top-m answer)
+            ("groups", "uint32[]"),  # per entry of order: its tie group, 0 = best; equal numbers are equal episodes
+            ("returns", "double[]"),  # true returns, per position
+            ("oracle_order", "uint32[]"),  # the perfect teacher's order of all k positions (by true return)
+            ("oracle_groups", "uint32[]"),  # its tie groups (equal true returns)
+            ("predicted", "double[]"),  # the model's predicted returns per position when asked (members' mean)
+            ("top", "uint32"),  # query.top asked for; 0 = a full ranking
+            ("source", "string"),  # synthetic | human
+            ("query_score", "double"),  # the query method's score for the set; NaN for a uniform draw
+            ("response_s", "double"),  # seconds a person took; NaN for synthetic
+            ("labeler", "string"),  # who answered; "" for synthetic
+        ],
+    ),
 }
 
 
@@ -114,4 +150,4 @@ def _build() -> dict[str, type]:
 
 
 MESSAGES: dict[str, type] = _build()
-Episode, Preference, ModelRound, Generation = (MESSAGES[t] for t in TOPICS)
+Episode, Preference, ModelRound, Generation, Ranking = (MESSAGES[t] for t in ("/episode", "/preference", "/model", "/generation", "/ranking"))

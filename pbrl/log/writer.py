@@ -197,6 +197,9 @@ class RunLog:
     def preference(self, **fields) -> None:
         self._write("/preference", schema.Preference(**fields))
 
+    def ranking(self, **fields) -> None:
+        self._write("/ranking", schema.Ranking(**fields))
+
     def model_round(self, **fields) -> None:
         self._write("/model", schema.ModelRound(**fields))
         for listener in self.listeners:

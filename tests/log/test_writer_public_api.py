@@ -20,6 +20,9 @@ PREFERENCE = dict(preference=3, generation=1, episode_a=10, episode_b=11, label=
                   return_b=-1.25, oracle_label="second", source="human", query_score=math.nan, response_s=2.5, labeler="ann")  # fmt: skip
 MODEL = dict(round=1, generation=1, episodes=64, preferences=4, queries=2, fresh_accuracy=0.5, loss=0.69, train_accuracy=1.0,
              steps=8, decision="patience", streak=3)  # fmt: skip
+RANKING = dict(preference=5, generation=1, episodes=[12, 10, 2**40, 11], label="ranked", order=[2, 0, 3], groups=[0, 1, 1],
+               returns=[-1.5, 0.25, -0.0, 3.0], oracle_order=[3, 1, 2, 0], oracle_groups=[0, 1, 2, 3], predicted=[0.5, math.nan, -2.0, 1.0],
+               top=3, source="synthetic", query_score=0.75, response_s=math.nan, labeler="")  # fmt: skip
 GENERATION = dict(generation=1, episodes=64, preferences=4, mean_best8=-812.5, best_signal=-100.0, mean_signal=-300.0, eval_episodes=2)
 
 
@@ -69,13 +72,21 @@ def test_log_decodes_with_the_peer_library_to_the_fields_given(tmp_path):
     log.preference(**PREFERENCE)
     log.model_round(**MODEL)
     log.generation(**GENERATION)
+    log.ranking(**RANKING)
     log.flush()
     log.close("complete")
 
     got = _decoded(tmp_path / "a.mcap")
-    assert [(t, s) for t, _, s, _ in got] == [("/episode", i) for i in range(7)] + [("/preference", 0), ("/model", 0), ("/generation", 0)]
+    assert [(t, s) for t, _, s, _ in got] == [("/episode", i) for i in range(7)] + [("/preference", 0), ("/model", 0), ("/generation", 0), ("/ranking", 0)]
     for (_, message, _, _), expected in zip(got[7:], (PREFERENCE, MODEL, GENERATION)):
         _assert_fields(message, expected)
+    ranking = got[10][1]
+    for field, want in RANKING.items():  # repeated integers and doubles exactly as given
+        value = getattr(ranking, field)
+        if isinstance(want, list):
+            assert [_bits(v) if isinstance(v, float) else v for v in value] == [_bits(w) if isinstance(w, float) else w for w in want], field
+        else:
+            assert (_bits(value) == _bits(want)) if isinstance(want, float) else value == want, field
     rows = [(full, i, 6) for i in range(4)] + [(cut, i, int(lengths[i])) for i in range(3)]
     for k, ((_, message, _, _), (e, i, t)) in enumerate(zip(got, rows)):
         _assert_fields(message, {
@@ -85,12 +96,12 @@ def test_log_decodes_with_the_peer_library_to_the_fields_given(tmp_path):
             "rewards": e["rewards"][i, :t], "true_return": float(e["returns"][i]), "predicted_return": float(e["predicted"][i]),
             "selection_signal": float(e["signal"][i]),
         })  # fmt: skip
-    assert log.counts == {"/episode": 7, "/preference": 1, "/model": 1, "/generation": 1}
+    assert log.counts == {"/episode": 7, "/preference": 1, "/model": 1, "/generation": 1, "/ranking": 1}
 
 
 def test_schema_records_equal_what_mcap_protobufs_writer_stores(tmp_path):
     messages = {"/episode": schema.Episode(episode=1), "/preference": schema.Preference(preference=1),
-                "/model": schema.ModelRound(round=1), "/generation": schema.Generation(generation=1)}  # fmt: skip
+                "/model": schema.ModelRound(round=1), "/generation": schema.Generation(generation=1), "/ranking": schema.Ranking(preference=1)}  # fmt: skip
     with open(tmp_path / "peer.mcap", "wb") as f:
         peer = ProtobufWriter(f)
         for topic, message in messages.items():
@@ -101,6 +112,7 @@ def test_schema_records_equal_what_mcap_protobufs_writer_stores(tmp_path):
     log.preference(preference=1)
     log.model_round(round=1)
     log.generation(generation=1)
+    log.ranking(preference=1)
     log.close("complete")
 
     def records(path):
@@ -182,4 +194,4 @@ def test_copy_prefix_keeps_each_messages_bytes_and_log_time(tmp_path):
 
     src, copied = messages(tmp_path / "src.mcap"), messages(tmp_path / "out.mcap")
     assert len(copied) == 10 and copied == src[:10]  # 2 x (4 episodes + 1 generation)
-    assert out.counts == {"/episode": 8, "/preference": 0, "/model": 0, "/generation": 2}
+    assert out.counts == {"/episode": 8, "/preference": 0, "/model": 0, "/generation": 2, "/ranking": 0}

@@ -1,0 +1,54 @@
+"""Graded pairs: the teacher's thresholds, signed grades and the strength-weighted accuracy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pbrl.config import TeacherConfig
+from pbrl.shapes import grades
+from pbrl.teacher import Query, SyntheticTeacher
+
+
+def _pair(g_a: float, g_b: float) -> Query:
+    r = np.zeros(3, np.float32)
+    return Query("copy_memory", 0, 0, 0, 1, np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)), r, r, g_a, g_b)
+
+
+@pytest.mark.parametrize(
+    "diff, label, grade",
+    [(0.0, "tie", 0), (0.199, "tie", 0), (0.2, "first", 1), (0.999, "first", 1), (1.0, "first", 2),
+     (2.99, "first", 2), (3.0, "first", 3), (50.0, "first", 3), (-0.2, "second", 1), (-1.5, "second", 2), (-3.0, "second", 3), (-0.1, "tie", 0)],
+)  # fmt: skip
+def test_oracle_teacher_buckets_the_difference_by_thresholds_times_the_scale(diff, label, grade):
+    teacher = SyntheticTeacher(TeacherConfig(grades=[0.1, 0.5, 1.5]), 2.0, np.random.default_rng(0))  # s = 2: edges 0.2, 1.0, 3.0
+    answer = teacher.answer(_pair(-5.0 + diff, -5.0))
+    assert (answer.label, answer.grade) == (label, grade)
+
+
+def test_fewer_grades_and_names():
+    assert grades.names(1) == ("better",) and grades.names(3) == ("slightly better", "better", "much better")
+    teacher = SyntheticTeacher(TeacherConfig(grades=[0.0, 1.0]), 1.0, np.random.default_rng(0))
+    assert [(a.label, a.grade) for a in (teacher.answer(_pair(d, 0.0)) for d in (0.0, 1e-9, 0.99, 1.0, -2.0))] == [
+        ("tie", 0), ("first", 1), ("first", 1), ("first", 2), ("second", 2)]  # fmt: skip
+
+
+def test_skip_and_stochastic_direction_keep_the_strength_of_the_difference():
+    skip = SyntheticTeacher(TeacherConfig(grades=[0.1, 0.5, 1.5], skip_below=-1.0), 1.0, np.random.default_rng(0))
+    assert (skip.answer(_pair(-3.0, -2.0)).label, skip.answer(_pair(-3.0, -2.0)).grade) == ("skip", 0)
+    noisy = SyntheticTeacher(TeacherConfig(grades=[0.1, 0.5, 1.5], beta=1.0), 1.0, np.random.default_rng(1))
+    answers = [noisy.answer(_pair(0.7, 0.0)) for _ in range(4000)]
+    assert {a.grade for a in answers} == {2}  # |d| = 0.7 s: "better", whichever way it points
+    wrong = np.mean([a.label == "second" for a in answers])
+    p = 1 - 1 / (1 + math.exp(-0.7))
+    assert abs(wrong - p) < 4 * math.sqrt(p * (1 - p) / 4000)
+
+
+def test_signed_grades_and_weighted_accuracy():
+    assert grades.signed(np.array([1.0, 0.0, 0.5]), np.array([3, 2, 0])).tolist() == [3, -2, 0]
+    correct = np.array([1.0, 0.0, 1.0, np.nan, 0.5])
+    g = np.array([3, 1, 1, 2, 2])
+    assert grades.weighted_accuracy(correct, g) == pytest.approx((3 + 0 + 1 + 1) / (3 + 1 + 1 + 2))
+    assert math.isnan(grades.weighted_accuracy(np.array([1.0]), np.array([0])))
