@@ -15,7 +15,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
-LABELS = ("first", "second", "tie", "skip")
+LABELS = ("first", "second", "tie", "skip")  # a pair's answers
+RANKING_LABELS = ("ranked", "skip")  # a ranking's (query kind "ranking": pbrl/shapes)
 
 
 class Conflict(Exception):
@@ -30,9 +31,12 @@ class Invalid(Exception):
 class Reply:
     """What a person answered to one query."""
 
-    label: str  # first | second | tie | skip
+    label: str  # first | second | tie | skip; for a ranking ranked | skip
     response_s: float  # seconds from the query first reaching a page to the answer
     labeler: str
+    grade: int = 0  # a graded pair's strength, 1 .. G (0: none)
+    order: tuple[int, ...] = ()  # a ranking: the ranked positions, best first
+    groups: tuple[int, ...] = ()  # a ranking: each entry's tie group, 0 = best
 
 
 class Session:
@@ -125,14 +129,15 @@ class Session:
             }
 
     def submit(self, body: object) -> Reply:
-        """Validate and record an answer {query_id, label, labeler?}; Invalid or Conflict otherwise."""
+        """Validate and record an answer {query_id, label, labeler?} (a graded pair adds grade, a
+        ranking order and groups: `shape_of`); Invalid or Conflict otherwise."""
         if not isinstance(body, dict):
             raise Invalid("the answer must be a JSON object {query_id, label, labeler}")
         qid, label, labeler = body.get("query_id"), body.get("label"), body.get("labeler", "")
         if not isinstance(qid, int) or isinstance(qid, bool):
             raise Invalid("query_id must be an integer")
-        if label not in LABELS:
-            raise Invalid(f"label must be one of {', '.join(LABELS)}")
+        if label not in LABELS + RANKING_LABELS:
+            raise Invalid(f"label must be one of {', '.join(LABELS)} (a pair) or {', '.join(RANKING_LABELS)} (a ranking)")
         if not isinstance(labeler, str) or len(labeler) > 200:
             raise Invalid("labeler must be a string of at most 200 characters")
         labeler = labeler.strip() or self.default_labeler or "anonymous"
@@ -140,8 +145,9 @@ class Session:
             if self._pending is None or self._pending["id"] != qid:
                 why = "already answered" if qid == self._last_id else "not the pending query"
                 raise Conflict(f"query {qid} is {why}")
+            grade, order, groups = shape_of(self._pending, label, body)
             now = time.monotonic()
-            reply = Reply(label, now - (self._shown_at if self._shown_at is not None else now), labeler)
+            reply = Reply(label, now - (self._shown_at if self._shown_at is not None else now), labeler, grade, order, groups)
             self._reply, self._pending = reply, None
             self.answered += 1
             self._response_total += reply.response_s
@@ -149,3 +155,37 @@ class Session:
             self._answered.notify_all()
         self.on_change()
         return reply
+
+
+def _ints(value, name: str) -> list[int]:
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise Invalid(f"{name} must be a list of integers")
+    return value
+
+
+def shape_of(pending: dict, label: str, body: dict) -> tuple[int, tuple[int, ...], tuple[int, ...]]:
+    """(grade, order, groups) of an answer to the pending query, checked against its kind:
+    a pair (grade 1 .. len(grades) for first / second when the query offers grades, else none) or
+    a ranking of len(items) episodes (order: distinct positions, all of them or at least `top`;
+    groups: 0 first, each the one before or one more). Invalid otherwise."""
+    if pending.get("kind") == "ranking":
+        k, top = len(pending["items"]), pending.get("top")
+        if label not in RANKING_LABELS:
+            raise Invalid(f"a ranking's label must be one of {', '.join(RANKING_LABELS)}")
+        if label == "skip":
+            return 0, (), ()
+        order, groups = _ints(body.get("order"), "order"), _ints(body.get("groups"), "groups")
+        if len(set(order)) != len(order) or not all(0 <= i < k for i in order) or len(order) < (top or k):
+            raise Invalid(f"order must list distinct positions 0 .. {k - 1}: {'at least ' + str(top) if top else 'all ' + str(k)} of them")
+        if len(groups) != len(order) or groups[0] != 0 or any(b - a not in (0, 1) for a, b in zip(groups, groups[1:])):
+            raise Invalid("groups must give each entry of order its tie group: 0 first, then each equal to the one before or one more")
+        return 0, tuple(order), tuple(groups)
+    if label not in LABELS:
+        raise Invalid(f"a pair's label must be one of {', '.join(LABELS)}")
+    n, grade = len(pending.get("grades") or ()), body.get("grade", 0)
+    if not isinstance(grade, int) or isinstance(grade, bool):
+        raise Invalid("grade must be an integer")
+    want = (1, n) if n and label in ("first", "second") else (0, 0)
+    if not want[0] <= grade <= want[1]:
+        raise Invalid(f"grade must be in [{want[0]}, {want[1]}] for a {label} answer to this pair")
+    return grade, (), ()

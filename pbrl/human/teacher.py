@@ -1,9 +1,9 @@
 """HumanTeacher: the run's queries go to the labelling page one at a time, the person's answers
 come back (pbrl/teacher.py's interface: `answer(query) -> Answer`, `source`, a context manager).
 
-Resume: `take_back(records)` gives it the /preference records an interrupted run already logged
-(of the generations the resumed run replays); a query with the same generation, preference index
-and episodes is answered from them, so nobody is asked twice. While it waits it polls
+Resume: `take_back(records)` gives it the /preference and /ranking records an interrupted run
+already logged (of the generations the resumed run replays); a query with the same generation,
+preference index and episodes is answered from them, so nobody is asked twice. While it waits it polls
 `stop_requested()` (set by the loop), and raises AnswerInterrupted when a stop was asked for.
 """
 
@@ -21,6 +21,8 @@ from pbrl.config import ConfigError, RunConfig, to_dict
 from pbrl.human.server import BindError, LabelServer
 from pbrl.human.session import Session
 
+from pbrl.shapes import grades as grading
+from pbrl.shapes.ranking import RankAnswer
 from pbrl.teacher import Answer, AnswerInterrupted
 
 
@@ -41,8 +43,9 @@ class HumanTeacher:
     source = "human"
 
     def __init__(self, question: str, task: str, host: str = "127.0.0.1", port: int = 0, timeout_s: float | None = None,
-                 labeler: str = "", announce: Callable[[str], None] | None = None):  # fmt: skip
+                 labeler: str = "", announce: Callable[[str], None] | None = None, grades: int = 0):  # fmt: skip
         self.session = Session(question, task, labeler)
+        self.grades = grading.names(grades) if grades else ()  # teacher.grades: the pair page offers these strengths
         try:
             self.server = LabelServer(self.session, host, port)
         except BindError as err:
@@ -51,7 +54,7 @@ class HumanTeacher:
         self.timeout_s = timeout_s
         self.config: dict | None = None  # the run's config (make() sets it): answers are taken back only from its logs
         self.stop_requested: Callable[[], bool] = lambda: False
-        self._answers: dict[tuple[int, int, int, int], Answer] = {}
+        self._answers: dict[tuple, Answer | RankAnswer] = {}  # (generation, preference, episodes) -> an answer taken back
         self._announce = announce or _announce
         self.announced = False
 
@@ -72,11 +75,18 @@ class HumanTeacher:
 
     def take_back(self, records: Iterable[dict]) -> int:
         """/preference records (dicts with generation, preference, episode_a, episode_b, label,
-        response_s, labeler) of an interrupted run; returns how many were taken back."""
+        response_s, labeler, grade) or /ranking records (with episodes, order, groups instead of the
+        pair's fields) of an interrupted run; returns how many were taken back."""
         n = 0
         for r in records:
-            key = (int(r["generation"]), int(r["preference"]), int(r["episode_a"]), int(r["episode_b"]))
-            self._answers[key] = Answer(str(r["label"]), float(r.get("response_s", math.nan)), str(r.get("labeler", "")))
+            response_s, labeler = float(r.get("response_s", math.nan)), str(r.get("labeler", ""))
+            if "episodes" in r:
+                key = (int(r["generation"]), int(r["preference"]), tuple(int(e) for e in r["episodes"]))
+                order, groups = (tuple(int(x) for x in r[f]) for f in ("order", "groups"))
+                self._answers[key] = RankAnswer(str(r["label"]), order, groups, response_s, labeler)
+            else:
+                key = (int(r["generation"]), int(r["preference"]), (int(r["episode_a"]), int(r["episode_b"])))
+                self._answers[key] = Answer(str(r["label"]), response_s, labeler, int(r.get("grade", 0)))
             if r.get("labeler", "") != "timeout":
                 self.session.answered += 1
                 self.session._response_total += float(r.get("response_s", 0.0) or 0.0)
@@ -84,16 +94,29 @@ class HumanTeacher:
         return n
 
     def answer(self, query) -> Answer:
-        key = (int(query.generation), int(query.preference), int(query.episode_a), int(query.episode_b))
+        key = (int(query.generation), int(query.preference), (int(query.episode_a), int(query.episode_b)))
         if key in self._answers:
             return self._answers.pop(key)
-        payload = {
-            "task": query.task,
-            "generation": int(query.generation),
-            "preference": int(query.preference),
+        reply = self._ask(query, {
+            "kind": "pair",
+            "grades": list(self.grades),
             "a": episode_payload(query.episode_a, query.obs_a, query.actions_a),
             "b": episode_payload(query.episode_b, query.obs_b, query.actions_b),
-        }
+        })  # fmt: skip
+        return Answer(reply.label, reply.response_s, reply.labeler, reply.grade)
+
+    def rank(self, query) -> RankAnswer:
+        """A ranking of query.k > 2 episodes (pbrl/shapes/ranking.py's RankQuery), played in sync on the page."""
+        key = (int(query.generation), int(query.preference), tuple(int(e) for e in query.episodes))
+        if key in self._answers:
+            return self._answers.pop(key)
+        items = [episode_payload(e, o, a) for e, o, a in zip(query.episodes, query.obs, query.actions)]
+        reply = self._ask(query, {"kind": "ranking", "items": items, "top": query.top})
+        return RankAnswer(reply.label, reply.order, reply.groups, reply.response_s, reply.labeler)
+
+    def _ask(self, query, shown: dict):
+        """Post a query to the page and wait for its Reply; AnswerInterrupted when a stop is asked for."""
+        payload = {"task": query.task, "generation": int(query.generation), "preference": int(query.preference), **shown}
         if not self.announced:  # once, before the first query a person is asked (not for a run with nothing to ask)
             self._announce(f"labelling page: {self.url}")
             self.announced = True
@@ -101,7 +124,7 @@ class HumanTeacher:
         reply = self.session.wait(qid, self.timeout_s, self.stop_requested)
         if reply is None:
             raise AnswerInterrupted(f"stop requested while waiting for an answer to preference {query.preference}")
-        return Answer(reply.label, reply.response_s, reply.labeler)
+        return reply
 
     def close(self, message: str = "The run has finished. Thank you!") -> None:
         self.session.finish(message)
@@ -127,10 +150,12 @@ def answers_from_logs(paths: Iterable[Path], start_generation: int, config: dict
         try:
             if config is not None and config_diff(config, json.loads(read_metadata(path)["config"])):
                 continue
-            for _, m, _ in iter_log(path, topics={"/preference"}):
+            for topic, m, _ in iter_log(path, topics={"/preference", "/ranking"}):
                 if m.generation >= start_generation and m.source == "human":
-                    r = {k: getattr(m, k) for k in ("generation", "preference", "episode_a", "episode_b", "label", "response_s", "labeler")}
-                    found[(r["generation"], r["preference"], r["episode_a"], r["episode_b"])] = r
+                    fields = ("episodes", "order", "groups") if topic == "/ranking" else ("episode_a", "episode_b", "grade")
+                    r = {k: getattr(m, k, 0) for k in ("generation", "preference", "label", "response_s", "labeler", *fields)}
+                    episodes = tuple(r["episodes"]) if topic == "/ranking" else (r["episode_a"], r["episode_b"])
+                    found[(r["generation"], r["preference"], episodes)] = r
         except (LogError, OSError, KeyError, ValueError):
             continue
     return [found[k] for k in sorted(found)]
@@ -142,6 +167,6 @@ def _announce(line: str) -> None:
 
 def make(cfg: RunConfig) -> HumanTeacher:
     t = cfg.teacher
-    teacher = HumanTeacher(cfg.task.question, cfg.task.name, t.host, t.port, t.timeout_s, t.labeler)
+    teacher = HumanTeacher(cfg.task.question, cfg.task.name, t.host, t.port, t.timeout_s, t.labeler, grades=len(t.grades))
     teacher.config = to_dict(cfg)
     return teacher

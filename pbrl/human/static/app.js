@@ -1,5 +1,6 @@
-// pbrl labelling page: long-polls the run for the pending pair, animates both episodes in step,
-// and posts the person's answer. No external assets; everything is served by the run.
+// pbrl labelling page: long-polls the run for the pending query, animates its episodes in step,
+// and posts the person's answer. A query is a pair (buttons; with grades, one button per strength)
+// or a ranking of K episodes (click in order or drag, ties allowed). No external assets.
 "use strict";
 const token = new URLSearchParams(location.search).get("token") || "";
 const $ = (id) => document.getElementById(id);
@@ -7,6 +8,11 @@ const KEYS = { ArrowLeft: "first", ArrowRight: "second", e: "tie", E: "tie", c: 
 const STEP_MS = { pendulum_xy: 25, copy_memory: 450 };  // Pendulum-xy at twice real time (dt 0.05 s)
 const WAITING = "Waiting for the next pair…", OTHER = "That pair was answered in another tab (or timed out).";
 let version = -1, query = null, busy = false, playing = true, frame = 0, t0 = 0, lastTick = 0;
+let placed = [];  // a ranking in progress: [{pos, tied}] best first; tied: equal to the entry before it
+const isRanking = (q) => !!q && q.kind === "ranking";
+const episodesOf = (q) => (isRanking(q) ? q.items : [q.a, q.b]);
+const stepsOf = (q) => Math.max(...episodesOf(q).map((e) => e.steps));
+const LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
 window.pbrl = { shown: {}, answered: {} };  // for tests and latency measurements: performance.now() per query id
 
 const nameBox = $("labeler");
@@ -57,32 +63,158 @@ function render(s) {
 
 function setQuery(q) {
   query = q; busy = false;
-  const pair = $("pair");
-  pair.dataset.queryId = q ? q.id : "";
-  pair.dataset.generation = q ? q.generation : "";
-  pair.dataset.preference = q ? q.preference : "";
-  pair.dataset.episodeA = q ? q.a.episode : "";
-  pair.dataset.episodeB = q ? q.b.episode : "";
-  $("left-episode").textContent = q ? "(episode " + q.a.episode + ")" : "";
-  $("right-episode").textContent = q ? "(episode " + q.b.episode + ")" : "";
-  for (const b of document.querySelectorAll("button.answer")) b.disabled = !q;
-  const steps = q ? Math.max(q.a.steps, q.b.steps) : 0;
-  $("scrub").max = Math.max(0, steps - 1);
+  const ranking = isRanking(q), pairQ = q && !ranking, graded = pairQ && (q.grades || []).length > 0;
+  $("pair").hidden = ranking; $("ranking").hidden = !ranking;
+  $("answers").hidden = graded || ranking; $("graded").hidden = !graded;
+  const pair = $("pair"), box = $("ranking");
+  pair.dataset.queryId = pairQ ? q.id : "";
+  pair.dataset.generation = pairQ ? q.generation : "";
+  pair.dataset.preference = pairQ ? q.preference : "";
+  pair.dataset.episodeA = pairQ ? q.a.episode : "";
+  pair.dataset.episodeB = pairQ ? q.b.episode : "";
+  box.dataset.queryId = ranking ? q.id : "";
+  box.dataset.generation = ranking ? q.generation : "";
+  box.dataset.preference = ranking ? q.preference : "";
+  box.dataset.episodes = ranking ? q.items.map((e) => e.episode).join(",") : "";
+  $("left-episode").textContent = pairQ ? "(episode " + q.a.episode + ")" : "";
+  $("right-episode").textContent = pairQ ? "(episode " + q.b.episode + ")" : "";
+  for (const b of document.querySelectorAll("button.answer")) b.disabled = !pairQ;
+  buildGraded(graded ? q.grades : []);
+  buildItems(ranking ? q.items : []);
+  placed = []; renderOrder();
+  $("scrub").max = Math.max(0, (q ? stepsOf(q) : 0) - 1);
   restart();
   if (q) window.pbrl.shown[q.id] = performance.now();
   else { clear($("left")); clear($("right")); }
 }
 
-async function answer(label) {
+// --- graded pairs: one button per strength and side, strongest outermost -----------------------
+function gradedButtons(names) {
+  const g = names.length, out = [];
+  for (let k = g; k >= 1; k--) out.push({ label: "first", grade: k, text: "Left " + names[k - 1] });
+  out.push({ label: "tie", grade: 0, text: "Equal" });
+  for (let k = 1; k <= g; k++) out.push({ label: "second", grade: k, text: "Right " + names[k - 1] });
+  return out;
+}
+function buildGraded(names) {
+  const box = $("graded");
+  box.replaceChildren();
+  if (!names.length) return;
+  gradedButtons(names).forEach((b, i) => {
+    const el = document.createElement("button");
+    el.type = "button"; el.className = "graded"; el.dataset.label = b.label; el.dataset.grade = b.grade;
+    el.setAttribute("aria-label", b.text);
+    el.append(b.text + " ");
+    const kbd = document.createElement("kbd"); kbd.setAttribute("aria-hidden", "true"); kbd.textContent = String(i + 1);
+    el.append(kbd);
+    el.addEventListener("click", () => answer(b.label, { grade: b.grade }));
+    box.append(el);
+  });
+  const skip = document.createElement("button");
+  skip.type = "button"; skip.className = "graded"; skip.setAttribute("aria-label", "Can't tell");
+  skip.append("Can't tell ");
+  const kbd = document.createElement("kbd"); kbd.setAttribute("aria-hidden", "true"); kbd.textContent = "C";
+  skip.append(kbd);
+  skip.addEventListener("click", () => answer("skip", { grade: 0 }));
+  box.append(skip);
+}
+function gradedKey(e) {  // digits: the buttons left to right; E equal; arrows: "better" on that side
+  const names = query.grades, n = 2 * names.length + 1, list = gradedButtons(names);
+  const d = digit(e);
+  if (d >= 1 && d <= n) return list[d - 1];
+  if (e.key === "e" || e.key === "E") return { label: "tie", grade: 0 };
+  if (e.key === "c" || e.key === "C") return { label: "skip", grade: 0 };
+  const better = names.indexOf("better") + 1;
+  if (e.key === "ArrowLeft") return { label: "first", grade: better };
+  if (e.key === "ArrowRight") return { label: "second", grade: better };
+  return null;
+}
+function digit(e) { const m = /^Digit([0-9])$/.exec(e.code || ""); return m ? Number(m[1]) : (/^[0-9]$/.test(e.key) ? Number(e.key) : -1); }
+
+// --- rankings: click in order (Shift: tied with the one before), drag to reorder ----------------
+function buildItems(items) {
+  const box = $("items");
+  box.replaceChildren();
+  items.forEach((ep, pos) => {
+    const sec = document.createElement("section");
+    sec.className = "item"; sec.dataset.position = pos; sec.setAttribute("role", "button");
+    sec.setAttribute("aria-label", "episode " + LETTERS[pos]);
+    const h = document.createElement("h2");
+    h.textContent = LETTERS[pos] + " ";
+    const sub = document.createElement("span"); sub.className = "episode"; sub.textContent = "(episode " + ep.episode + ") ";
+    const kbd = document.createElement("kbd"); kbd.setAttribute("aria-hidden", "true"); kbd.textContent = String(pos + 1);
+    const badge = document.createElement("span"); badge.className = "rank";
+    h.append(sub, kbd, badge);
+    const c = document.createElement("canvas"); c.width = 500; c.height = 500; c.setAttribute("aria-label", "episode " + LETTERS[pos]);
+    sec.append(h, c);
+    sec.addEventListener("click", (e) => place(pos, e.shiftKey));
+    box.append(sec);
+  });
+}
+function place(pos, tied) {
+  if (!isRanking(query) || busy || placed.some((p) => p.pos === pos)) return;
+  placed.push({ pos: pos, tied: tied && placed.length > 0 });
+  renderOrder();
+}
+function rankingAnswer() {  // {order, groups}; a full ranking's last episode follows by itself
+  const order = placed.map((p) => p.pos), groups = [];
+  placed.forEach((p, i) => groups.push(i === 0 ? 0 : groups[i - 1] + (p.tied ? 0 : 1)));
+  if (!query.top && order.length === query.items.length - 1) {
+    order.push(query.items.findIndex((_, i) => !order.includes(i)));
+    groups.push(groups.length ? groups[groups.length - 1] + 1 : 0);
+  }
+  return { order: order, groups: groups };
+}
+function complete() { const k = query.items.length; return placed.length >= (query.top ? query.top : k - 1); }
+function renderOrder() {
+  const list = $("order");
+  list.replaceChildren();
+  if (!isRanking(query)) return;
+  if (placed.length) placed[0].tied = false;
+  const { groups } = rankingAnswer();
+  placed.forEach((p, i) => {
+    const li = document.createElement("li");
+    li.draggable = true; li.dataset.position = p.pos; li.dataset.index = i;
+    li.className = p.tied ? "tied" : "";
+    li.textContent = (p.tied ? "= " : "") + LETTERS[p.pos] + " (episode " + query.items[p.pos].episode + ")";
+    if (i > 0) {
+      const t = document.createElement("button");
+      t.type = "button"; t.textContent = p.tied ? "untie" : "tie";
+      t.setAttribute("aria-label", (p.tied ? "untie " : "tie ") + LETTERS[p.pos] + " with the one before");
+      t.addEventListener("click", (e) => { e.stopPropagation(); p.tied = !p.tied; renderOrder(); });
+      li.append(t);
+    }
+    li.addEventListener("dragstart", (e) => { e.dataTransfer.setData("text/plain", String(i)); });
+    li.addEventListener("dragover", (e) => e.preventDefault());
+    li.addEventListener("drop", (e) => {
+      e.preventDefault();
+      const from = Number(e.dataTransfer.getData("text/plain"));
+      if (Number.isInteger(from) && from !== i) { const [m] = placed.splice(from, 1); placed.splice(i, 0, m); renderOrder(); }
+    });
+    list.append(li);
+  });
+  for (const sec of document.querySelectorAll(".item")) {
+    const i = placed.findIndex((p) => p.pos === Number(sec.dataset.position));
+    sec.classList.toggle("placed", i >= 0);
+    sec.querySelector(".rank").textContent = i >= 0 ? "#" + (groups[i] + 1) : "";
+  }
+  $("submit-ranking").disabled = busy || !complete();
+  $("undo").disabled = $("clear").disabled = busy || !placed.length;
+  $("skip-ranking").disabled = busy;
+  $("ranking").dataset.order = placed.map((p) => p.pos).join(",");
+}
+function submitRanking() { if (isRanking(query) && complete()) answer("ranked", rankingAnswer()); }
+
+async function answer(label, extra) {
   if (!query || busy) return;
   busy = true;
   const id = query.id;
-  for (const b of document.querySelectorAll("button.answer")) b.disabled = true;
+  for (const b of document.querySelectorAll("button.answer, button.graded, #rank-buttons button")) b.disabled = true;
   window.pbrl.answered[id] = performance.now();
   try {
     const r = await fetch(api("/api/answer"), {
       method: "POST", headers: { "Content-Type": "application/json" },
-      body: JSON.stringify({ query_id: id, label: label, labeler: nameBox.value.trim() }),
+      body: JSON.stringify({ query_id: id, label: label, labeler: nameBox.value.trim(), ...(extra || {}) }),
     });
     if (r.status === 409) notice("That pair was already answered (another tab?); showing the next one.");
     else if (!r.ok) { notice("The run refused the answer: " + (await r.text())); busy = false; setQuery(query); return; }
@@ -96,7 +228,7 @@ function restart() { frame = 0; t0 = performance.now(); playing = true; updatePl
 function updatePlay() { const b = $("play"); b.firstChild.textContent = playing ? "Pause " : "Play "; b.setAttribute("aria-label", playing ? "Pause" : "Play"); }
 function tick(now) {
   if (query && playing) {
-    const steps = Math.max(query.a.steps, query.b.steps);
+    const steps = stepsOf(query);
     const f = Math.min(steps - 1, Math.floor((now - t0) / (STEP_MS[query.task] || 100)));
     if (f !== frame) { frame = f; draw(); }
     if (frame >= steps - 1) { playing = false; updatePlay(); }
@@ -106,10 +238,9 @@ function tick(now) {
 function draw() {
   $("scrub").value = frame;
   if (!query) { $("step").textContent = ""; return; }
-  $("step").textContent = "step " + frame + " / " + (Math.max(query.a.steps, query.b.steps) - 1);
-  const lim = limits(query);
-  drawEpisode($("left"), query.task, query.a, frame, lim);
-  drawEpisode($("right"), query.task, query.b, frame, lim);
+  $("step").textContent = "step " + frame + " / " + (stepsOf(query) - 1);
+  const lim = limits(query), canvases = isRanking(query) ? [...document.querySelectorAll(".item canvas")] : [$("left"), $("right")];
+  episodesOf(query).forEach((ep, i) => drawEpisode(canvases[i], query.task, ep, frame, lim));  // all in step
 }
 function clear(c) { const g = c.getContext("2d"); g.fillStyle = "#fff"; g.fillRect(0, 0, c.width, c.height); }
 
@@ -151,7 +282,7 @@ function drawPendulum(c, obs, u) {
 
 function limits(q) {
   let lo = 0, hi = 1;
-  for (const ep of [q.a, q.b]) for (const v of ep.observations.concat(ep.actions)) { if (isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
+  for (const ep of episodesOf(q)) for (const v of ep.observations.concat(ep.actions)) { if (isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
   const pad = 0.08 * (hi - lo);
   return [lo - pad, hi + pad];
 }
@@ -182,13 +313,26 @@ function notice(text) { $("notice").textContent = text; }
 function sleep(ms) { return new Promise((r) => setTimeout(r, ms)); }
 
 for (const b of document.querySelectorAll("button.answer")) { b.disabled = true; b.addEventListener("click", () => answer(b.dataset.label)); }
-$("play").addEventListener("click", () => { if (!query) return; if (!playing && frame >= Math.max(query.a.steps, query.b.steps) - 1) { restart(); return; } playing = !playing; t0 = performance.now() - frame * (STEP_MS[query.task] || 100); updatePlay(); });
+$("play").addEventListener("click", () => { if (!query) return; if (!playing && frame >= stepsOf(query) - 1) { restart(); return; } playing = !playing; t0 = performance.now() - frame * (STEP_MS[query.task] || 100); updatePlay(); });
+$("undo").addEventListener("click", () => { if (!busy) { placed.pop(); renderOrder(); } });
+$("clear").addEventListener("click", () => { if (!busy) { placed = []; renderOrder(); } });
+$("submit-ranking").addEventListener("click", submitRanking);
+$("skip-ranking").addEventListener("click", () => { if (isRanking(query)) answer("skip"); });
 $("replay").addEventListener("click", () => { if (query) restart(); });
 $("scrub").addEventListener("input", (e) => { playing = false; updatePlay(); frame = Number(e.target.value); draw(); });
 document.addEventListener("keydown", (e) => {
   if (e.target === nameBox || e.ctrlKey || e.metaKey || e.altKey) return;
-  if (KEYS[e.key]) { e.preventDefault(); answer(KEYS[e.key]); }
-  else if (e.key === " ") { e.preventDefault(); $("play").click(); }
+  if (isRanking(query)) {
+    const d = digit(e);
+    if (d >= 1 && d <= query.items.length) { e.preventDefault(); place(d - 1, e.shiftKey); return; }
+    if (e.key === "Backspace") { e.preventDefault(); $("undo").click(); return; }
+    if (e.key === "Enter") { e.preventDefault(); submitRanking(); return; }
+    if (e.key === "c" || e.key === "C") { e.preventDefault(); answer("skip"); return; }
+  } else if (query && (query.grades || []).length) {
+    const b = gradedKey(e);
+    if (b) { e.preventDefault(); answer(b.label, { grade: b.grade }); return; }
+  } else if (KEYS[e.key]) { e.preventDefault(); answer(KEYS[e.key]); return; }
+  if (e.key === " ") { e.preventDefault(); $("play").click(); }
   else if (e.key === "r" || e.key === "R") { e.preventDefault(); $("replay").click(); }
 });
 requestAnimationFrame(tick);
