@@ -29,7 +29,8 @@ import pandas as pd
 
 from analysis import figures, markdown, metrics
 
-FEEDBACK_KEYS = ("condition.name", "teacher.", "query.", "schedule.", "model.ensemble", "train.label_noise")
+FEEDBACK_KEYS = ("condition.name", "teacher.", "query.", "schedule.", "model.ensemble", "train.label_noise", "train.ranking_loss")
+SHAPE_KEYS = ("query.k", "query.top", "train.ranking_loss", "teacher.grades")  # named together by analysis.shapes.shape_label
 FINAL_FRACTION = 0.1  # final return: mean over the last 10 % of a run's generations (at least one)
 REACH_SMOOTH = 10  # generations of the rolling mean whose crossing of the level counts
 ORACLE = {"gamma": 1.0, "skip_below": None, "beta": math.inf, "eps_mistake": 0.0, "eps_equal": 0.0}
@@ -58,6 +59,12 @@ def _schedule(s: dict) -> str:
     return s["name"]
 
 
+def shape_label(config: dict) -> str:
+    from analysis.shapes import shape_label as label  # analysis.shapes imports this module
+
+    return label(config)
+
+
 def variants(runs) -> pd.DataFrame:
     """One row per run: run, task, variant (the feedback settings that differ within its task; "" if none)."""
     rows = [{"run": r.run, "task": r.metadata["task"], "config": r.config} for r in runs]
@@ -73,7 +80,7 @@ def variants(runs) -> pd.DataFrame:
                 parts.append(c["condition"]["name"])
             if any(k.startswith("teacher.") for k in varying):
                 parts.append(_teacher(c.get("teacher", {"name": "oracle"})))
-            if any(k.startswith("query.") for k in varying):
+            if any(k.startswith("query.") and k not in SHAPE_KEYS for k in varying):
                 q = c.get("query", {"name": "uniform"})
                 parts.append(q["name"] + (f" ({q['candidates']} candidates)" if q.get("candidates") else ""))
             if any(k.startswith("schedule.") for k in varying):
@@ -82,6 +89,8 @@ def variants(runs) -> pd.DataFrame:
                 parts.append(f"K={c['model'].get('ensemble', 1)}")
             if "train.label_noise" in varying:
                 parts.append(f"label_noise={c['train'].get('label_noise', 0.0)}")
+            if varying & set(SHAPE_KEYS):
+                parts.append(shape_label(c).rsplit(" ", 1)[0])  # the shape without the schedule (shown above)
             swept = varying - {"condition.name"}  # the condition alone is the paper grid's own report
             out.append({"run": r["run"], "task": task, "variant": " · ".join(parts) if swept else ""})
     return pd.DataFrame(out, columns=["run", "task", "variant"])

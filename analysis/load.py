@@ -43,7 +43,7 @@ LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "seed", "kernel_size", "history")
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
 # The metadata keys the analysis reads; a log without them is not one it understands.
-READABLE_VERSIONS = ("1", schema.SCHEMA_VERSION)  # version 1 (before issue 9) lacks /preference's feedback fields
+READABLE_VERSIONS = ("1", "2", schema.SCHEMA_VERSION)  # older logs lack fields: schema.missing_fields
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
 
 
@@ -213,7 +213,7 @@ def load_run(
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     wanted = {TABLES[t]: t for t in tables}
-    missing = schema.V1_DEFAULTS if metadata["schema_version"] == "1" else {}  # fields a version-1 log lacks
+    missing = schema.missing_fields(metadata["schema_version"])  # fields an older log lacks
     stored = {topic: [f for f in scalar_fields(topic) if f not in missing.get(topic, {})] for topic in wanted}
     getters = {topic: operator.attrgetter(*stored[topic]) for topic in wanted}
     rows: dict[str, list[tuple]] = {topic: [] for topic in wanted}
@@ -241,7 +241,7 @@ def load_run(
     frames = {}
     for topic, name in wanted.items():
         frame = pd.DataFrame.from_records(rows[topic], columns=stored[topic])
-        for col, default in missing.get(topic, {}).items():  # version 1: oracle_label = label, the rest constant
+        for col, default in missing.get(topic, {}).items():  # oracle_label = label (version 1), the rest constant
             frame[col] = frame["label"] if col == "oracle_label" else default
         frame = frame[scalar_fields(topic)].astype(scalar_dtypes(topic))
         if "role" in frame:

@@ -27,7 +27,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from analysis.cli import HelpFormatter
-from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, tables
+from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, shapes, tables
 from analysis.conditions import styles as condition_styles
 from analysis.load import TABLES, Dataset, concat, find_logs, load_dir, warning_lines
 
@@ -54,7 +54,9 @@ class Results:
 
 def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, smooth: int = 1) -> Results:
     """All metric tables of a loaded Dataset (curves smoothed by a per-run rolling mean over `smooth` generations)."""
-    gens = metrics.per_generation(ds.episodes, ds.preferences, ds.models)
+    if "rankings" not in ds.tables:  # /ranking records of runs with query.k > 2 (analysis/shapes.py)
+        ds.tables["rankings"] = shapes.load_rankings(ds.runs)
+    gens = shapes.with_effort(metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences)
     summary = metrics.run_summary(gens, ds.preferences, ds.models)
     rate = metrics.preference_rate(gens, window)
     calibration = metrics.calibration(ds.preferences, bins)
@@ -112,7 +114,8 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
     path = out / "report.md"
     held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth) if res.diagnostics is not None else []
     sweep = feedback.section(ds, out, formats, dpi, levels, gens=res.generations)  # feedback_*.csv and figures too
-    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *human.section(ds, out)]))  # human.csv too
+    shaped = shapes.section(ds, out, res.generations, levels)  # shapes_*.csv too
+    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *shaped, *human.section(ds, out)]))  # human.csv too
     return path
 
 

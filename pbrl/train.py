@@ -303,14 +303,21 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
     a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
     graded = {"grades": np.array(grades, dtype=np.int64)} if cfg.teacher.grades else {}  # pbrl/shapes/model.py's GradedModel
     model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), eps.lengths[a], eps.lengths[b], **graded)
-    steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * len(targets)
-    losses, accuracies = model.train_round(steps, rng["minibatch"], g)
-    log.model_round(
+    train_round(parts, g, train_episodes, preferences, first, len(targets), hits, plan)
+    return preferences
+
+
+def train_round(parts: Parts, g: int, train_episodes: int, preferences: int, first: int, answered: int, hits: list, plan) -> None:
+    """The generation's training round after its queries: steps_per_generation + steps_per_preference
+    per preference answered (pbrl/shapes/loop.py passes preference-equivalents), then its /model record."""
+    cfg = parts.cfg
+    steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * answered
+    losses, accuracies = parts.signal.train_round(steps, parts.rng["minibatch"], g)
+    parts.log.model_round(
         round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
         fresh_accuracy=nanmean(hits), loss=nanmean(losses), train_accuracy=nanmean(accuracies),
         steps=len(losses), decision=plan.decision, streak=plan.streak,
     )  # fmt: skip
-    return preferences
 
 
 def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv) -> dict[str, str]:

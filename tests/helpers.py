@@ -56,3 +56,23 @@ def write_tiny_log(path, generations: int = 3, close: bool = True):
     if close:
         log.close("complete", generations=generations)
     return log
+
+
+class Killed(Exception):
+    """Raised by `die_at_generation`'s rollout: a run stopped as a kill would stop it."""
+
+
+def die_at_generation(monkeypatch, generation: int) -> None:
+    """Make pbrl.train's rollout raise Killed at `generation`'s training rollout (two rollouts a
+    generation); `monkeypatch.undo()` or the test's end restores it."""
+    import pbrl.train
+
+    rollout, calls = pbrl.train.rollout, []
+
+    def dying_rollout(env, spec, params, seeds, steps):
+        calls.append(1)
+        if len(calls) == 2 * generation + 1:
+            raise Killed
+        return rollout(env, spec, params, seeds, steps)
+
+    monkeypatch.setattr(pbrl.train, "rollout", dying_rollout)

@@ -7,8 +7,7 @@ import math
 
 import pytest
 
-import pbrl.train
-from helpers import compose_run, messages
+from helpers import Killed, compose_run, die_at_generation, messages
 from pbrl.train import run
 
 NOISY = [  # 10 Copy Memory generations each
@@ -28,21 +27,10 @@ def test_same_seed_same_log_and_kill_resume_gives_it_again(tmp_path, monkeypatch
     assert a == b
 
     # Kill at generation 7 (after the checkpoint at 6), then run again: the same log.
-    rollout, calls = pbrl.train.rollout, []
-
-    class Killed(Exception):
-        pass
-
-    def dying_rollout(env, spec, params, seeds, steps):
-        calls.append(1)
-        if len(calls) == 2 * 7 + 1:  # generation 7's training rollout (two rollouts a generation)
-            raise Killed
-        return rollout(env, spec, params, seeds, steps)
-
-    monkeypatch.setattr(pbrl.train, "rollout", dying_rollout)
+    die_at_generation(monkeypatch, 7)
     with pytest.raises(Killed):
         run(cfg, tmp_path / "c")
-    monkeypatch.setattr(pbrl.train, "rollout", rollout)
+    monkeypatch.undo()
     summary = run(cfg, tmp_path / "c")
     assert summary.resumed_from == 6
     _, c = messages(tmp_path / "c" / "log.mcap")

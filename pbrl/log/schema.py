@@ -92,7 +92,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("preferences", "uint64"),  # preferences asked so far (= buffer size + skipped)
             ("queries", "uint32"),  # preferences asked this round (skips included)
             ("fresh_accuracy", "double"),  # accuracy on this round's queries before training on them
-            ("loss", "double"),  # mean Bradley-Terry loss over this round's minibatches
+            ("loss", "double"),  # mean loss over this round's minibatches (Bradley-Terry; Plackett-Luce / implied pairs / ordinal for rankings and grades)
             ("train_accuracy", "double"),  # accuracy on this round's minibatches from the buffer
             ("steps", "uint32"),  # gradient steps this round
             ("decision", "string"),  # why asking stopped: patience | max_per_generation (early_stopping), fixed_rate | anneal

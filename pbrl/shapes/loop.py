@@ -63,11 +63,7 @@ def feedback(parts, g: int, eps, pred, first_train: int, preferences: int, train
             asked.append(idx), ranks.append(answer.ranks(k))
     sets = np.array(asked, dtype=np.int64).reshape(-1, k)
     model.add_rankings(pred.features[sets], np.array(ranks, dtype=np.int64).reshape(-1, k), eps.lengths[sets])
-    steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * equivalents(k, cfg.query.top) * len(ranks)
-    losses, train_accuracies = model.train_round(steps, rng["minibatch"], g)
-    log.model_round(
-        round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
-        fresh_accuracy=nanmean(accuracies), loss=nanmean(losses), train_accuracy=nanmean(train_accuracies),
-        steps=len(losses), decision=plan.decision, streak=plan.streak,
-    )  # fmt: skip
+    from pbrl.train import train_round  # pbrl.train imports this module
+
+    train_round(parts, g, train_episodes, preferences, first, equivalents(k, cfg.query.top) * len(ranks), accuracies, plan)
     return preferences

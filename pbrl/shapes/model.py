@@ -80,23 +80,28 @@ class GradedModel(ReturnModel):
         with torch.no_grad():
             return ordinal.cutpoints(self.raw_cutpoints).double().numpy()
 
-    def snapshot(self) -> dict:
-        return {**super().snapshot(), "cutpoints": self.raw_cutpoints.detach().clone(), "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict())}
+    # The cutpoints and their Adam join the model's snapshots (generation boundaries) and checkpoints.
+    def _cut_state(self) -> dict:
+        return {"cutpoints": self.raw_cutpoints.detach().clone(), "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict())}
 
-    def restore_snapshot(self, snap: dict) -> None:
-        super().restore_snapshot(snap)
-        with torch.no_grad():
-            self.raw_cutpoints.copy_(snap["cutpoints"])
-        self.cut_optimizer.load_state_dict(snap["cut_optimizer"])
-
-    def state_dict(self) -> dict:
-        return {**super().state_dict(), "cutpoints": self.raw_cutpoints.detach().clone(), "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict())}
-
-    def load_state_dict(self, state: dict) -> None:
-        super().load_state_dict(state)
+    def _load_cut_state(self, state: dict) -> None:
         with torch.no_grad():
             self.raw_cutpoints.copy_(state["cutpoints"])
         self.cut_optimizer.load_state_dict(state["cut_optimizer"])
+
+    def snapshot(self) -> dict:
+        return {**super().snapshot(), **self._cut_state()}
+
+    def restore_snapshot(self, snap: dict) -> None:
+        super().restore_snapshot(snap)
+        self._load_cut_state(snap)
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), **self._cut_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self._load_cut_state(state)
 
 
 def make(cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]) -> ReturnModel:

@@ -34,14 +34,33 @@ def disagreement(members: np.ndarray, sets: np.ndarray) -> np.ndarray:
     return pair_probabilities(members, a, b).std(axis=0).reshape(sets.shape[0], -1).mean(axis=1)
 
 
-def entropy(members: np.ndarray, sets: np.ndarray) -> np.ndarray:
-    """(S,) entropy in nats of the members' mean Plackett-Luce distribution over the K! orders."""
-    p = np.exp(log_prob_orders(members[:, sets], orders(sets.shape[1]))).mean(axis=0)  # (S, K!)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return -np.nansum(np.where(p > 0, p * np.log(p), 0.0), axis=1)
+def entropy(members: np.ndarray, sets: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """(S,) entropy in nats of the members' mean Plackett-Luce distribution over the K! orders
+    (computed `chunk` sets at a time: K = 6 has 720 orders)."""
+    perms, out = orders(sets.shape[1]), []
+    for start in range(0, sets.shape[0], chunk):
+        p = np.exp(log_prob_orders(members[:, sets[start : start + chunk]], perms)).mean(axis=0)  # (S', K!)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out.append(-np.where(p > 0, p * np.log(p), 0.0).sum(axis=1))
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 SCORES = {"disagreement": disagreement, "entropy": entropy}
+
+
+ENUMERATE = 200_000  # up to this many k-sets are listed and drawn from; more are drawn one by one
+
+
+def _candidates(rng: np.random.Generator, n: int, k: int, candidates: int | None) -> np.ndarray:
+    """`candidates` distinct k-sets (sorted rows, (S, k)), uniform without replacement; None: all C(n, k)."""
+    total = math.comb(n, k)
+    if total <= ENUMERATE:
+        sets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
+        return sets if candidates is None or candidates >= total else sets[np.sort(rng.choice(total, candidates, replace=False))]
+    seen: dict[tuple, None] = {}  # insertion-ordered; a repeat is drawn again
+    while len(seen) < candidates:
+        seen.setdefault(tuple(sorted(rng.choice(n, k, replace=False).tolist())), None)
+    return np.array(list(seen), dtype=np.int64)
 
 
 class SetSelector:
@@ -51,10 +70,7 @@ class SetSelector:
         self.name, self.rng, self.n, self.k = name, rng, n, k
         if name == "uniform":
             return
-        total = math.comb(n, k)
-        sets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
-        if candidates is not None and candidates < total:
-            sets = sets[np.sort(rng.choice(total, candidates, replace=False))]
+        sets = _candidates(rng, n, k, candidates)
         sets = np.take_along_axis(sets, np.argsort(rng.random(sets.shape), axis=1), axis=1)  # each shown in a random order
         score = SCORES[name](members, sets)
         best = np.argsort(-score, kind="stable")  # best first; ties keep candidate order

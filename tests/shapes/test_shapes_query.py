@@ -63,3 +63,10 @@ def test_selector_asks_distinct_candidates_best_first_then_uniform():
     assert math.isnan(score) and len(set(s.tolist())) == 3
     everything = query.SetSelector("entropy", None, 3, np.random.default_rng(3), members, 8)
     assert everything._sets.shape == (math.comb(8, 3), 3)
+
+
+def test_many_sets_are_drawn_without_listing_them():
+    sets = query._candidates(np.random.default_rng(4), 32, 8, 50)  # C(32, 8) = 10.5 million
+    assert sets.shape == (50, 8) and len({tuple(s) for s in sets.tolist()}) == 50
+    assert all(list(s) == sorted(set(s)) for s in sets.tolist())
+    assert np.allclose(query.entropy(np.zeros((1, 32)), sets[:3, :5]), math.log(120))  # 5! equally likely orders, in chunks

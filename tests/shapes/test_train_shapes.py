@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import pbrl.train
-from helpers import compose_run, messages
+from helpers import Killed, compose_run, die_at_generation, messages
 from pbrl.train import run
 
 BASE = ["task=copy_memory", "budget.episodes=320", "seed=4", "checkpoint.every=3"]  # 10 generations
@@ -31,21 +30,10 @@ def test_same_seed_same_log_and_kill_resume_gives_it_again(tmp_path, monkeypatch
     _, b = messages(tmp_path / "b" / "log.mcap")
     assert a == b and len(a.get("/ranking", a.get("/preference"))) > 10
 
-    rollout, calls = pbrl.train.rollout, []
-
-    class Killed(Exception):
-        pass
-
-    def dying_rollout(env, spec, params, seeds, steps):
-        calls.append(1)
-        if len(calls) == 2 * 7 + 1:  # generation 7's training rollout: after the checkpoint at 6
-            raise Killed
-        return rollout(env, spec, params, seeds, steps)
-
-    monkeypatch.setattr(pbrl.train, "rollout", dying_rollout)
+    die_at_generation(monkeypatch, 7)
     with pytest.raises(Killed):
         run(cfg, tmp_path / "c")
-    monkeypatch.setattr(pbrl.train, "rollout", rollout)
+    monkeypatch.undo()
     assert run(cfg, tmp_path / "c").resumed_from == 6
     _, c = messages(tmp_path / "c" / "log.mcap")
     assert c == a
