@@ -114,7 +114,7 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
     path = out / "report.md"
     held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth) if res.diagnostics is not None else []
     sweep = feedback.section(ds, out, formats, dpi, levels, gens=res.generations)  # feedback_*.csv and figures too
-    shaped = shapes.section(ds, out, res.generations, levels)  # shapes_*.csv too
+    shaped = shapes.section(ds, out, res.generations, levels, formats, dpi)  # shapes_*.csv and figures too
     path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *shaped, *human.section(ds, out)]))  # human.csv too
     return path
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis import markdown, metrics
+from analysis import figures, markdown, metrics
 from analysis.feedback import FINAL_FRACTION, REACH_SMOOTH
 from pbrl.log.reader import LogError, iter_log
 from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
@@ -266,16 +266,26 @@ def compute(ds, gens: pd.DataFrame, levels: dict[str, float] | None = None) -> d
     ranked = ds.tables.get("rankings")
     ranked = fresh(ranked) if ranked is not None and len(ranked) else pd.DataFrame(columns=["run"])
     runs = per_run(ds, gens, ranked)
-    return {"runs": runs, "summary": summary(runs), "reach": reach(gens, runs, {**LEVELS, **(levels or {})})}
+    g = gens.merge(runs[["run", "shape"]], on="run").rename(columns={"shape": "variant"})
+    curves = {x: metrics.curves(g, "mean_best8", x=x, by=["task", "variant"]) for x in ("equivalents", "implied_pairs")}
+    return {"runs": runs, "summary": summary(runs), "reach": reach(gens, runs, {**LEVELS, **(levels or {})}),
+            "curve_equivalents": curves["equivalents"], "curve_implied_pairs": curves["implied_pairs"]}  # fmt: skip
 
 
-def section(ds, out: Path, gens: pd.DataFrame, levels: dict[str, float] | None = None) -> list[str]:
-    """Writes shapes_*.csv into `out`; returns the report's section (markdown lines), [] without rankings or grades."""
+def section(ds, out: Path, gens: pd.DataFrame, levels: dict[str, float] | None = None, formats: tuple[str, ...] = ("png", "pdf"),
+            dpi: int = 150) -> list[str]:  # fmt: skip
+    """Writes shapes_*.csv and the curves' figures into `out`; returns the report's section (markdown
+    lines), [] without rankings or grades."""
+    from analysis.feedback import curves_figure
+
     tables = compute(ds, gens, levels)
     if tables is None:
         return []
     for name, frame in tables.items():
         frame.to_csv(Path(out) / f"shapes_{name}.csv", index=False)
+    for x, label in (("equivalents", "preference-equivalents asked"), ("implied_pairs", "implied pairwise comparisons asked")):
+        figures.save(curves_figure(tables[f"curve_{x}"], x, label), out, f"shapes_curves_{x}", formats, dpi)
+    image = "png" if "png" in formats else formats[0]
     show = {k: v.round(3) for k, v in tables.items()}
     return [
         "## Rankings and graded preferences",
@@ -296,5 +306,12 @@ def section(ds, out: Path, gens: pd.DataFrame, levels: dict[str, float] | None =
         "the task's `level`; mean and sd over the runs that reached it (`reached` of `runs`). Data: `shapes_reach.csv`.",
         "",
         markdown.table(show["reach"]),
+        "",
+        f"![Return against preference-equivalents](shapes_curves_equivalents.{image})",
+        "",
+        f"![Return against implied pairwise comparisons](shapes_curves_implied_pairs.{image})",
+        "",
+        "Curves: mean-of-best-8 against the effort so far, mean over runs, interquartile range shaded; data "
+        "`shapes_curve_equivalents.csv`, `shapes_curve_implied_pairs.csv`.",
         "",
     ]
