@@ -34,7 +34,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, tables
+from analysis import diagnostics, feedback, figures, human, markdown, metrics, paper_claims, shapes, tables
 from analysis import final as finals
 from analysis.cli import HelpFormatter, Parser, UsageError, add_cache_arguments, cache_of, one_line_errors, positive
 from analysis.conditions import ordered_groups
@@ -98,7 +98,9 @@ def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, s
             final_generations: int = finals.GENERATIONS) -> Results:  # fmt: skip
     """All metric tables of a loaded Dataset (curves smoothed by a per-run rolling mean over `smooth`
     generations; None: `auto_smooth`)."""
-    gens = metrics.per_generation(ds.episodes, ds.preferences, ds.models)
+    if "rankings" not in ds.tables:  # /ranking records of runs with query.k > 2 (analysis/shapes.py)
+        ds.tables["rankings"] = shapes.load_rankings(ds.runs)
+    gens = shapes.with_effort(metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences)
     smooth = auto_smooth(gens) if smooth is None else smooth
     summary = metrics.run_summary(gens, ds.preferences, ds.models, final_generations)
     rate = metrics.preference_rate(gens, window)
@@ -166,7 +168,8 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
     path = out / "report.md"
     held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth, res.final_generations) if res.diagnostics is not None else []
     sweep = feedback.section(ds, out, formats, dpi, levels, gens=res.generations, final_generations=res.final_generations, smooth_n=res.smooth)
-    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *human.section(ds, out)]))  # human.csv too
+    shaped = shapes.section(ds, out, res.generations, levels, formats, dpi, res.final_generations)  # shapes_*.csv and figures too
+    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *shaped, *human.section(ds, out)]))  # human.csv too
     return path
 
 
