@@ -116,7 +116,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
         "Ranking",
         [
             ("preference", "uint64"),  # the query's index over the run (the counter /preference uses for pairs)
-            ("generation", "uint64"),
+            ("generation", "uint64"),  # the generation whose training episodes were ranked
             ("episodes", "uint64[]"),  # the k episodes' global indices, in the order shown (positions 0 .. k-1)
             ("label", "string"),  # ranked | skip (skip: never trained on)
             ("order", "uint32[]"),  # the ranked positions, best first (all k, or the top ones of a top-m answer)
