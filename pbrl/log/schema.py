@@ -154,6 +154,7 @@ METADATA: dict[str, str] = {
     "receptive_field": "the steps one output of the TCN sees, 2(K - 1)(2^L - 1) + 1; empty without a model",
     "receptive_field_table1": "the paper's Table 1 formula, (K - 1)(2^L - 1) + 1; empty without a model",
     "ensemble": "`model.ensemble` (members K); empty without a model",
+    "model_input": "`model.input`: `paper` or `obs_action` (pbrl.model_input); empty without a model; absent before version 3 (read as `obs_action`)",
     "teacher": "`teacher.name`",
     "query": "`query.name`",
     "schedule": "`schedule.name`",
