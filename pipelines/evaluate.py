@@ -18,6 +18,7 @@ Pendulum-xy; imageio-ffmpeg for MP4) is checked before any episode is played. Er
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from importlib.util import find_spec
@@ -126,16 +127,29 @@ def write_video(path: Path, images: list[np.ndarray], fps: int, suffix: str | No
         raise SystemExit("--video needs imageio: pip install -e '.[video]'") from err
     path.parent.mkdir(parents=True, exist_ok=True)
     suffix = (suffix or path.suffix).lower()
-    if suffix == ".gif":
-        # loop forever; Pillow would merge identical frames, which would break the one-frame-per-step count
-        iio.imwrite(path, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0, optimize=False, disposal=2)
-    elif suffix == ".mp4":
+    try:
+        if suffix == ".gif":
+            # loop forever; Pillow would merge identical frames, which would break the one-frame-per-step count
+            iio.imwrite(path, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0, optimize=False, disposal=2)
+        elif suffix == ".mp4":
+            try:
+                iio.imwrite(path, np.stack(images), extension=".mp4", fps=fps, plugin="FFMPEG")
+            except OSError:
+                raise
+            except Exception as err:  # no ffmpeg backend
+                raise SystemExit(f"--video {path}: mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); {type(err).__name__}: {err}") from err
+        else:
+            raise SystemExit(f"--video {path}: the file must end in .gif or .mp4")
+    except OSError as err:  # a full disk: imageio's writer, when collected, would fail its flush again and print a traceback
+        code, cause = err.errno, err.strerror or str(err)
+        hook, sys.unraisablehook = sys.unraisablehook, lambda _: None
         try:
-            iio.imwrite(path, np.stack(images), extension=".mp4", fps=fps, plugin="FFMPEG")
-        except Exception as err:  # no ffmpeg backend
-            raise SystemExit(f"--video {path}: mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); {type(err).__name__}: {err}") from err
-    else:
-        raise SystemExit(f"--video {path}: the file must end in .gif or .mp4")
+            err.__traceback__ = None  # the frames holding the writer go now, quietly
+            del err
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
+        raise OSError(code, cause, str(path)) from None
 
 
 def video_needs(path: Path, task: str) -> str:

@@ -105,6 +105,7 @@ def full_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")  # a writer failing again when collected prints a traceback
 @pytest.mark.parametrize("name", ["report", "replay", "export", "variants", "evaluate"])
 def test_a_full_disk(name, runs_dir, full_disk, capsys):
     src = runs_dir / "copy_memory" / "return_model" / "seed1"
