@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import subprocess
+from contextlib import contextmanager
 from pathlib import Path
 
+import pytest
 from google.protobuf.json_format import MessageToDict
 from hydra import compose, initialize_config_dir
 
@@ -76,3 +79,15 @@ def die_at_generation(monkeypatch, generation: int) -> None:
         return rollout(env, spec, params, seeds, steps)
 
     monkeypatch.setattr(pbrl.train, "rollout", dying_rollout)
+
+
+@contextmanager
+def mounted_tmpfs(path: Path, size: str):
+    """A tmpfs of `size` (mount's size=, e.g. 64k) at `path`, made here; the test skips where it cannot mount (not root)."""
+    path.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    try:
+        yield path
+    finally:
+        subprocess.run(["umount", "-l", str(path)], check=False)

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from analysis import export, label, replay, report, runs, variants
+from helpers import mounted_tmpfs
 from pipelines import evaluate, reproduce
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -91,18 +92,14 @@ def test_invalid_arguments(name, extra, word, runs_dir, tmp_path, capsys):
 
 @pytest.fixture
 def full_disk(tmp_path):
-    mnt = tmp_path / "full"
-    mnt.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], capture_output=True).returncode:
-        pytest.skip("cannot mount a tmpfs here (needs root)")
-    with open(mnt / "filler", "wb", buffering=0) as f:  # all of it taken, so even a small CSV finds no room
-        try:
-            while f.write(b"\0" * 4096):
+    with mounted_tmpfs(tmp_path / "full", "64k") as mnt:
+        with open(mnt / "filler", "wb", buffering=0) as f:  # all of it taken, so even a small CSV finds no room
+            try:
+                while f.write(b"\0" * 4096):
+                    pass
+            except OSError:
                 pass
-        except OSError:
-            pass
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], check=False)
+        yield mnt
 
 
 @pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")  # a writer failing again when collected prints a traceback

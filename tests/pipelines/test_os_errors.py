@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from fault_server import reference_run, serving
-from helpers import messages
+from helpers import messages, mounted_tmpfs
 
 pytestmark = pytest.mark.slow  # runs against a full disk, a size limit, a read-only mount, then resumed
 
@@ -70,12 +70,8 @@ def test_file_size_limit_then_resume(server, reference, tmp_path):
 
 @pytest.fixture
 def tmpfs(tmp_path):
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mnt)], capture_output=True).returncode:
-        pytest.skip("cannot mount a tmpfs here (needs root)")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], check=False)
+    with mounted_tmpfs(tmp_path / "mnt", "64m") as mnt:
+        yield mnt
 
 
 def _remount(mnt: Path, options: str) -> None:
