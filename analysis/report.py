@@ -345,7 +345,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--dpi", type=positive, default=150, help="resolution of raster figures")
     p.add_argument("--level", type=_level, action="append", default=[], metavar="TASK=RETURN", help="settings section: per task, the return level for the table of preferences needed to reach it (default: the 25th percentile of the task's final returns)")
     p.add_argument("--smooth", type=_smooth, default="auto", metavar="N",
-                   help=f"curves: rolling mean over N generations per run (1: the raw curves; auto: 1 %% of the longest run's generations when it has more than {AUTO_SMOOTH_ABOVE}, else 1)")  # fmt: skip
+                   help=f"curves: rolling mean over N generations per run (1: the raw curves; auto: 1 percent of the longest run's generations when it has more than {AUTO_SMOOTH_ABOVE}, else 1)")  # fmt: skip
     finals.add_argument(p, positive)
     p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
