@@ -12,7 +12,7 @@ from analysis import diagnostics
 def _evals(pred, true, generation=0, run="r"):
     n = len(pred)
     return pd.DataFrame({
-        "run": run, "task": "copy_memory", "condition": "return_model", "seed": 0, "generation": generation,
+        "run": run, "task": "copy_memory", "condition": "return_model", "group": "return_model", "seed": 0, "generation": generation,
         "episode": np.arange(n), "role": "eval", "predicted_return": pred, "true_return": true,
     })  # fmt: skip
 

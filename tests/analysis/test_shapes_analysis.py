@@ -101,8 +101,8 @@ def test_weighted_accuracy_and_eval_tau_and_the_report_section(shaped, tmp_path)
     for g in range(480 // 32):
         ev = [e for e in episodes if e["generation"] == g and e["role"] == "eval"]
         taus.append(_tau([e["predicted_return"] for e in ev], [e["true_return"] for e in ev]))
-    tail = max(1, math.ceil(0.1 * len(taus)))
-    assert runs.loc["rank4", "eval_kendall"] == pytest.approx(np.mean(taus[-tail:]))
+    assert len(taus) < 100  # analysis.final: the mean over the last 100 generations, all of them here
+    assert runs.loc["rank4", "eval_kendall"] == pytest.approx(np.mean(taus))
     assert set(runs["shape"]) == {"pairs 1/14", "rankings of 4 (Plackett-Luce) 1/42", "rankings of 3, top 1 (implied pairs) early_stopping", "graded pairs (3 grades) 1/14"}
     for name in ("summary", "reach", "runs"):
         assert (tmp_path / f"shapes_{name}.csv").stat().st_size > 0
