@@ -74,7 +74,7 @@ def _command(tool: str, src: Path, out: Path) -> list[str]:
         "report": [*base, "analysis.report", str(src), "-o", str(out), "--no-progress", "--formats", "png"],
         "export": [*base, "analysis.export", str(src), "-o", str(out), "--format", "csv", "--no-progress"],
         "replay": [*base, "analysis.replay", str(src), "-o", str(out), "--no-progress", "--generations", "all"],
-        "replay_file": [*base, "analysis.replay", str(src / "seed1"), "-o", str(out / "x.rrd"), "--no-progress", "--generations", "all"],
+        "replay_file": [*base, "analysis.replay", str(src / "return_model" / "seed1"), "-o", str(out / "x.rrd"), "--no-progress", "--generations", "all"],
     }[tool]
 
 

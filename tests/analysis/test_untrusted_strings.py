@@ -67,7 +67,8 @@ def test_report_escapes_and_stays_inside_out(evil_dir):
 def test_replay_stays_inside_out(evil_dir):
     out = evil_dir / "replays"
     assert replay.main([str(evil_dir / "runs"), "-o", str(out), "--generations", "last"]) in (0, None)
-    files = list(out.iterdir())
+    assert (out / "complete.json").is_file()  # the folder's completion marker (analysis.outputs)
+    files = [p for p in out.iterdir() if p.name != "complete.json"]
     assert len(files) == 1 and files[0].suffix == ".rrd" and ".." not in files[0].name and "/" not in files[0].name
     _inside(evil_dir, out)
 
