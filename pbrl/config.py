@@ -414,17 +414,19 @@ def _get(cfg, key: str):
     return cfg
 
 
-def check_path_part(key: str, value) -> str:
+def check_path_part(key: str, value, hint: str = "") -> str:
     """`value` unchanged if it is safe as one component of a path, else ConfigError naming `key`."""
     text = str(value)
     ok = text not in ("", ".") and not any(c in text for c in ("/", "\\", "\0")) and ".." not in text
-    _check(ok, key, value, "a non-empty name without a path separator (/ or \\) or '..' (it becomes part of the run's folder)")
+    _check(ok, key, value, "a non-empty name without a path separator (/ or \\) or '..' (it becomes part of the run's folder)" + hint)
     return text
 
 
 def _validate_names(cfg: RunConfig) -> None:
     for key in PATH_KEYS:
-        check_path_part(key, _get(cfg, key))
+        # task=gym without task.env_id leaves the name, ${task.env_id}, empty: say what is missing
+        gym = key == "task.name" and not cfg.task.env_id
+        check_path_part(key, _get(cfg, key), "; task=gym needs task.env_id=... (the name defaults to it)" if gym else "")
 
 
 # Every key that sets how much work or memory a generation takes: its allowed range. The ranges are
@@ -449,6 +451,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "schedule.total": (1, 10**7),  # and at most MAX_QUERIES in anneal's first generation
     "schedule.pretrain": (0, 10_000),
     "query.candidates": (1, 10**6),
+    "query.k": (2, 8192),  # and at most the generation's training episodes (_validate_shape)
+    "query.top": (1, 8191),  # and below query.k
     "eval.n_best": (1, 4096),
     "log.chunk_size": (1024, 1 << 30),  # a chunk is held in memory until it is written
 }

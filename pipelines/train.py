@@ -72,11 +72,13 @@ def os_error_line(err: OSError) -> str:
 def _cause_in(err: BaseException | None, kind: type, depth: int = 6) -> BaseException | None:
     """The `kind` error behind `err` (itself, or what caused it: Hydra wraps a read-only train.log in a
     ValueError, OmegaConf a resolver's ConfigError); None if there is none. An OSError without errno
-    (Hydra's MissingConfigException) is not one; a context the raiser suppressed (`from None`) is not followed."""
+    (Hydra's MissingConfigException) is not one; a context the raiser suppressed (`from None`) is not
+    followed, except OmegaConf's: it sets the cause to None unless OC_CAUSE=1, which suppresses the context."""
     while err is not None and depth > 0:
         if isinstance(err, kind) and (kind is not OSError or err.errno is not None):
             return err
-        err, depth = err.__cause__ or (None if err.__suppress_context__ else err.__context__), depth - 1
+        follow = not err.__suppress_context__ or type(err).__module__.startswith("omegaconf.")
+        err, depth = err.__cause__ or (err.__context__ if follow else None), depth - 1
     return None
 
 

@@ -86,13 +86,15 @@ def test_each_bound_names_the_key_and_its_range(key):
     # the endless generation: 1e-300 episodes per preference would ask ~3e301 preferences in generation 0
     (["schedule=fixed_rate", "schedule.episodes_per_preference=1e-300"], "schedule.episodes_per_preference", "[0.0032, 1e+09]: at most 10000 preferences per generation of 32"),
     (["train.batch_size=100000000"], "train.batch_size", "[1, 65536]"),
-    (["schedule=anneal", "schedule.total=1000000", "budget.episodes=640"], "schedule.total, schedule.pretrain", "anneal's first generation would ask 206"),
-    (["train.steps_per_preference=1000"], "train.steps_per_generation, train.steps_per_preference", "at most 100000 training steps"),
+    # rl-teacher's annealer after the first 32 of 640 episodes: 32 + (1e6 - 32) (1 - 0.01^(32/640)) = 205697.2
+    (["schedule=anneal", "schedule.total=1000000", "budget.episodes=640"], "schedule.total, schedule.pretrain", "anneal's first generation would ask 205697"),
+    # up to 200 preferences x 1000 steps each = 200000 steps in one round
+    (["train.steps_per_preference=1000", "schedule.max_per_generation=200"], "train.steps_per_generation, train.steps_per_preference", "at most 100000 training steps"),
     (["task.population=2000", "model.ensemble=2", "query=entropy"], "query.candidates", "null scores all 2031120 pairs"),
     (["task=pendulum_xy", "train.batch_size=65536"], "train.batch_size, model.ensemble, task.return_model", "floats of activations"),
     (["task=pendulum_xy", "condition=reward_model", "model.ensemble=64", "train.batch_size=1024"], "train.batch_size, model.ensemble, task.reward_model", "floats of activations"),
-    (["task=pendulum_xy", "task.population=4096", "task.children=4096"], "task.population, task.children, eval.n_best", "episode steps per generation"),
-    (["task.hidden=[4096,4096,4096]", "task.history=1024", "task.population=4096"], "task.history, task.hidden", "policy multiply-adds"),
+    # Copy Memory's MLP 1024 x 1 -> 4096 -> 4096 -> 4096 -> 1 has 37765121 parameters; x (4096 + 16 + 8) episodes x 7 steps > 2^34
+    (["task.hidden=[4096,4096,4096]", "task.history=1024", "task.population=4096"], "task.history, task.hidden, task.population, task.children, eval.n_best", "policy multiply-adds"),
 ])  # fmt: skip
 def test_derived_limits_name_the_keys(overrides, keys, allowed):
     with pytest.raises(ConfigError) as err:

@@ -66,7 +66,8 @@ class Sweep:
         self._file.close()
 
     def text(self) -> str:
-        self._file.flush()
+        if not self._file.closed:  # stop() closes it
+            self._file.flush()
         return self.out.read_text(errors="replace")
 
 

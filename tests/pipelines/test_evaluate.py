@@ -73,7 +73,10 @@ def test_a_gif_of_an_early_ending_episode_stops_at_its_end(cartpole, tmp_path, c
     assert (eps.lengths[:2] < 500).all()  # the case at hand: episodes that end before CartPole's 500 steps
     assert iio.imread(gif, index=None).shape[0] == int(eps.lengths[:2].sum())  # not 2 x 500 padded frames
     # the saved model predicts with the padding masked, as selection did
-    masked = artifacts.predict_returns(artifacts.load_model(cartpole), eps.features(), eps.lengths)
+    art = artifacts.load(cartpole)
+    features, lengths = eps.features(artifacts.model_input_of(art))  # the log's model input, with the episodes' own lengths
+    assert (lengths[:2] < features.shape[1]).all()
+    masked = artifacts.predict_returns(artifacts.model_from(art), features, lengths)
     assert f"{masked.mean():.4f} ± {masked.std(ddof=1):.4f}" in capsys.readouterr().out
 
 

@@ -111,7 +111,7 @@ def test_sweep_on_a_running_cluster_equals_plain_runs_and_a_killed_worker_resume
         assert second.wait(SWEEP_S) == 0, second.text()[-3000:]
     finally:
         second.stop()
-    assert "resumed from the checkpoint" in second.text()
+    assert "resuming from the checkpoint" in second.text()
     same_as_plain(sweep, plain)
 
 
@@ -124,5 +124,5 @@ def test_a_killed_worker_is_retried_by_ray_and_resumes_in_the_same_sweep(ray_hea
         assert only.wait(SWEEP_S) == 0, only.text()[-3000:]
     finally:
         only.stop()
-    assert "resumed from the checkpoint" in only.text()
+    assert "resuming from the checkpoint" in only.text()
     same_as_plain(sweep, {0: plain[0]})

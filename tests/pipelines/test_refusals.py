@@ -65,7 +65,7 @@ def test_a_run_refused_by_the_lock_leaves_the_folder_and_names_the_holder(tmp_pa
     try:
         assert holder.stdout.readline().strip() == "held"
         for args in ([f"hydra.run.dir={job}"], ["-m", f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=job"]):
-            out = train(*TINY, "budget.episodes=32", *args)
+            out = train(*args, *TINY, "budget.episodes=32")  # -m before the overrides
             assert out.returncode == 2, out.stdout + out.stderr
             lines = error_lines(out)
             assert len(lines) == 1, out.stdout + out.stderr

@@ -56,9 +56,12 @@ def _queued(job: str) -> str:
 
 
 def _array_tasks(sweep: Path) -> dict[int, str]:
-    """Array task index -> SLURM id (`<array>_<index>`): submitit's folders under <sweep>/.submitit/."""
-    found = [m for p in (sweep / ".submitit").glob("*_*") if (m := re.fullmatch(r"(\d+)_(\d+)", p.name))]
-    return {int(m[2]): m[0] for m in found}
+    """Array task index -> SLURM id (`<array>_<index>`): submitit's folders under <sweep>/.submitit/.
+    A sweep of one job is submitted as a plain job (submitit does not make an array of one): index 0."""
+    names = [p.name for p in (sweep / ".submitit").glob("*")]
+    tasks = {int(m[2]): m[0] for name in names if (m := re.fullmatch(r"(\d+)_(\d+)", name))}
+    plain = [name for name in names if name.isdigit()]
+    return tasks or ({0: plain[0]} if len(plain) == 1 else {})
 
 
 def _task_logs(sweep: Path) -> str:
@@ -109,7 +112,7 @@ def test_a_sweep_equals_plain_runs_and_tasks_preempted_with_sigterm_resume_on_it
         assert second.wait(SWEEP_S) == 0, second.text()[-3000:]
     finally:
         second.stop()
-    assert _task_logs(sweep).count("resumed from the checkpoint") == 2
+    assert _task_logs(sweep).count("resuming from the checkpoint") == 2
     same_as_plain(sweep, plain)
 
 
@@ -126,7 +129,7 @@ def test_the_requeue_launcher_resumes_a_task_signalled_usr2_in_the_same_sweep(pl
     finally:
         only.stop()
     logs = _task_logs(sweep)
-    assert "Requeued job" in logs and "resumed from the checkpoint" in logs
+    assert "Requeued job" in logs and "resuming from the checkpoint" in logs
     same_as_plain(sweep, {0: plain[0]})
 
 
@@ -153,6 +156,6 @@ def test_the_sbatch_recipe_stops_on_its_signal_requeues_itself_and_resumes(plain
         if _queued(slurm_job):
             subprocess.run(["scancel", slurm_job], timeout=60)
     output = (tmp_path / f"slurm-{slurm_job}.out").read_text()
-    assert "resumed from the checkpoint" in output, output[-3000:]
+    assert "resuming from the checkpoint" in output, output[-3000:]
     assert end_status(job) == ("complete", "")
     assert messages(job / "log.mcap")[1] == plain[0]
