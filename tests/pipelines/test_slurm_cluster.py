@@ -15,6 +15,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -50,9 +51,17 @@ def _slurm(*args: str) -> str:
 
 
 def _queued(job: str) -> str:
-    """The job's state while SLURM still runs or holds it (PENDING, RUNNING, ...); "" once it has left."""
-    out = subprocess.run(["squeue", "-h", "-o", "%T", "-j", job], capture_output=True, text=True, timeout=60)
-    return out.stdout.strip() if out.returncode == 0 else ""
+    """The job's state while SLURM still runs or holds it (PENDING, RUNNING, ...); "" once it has left.
+    squeue fails for a job SLURM no longer knows ("Invalid job id"), and also when slurmctld is too
+    busy to answer (a loaded machine): only the first means the job has left."""
+    for _ in range(10):
+        out = subprocess.run(["squeue", "-h", "-o", "%T", "-j", job], capture_output=True, text=True, timeout=60)
+        if out.returncode == 0:
+            return out.stdout.strip()
+        if "Invalid job id" in out.stderr:
+            return ""
+        time.sleep(1)
+    return "UNKNOWN"  # squeue kept failing: not known to have left
 
 
 def _array_tasks(sweep: Path) -> dict[int, str]:
@@ -151,7 +160,7 @@ def test_the_sbatch_recipe_stops_on_its_signal_requeues_itself_and_resumes(plain
         _slurm("scancel", "--signal=TERM", "--batch", slurm_job)
         wait_for("the stop and the requeue", lambda: end_status(job) == ("interrupted", "SIGTERM") and _queued(slurm_job) == "PENDING", STOP_S)
         _slurm("scontrol", "update", f"jobid={slurm_job}", "StartTime=now")
-        wait_for("the requeued job to finish", lambda: not _queued(slurm_job), SWEEP_S, poll=2)
+        wait_for("the requeued job to finish", lambda: end_status(job)[0] == "complete" and not _queued(slurm_job), SWEEP_S, poll=2)
     finally:
         if _queued(slurm_job):
             subprocess.run(["scancel", slurm_job], timeout=60)
