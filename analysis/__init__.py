@@ -12,7 +12,7 @@ Modules, one job each:
     tables      Table 1 and the run tables
     report      the `analysis.report` command
     selection   the `--generations` syntax of the replay
-    replay      the `analysis.replay` command (Rerun recordings; entities and blueprint in pbrl.viewer)
+    replay      the `analysis.replay` command (Rerun recordings; entities and blueprint in pbrl.viz.viewer)
     diagnostics the return model on held-out eval episodes; accuracy and loss curves (in the report)
     runs        the `analysis.runs` command: one line per run, from summaries and metadata
     export      the `analysis.export` command: every record as Parquet / CSV tables

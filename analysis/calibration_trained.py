@@ -28,7 +28,8 @@ import pandas as pd
 
 from analysis import metrics
 from analysis.load import LogError, find_logs, load_run
-from pbrl import artifacts, model_input
+from pbrl.job import artifacts
+from pbrl.models import model_input
 
 
 def trained_predictions(path: Path, run) -> pd.DataFrame:

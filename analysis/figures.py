@@ -21,9 +21,9 @@ import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from analysis.conditions import Style, ordered_groups  # noqa: E402
-from pbrl.tasks import BUILTIN  # noqa: E402
+from pbrl.tasks.registry import BUILTIN  # noqa: E402
 
-TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks.py)
+TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks/registry.py)
 PANEL = (5.0, 3.6)  # inches per panel
 
 

@@ -4,7 +4,7 @@ pairs of saved logs by hand, on the labelling page of `teacher=human` (docs/labe
 --pairs queries (default): exactly the pairs the runs asked their teacher (every /preference
 record), all of them or a uniform sample of --n; random: --n pairs of two distinct training
 episodes of one generation, the run and generation drawn uniformly. The order is shuffled (--seed).
-Each answer goes to the labels file the moment it arrives (pbrl/human/labels.py), with the source
+Each answer goes to the labels file the moment it arrives (pbrl/feedback/human/labels.py), with the source
 log's episode indices, the oracle's label and the source model's P(first); `analysis.report` shows
 human-oracle and human-model agreement from it. An existing labels file is an error, never
 overwritten; Ctrl-C or SIGTERM closes the file with what was answered (status `interrupted`).
@@ -136,10 +136,10 @@ def label(args) -> int:
             for r in e[e["episode"].isin(wanted)].itertuples(index=False):
                 episodes[(k, int(r.episode))] = r
 
-    from pbrl.human.labels import LabelsFile
-    from pbrl.human.server import BindError, LabelServer
-    from pbrl.human.session import Session
-    from pbrl.human.teacher import episode_payload
+    from pbrl.feedback.human.labels import LabelsFile
+    from pbrl.feedback.human.server import BindError, LabelServer
+    from pbrl.feedback.human.session import Session
+    from pbrl.feedback.human.teacher import episode_payload
 
     session = Session(question(runs[0].config, runs[0].metadata["task"]), runs[0].metadata["task"], args.labeler)
     try:

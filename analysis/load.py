@@ -40,10 +40,10 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
-from pbrl import model_input
+from pbrl.models import model_input
 from analysis.cache import Cache, log_key
 from pbrl.log import schema
-from pbrl.joblock import lock_holder
+from pbrl.job.lock import lock_holder
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
 
 LOG_NAME = "log.mcap"
@@ -101,7 +101,7 @@ class Run:
     error: str  # why reading stopped, for a truncated log
     tables: dict[str, pd.DataFrame]
     damage: str = ""  # for a damaged log (CRC or structure check failed): where and what was lost
-    running: str = ""  # the live process holding the run's job directory (pbrl.jobdir.lock_holder)
+    running: str = ""  # the live process holding the run's job directory (pbrl.job.directory.lock_holder)
     wall_s: float = float("nan")  # seconds from the first to the last record (of those read, for a truncated log)
     group: str = ""  # what it is pooled with (analysis.groups; set by load_dir); "" means its condition
 
@@ -145,7 +145,7 @@ class Run:
 
     @property
     def model_input(self) -> str:
-        """What the run's model read (`pbrl.model_input`): logs before schema version 3 had only
+        """What the run's model read (`pbrl.models.model_input`): logs before schema version 3 had only
         `obs_action`; "" without a model."""
         if not self.metadata["kernel_size"]:
             return ""

@@ -1,7 +1,7 @@
 """`python -m analysis.replay LOG_OR_RUNS_DIR -o OUT`: a Rerun recording (.rrd) per run.
 
 Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`); the entities and the
-blueprint are `pbrl.viewer`'s, shared with the live view (`log.live=rerun`):
+blueprint are `pbrl.viz.viewer`'s, shared with the live view (`log.live=rerun`):
     metrics/mean_best8, metrics/loss, metrics/accuracy, metrics/preference_rate
         Scalars, one row per generation, recomputed from the raw records (`analysis.metrics`;
         preference_rate = training episodes per preference over the last 50 generations, as in the
@@ -16,7 +16,7 @@ blueprint are `pbrl.viewer`'s, shared with the live view (`log.live=rerun`):
             shows upright); four pendulums per row, 2.5 apart;
         Copy Memory: the observation and action traces up to the step, as line strips (x = step,
             y = value, larger values higher), the episodes stacked 1.5 apart (ep0 on top)
-        a generic gymnasium task (`task.env_id`, `pbrl.viewer_gym`): observation, action and reward
+        a generic gymnasium task (`task.env_id`, `pbrl.viz.viewer_gym`): observation, action and reward
             traces per step (a scalar plot each), and episode 0 as the env's own rgb_array frames,
             re-played from its reset seed and logged actions, when the env has a renderer
             (`--no-frames`: traces only)
@@ -45,10 +45,10 @@ from analysis import metrics, selection
 from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, positive
 from analysis.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
 from analysis.outputs import OutputFolder, partial_file
-from pbrl import viewer, viewer_gym
-from pbrl.tasks import BUILTIN
+from pbrl.viz import viewer, viewer_gym
+from pbrl.tasks.registry import BUILTIN
 from pbrl.log.reader import read_metadata
-from pbrl.viewer import APP_ID, SERIES, blueprint  # noqa: F401  (one definition for the replay and the live view)
+from pbrl.viz.viewer import APP_ID, SERIES, blueprint  # noqa: F401  (one definition for the replay and the live view)
 
 
 def recording_id(run: Run) -> str:
@@ -84,7 +84,7 @@ def write_recording(run: Run, generations: list[int], out: Path, timeline: str =
     recording is built in memory and written in one go (a replay of `--generations all` of a long
     Pendulum-xy run needs its few hundred MB of memory).
     frames: for a generic gymnasium task, episode 0 of each drawn generation also as the env's own
-    rgb_array frames (`pbrl.viewer_gym.replay_frames`), where it has a renderer."""
+    rgb_array frames (`pbrl.viz.viewer_gym.replay_frames`), where it has a renderer."""
     out.parent.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # rgb_array frames need no display; SDL would complain of XDG_RUNTIME_DIR per env
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))

@@ -5,7 +5,7 @@ preferences, final (`analysis.final`: the mean of the logged mean-of-best-8 over
 `--final-generations` generations), wall_s (first to last record), reason (why a log is damaged).
 
 status:
-    running      a live process holds the job directory's lock (`pbrl.jobdir.lock_holder`, where it exists)
+    running      a live process holds the job directory's lock (`pbrl.job.directory.lock_holder`, where it exists)
     complete, interrupted, failed
                  the `pbrl_end` record the run wrote when it closed its log
     truncated    no end record and no live lock: a killed run (or, without the job lock, one still running)
@@ -45,7 +45,7 @@ COLUMNS = ["path", "task", "condition", "seed", "status", "generations", "traini
 def _lock_holder(folder: Path):
     """The job lock's holder, where pbrl has a job lock (issue 11); None otherwise or when unlocked."""
     try:
-        from pbrl.joblock import lock_holder  # not pbrl.jobdir, which imports torch
+        from pbrl.job.lock import lock_holder  # not pbrl.job.directory, which imports torch
     except ImportError:
         return None
     try:

@@ -9,7 +9,7 @@ Recomputed from the logs' raw records:
                    given ranking (pbrl/models/plackett_luce.py, ties as shared stages)
     with_effort    per run and generation, the teacher's effort so far counted three ways: queries
                    (a pair or a ranking is one), preference-equivalents (a ranking of K counts K - 1,
-                   a top-m one m; pbrl.shapes.ranking.equivalents) and implied pairwise comparisons
+                   a top-m one m; pbrl.feedback.ranking.equivalents) and implied pairwise comparisons
                    (K(K-1)/2, fewer for top-m); ranking runs get their queries and fresh accuracy here
     eval_kendall   per run and generation, Kendall's tau-b between predicted and true returns of the
                    held-out eval episodes
@@ -34,8 +34,8 @@ from analysis import final as finals
 from analysis.feedback import REACH_SMOOTH
 from pbrl.log.reader import LogError, iter_log
 from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
-from pbrl.shapes.grades import weighted_accuracy
-from pbrl.shapes.ranking import equivalents, kendall_tau, pair_hits
+from pbrl.feedback.grades import weighted_accuracy
+from pbrl.feedback.ranking import equivalents, kendall_tau, pair_hits
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
 RANKING_FIELDS = ("generation", "preference", "episodes", "label", "order", "groups", "returns", "oracle_order", "oracle_groups",

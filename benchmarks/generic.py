@@ -38,7 +38,7 @@ def compose(overrides: list[str]):
 
 
 def timed(overrides: list[str], generations: int) -> dict:
-    from pbrl.train import run
+    from pbrl.loop import run
 
     cfg = compose([*overrides, f"budget.episodes={32 * generations}"])
     with tempfile.TemporaryDirectory() as tmp:

@@ -36,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     from helpers import compose_run
     from playwright.sync_api import sync_playwright
 
-    import pbrl.human.teacher as human_teacher
-    from pbrl.train import run
+    import pbrl.feedback.human.teacher as human_teacher
+    from pbrl.loop import run
 
     urls: list[str] = []
     human_teacher._announce = urls.append

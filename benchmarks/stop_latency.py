@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # The child: pipelines.train as `python -m` runs it, with a marker written when the loop's first generation starts.
 CHILD = """
 import pathlib, runpy, sys
-import pbrl.train as t
+import pbrl.loop as t
 marker, first = pathlib.Path(sys.argv[1]), t._generation
 def hooked(parts, state):
     if not marker.exists():

@@ -7,7 +7,7 @@ times, interleaved in one process on one torch thread:
   - a training step: `ReturnModel.train_round(1)`, i.e. one minibatch of 16 pairs (32 episodes)
     drawn from the buffer, forward, Bradley-Terry loss, backward, Adam, the step's accuracy;
   - a prediction: `ReturnModel.predict` of 40 episodes (no grad), as a generation makes (32 + 8).
-"before" is pbrl/models/tcn.py and pbrl/return_model.py as of git revision --before (loaded from
+"before" is pbrl/models/tcn.py and pbrl/models/return_model.py as of git revision --before (loaded from
 git into their own modules), "after" the working tree. Times are CPU time of this thread
 (time.thread_time, robust to other processes on a shared core), the median and the minimum over
 --reps rounds.
@@ -46,7 +46,7 @@ PAIRS, PREDICT = 16, 40
 
 
 def load_before(rev: str) -> types.ModuleType:
-    """pbrl.return_model as of `rev`, importing pbrl.models.tcn as of `rev` (the rest is today's)."""
+    """pbrl.models.return_model as of `rev`, importing pbrl.models.tcn as of `rev` (the rest is today's)."""
     def source(path: str) -> str:
         return subprocess.run(["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
 
@@ -58,7 +58,7 @@ def load_before(rev: str) -> types.ModuleType:
     try:
         rm = types.ModuleType("before_return_model")
         sys.modules["before_return_model"] = rm
-        exec(compile(source("pbrl/return_model.py"), f"{rev}:pbrl/return_model.py", "exec"), rm.__dict__)
+        exec(compile(source("pbrl/models/return_model.py"), f"{rev}:pbrl/models/return_model.py", "exec"), rm.__dict__)
     finally:
         sys.modules["pbrl.models.tcn"] = saved
     return rm
@@ -80,7 +80,7 @@ class Episodes:
         self._features, self.lengths = features, np.full(len(features), features.shape[1])
 
     def features(self, mode: str | None = None):
-        """Before (no mode): the (N, T, C) array; after: (x, lengths) as pbrl.rollout.Episodes gives."""
+        """Before (no mode): the (N, T, C) array; after: (x, lengths) as pbrl.evolution.rollout.Episodes gives."""
         return self._features if mode is None else (self._features, self.lengths)
 
 
@@ -143,7 +143,7 @@ def main() -> None:
         os.sched_setaffinity(0, {args.cpu})
     torch.set_num_threads(1)
     sys.path.insert(0, str(ROOT))
-    import pbrl.return_model as after
+    import pbrl.models.return_model as after
 
     before = load_before(args.before)
     data = np.random.default_rng(2)

@@ -10,10 +10,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from pbrl.tasks import BUILTIN
+from pbrl.tasks.registry import BUILTIN
 
 INITS = ("normal_0.01", "cited_code")  # pbrl.models.tcn.INITS, without importing torch here
-MODEL_INPUTS = ("paper", "obs_action")  # pbrl.model_input.INPUTS
+MODEL_INPUTS = ("paper", "obs_action")  # pbrl.models.model_input.INPUTS
 TEACHERS = ("oracle", "stochastic", "myopic", "mistake", "skip", "equal", "graded", "human")  # conf/teacher/ presets
 QUERIES = ("uniform", "disagreement", "entropy")
 SCHEDULES = ("early_stopping", "fixed_rate", "anneal")
@@ -40,7 +40,7 @@ class ModelSpecConfig:
 @dataclass
 class TaskConfig:
     """One task with its Table 1 hyperparameters (or, for a gymnasium env, our own): a built-in task
-    (`pbrl.tasks.BUILTIN`), or with `env_id` set any registered gymnasium env (`task=gym`)."""
+    (`pbrl.tasks.registry.BUILTIN`), or with `env_id` set any registered gymnasium env (`task=gym`)."""
 
     # a built-in task (copy_memory, pendulum_xy), or, with env_id set, the task's name in logs,
     # run folders and figure panels
@@ -77,7 +77,7 @@ class ConditionConfig:
 class ModelConfig:
     """How the task's TCN starts and trains (README, "Choices"; the sizes are in the task)."""
 
-    # which observation each action is paired with (pbrl.model_input): paper (T + 1 steps, x_0 = (O_0, 0),
+    # which observation each action is paired with (pbrl.models.model_input): paper (T + 1 steps, x_0 = (O_0, 0),
     # x_t = (O_t, A_{t-1}): the trajectory of the paper's section 2.1, final observation included) or
     # obs_action (T steps, x_t = (O_t, A_t): pbrl's input before log schema version 3)
     input: str = "paper"
@@ -110,7 +110,7 @@ class ModelTrainConfig:
 
 @dataclass
 class TeacherConfig:
-    """Who answers the queries: the synthetic teacher's B-Pref knobs (pbrl/teacher.py), applied in
+    """Who answers the queries: the synthetic teacher's B-Pref knobs (pbrl/feedback/teacher.py), applied in
     the order gamma, skip_below, beta, eps_mistake, eps_equal; or, with name `human`, a person on
     the local labelling page (pbrl/human)."""
 
@@ -133,7 +133,7 @@ class TeacherConfig:
 
 @dataclass
 class QueryConfig:
-    """Which pairs are asked (pbrl/query.py)."""
+    """Which pairs are asked (pbrl/feedback/query.py)."""
 
     name: str = "uniform"  # uniform (two distinct training episodes), disagreement or entropy (need model.ensemble >= 2)
     candidates: Optional[int] = None  # distinct pairs of the generation's training episodes that a query method scores; null: all
@@ -143,7 +143,7 @@ class QueryConfig:
 
 @dataclass
 class ScheduleConfig:
-    """How many preferences are asked (pbrl/schedule.py)."""
+    """How many preferences are asked (pbrl/feedback/schedule.py)."""
 
     name: str = "early_stopping"  # early_stopping, fixed_rate or anneal
     patience: int = 2  # early_stopping: stop asking once this many fresh preferences in a row were predicted right
@@ -167,9 +167,9 @@ class LogConfig:
     chunk_size: int = 1 << 20  # bytes per MCAP chunk before it is closed (also closed every generation)
     compression: str = "zstd"  # the MCAP chunks' compression
     progress: bool = True  # a progress bar on the terminal
-    live: str = "off"  # `rerun`: stream metrics and eval episodes to a Rerun viewer while training (pbrl.live)
+    live: str = "off"  # `rerun`: stream metrics and eval episodes to a Rerun viewer while training (pbrl.viz.live)
     live_addr: str = "spawn"  # spawn | rerun+http://HOST:PORT/proxy | PATH.rrd
-    artifacts: bool = True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.artifacts)
+    artifacts: bool = True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.job.artifacts)
 
 
 @dataclass
@@ -394,7 +394,7 @@ def _validate_human(tc: TeacherConfig) -> None:
     _check(ok, "teacher.timeout_s", tc.timeout_s, "null (wait forever) or a number of seconds > 0")
     _check(len(tc.labeler) <= 200, "teacher.labeler", tc.labeler, "a name of at most 200 characters")
     if tc.name == "human":  # the page's socket must be bindable now, not after the log is opened
-        from pbrl.human.net import BindError, check
+        from pbrl.feedback.human.net import BindError, check
 
         try:
             check(tc.host, tc.port)
@@ -475,7 +475,7 @@ def queries_per_generation(cfg: RunConfig) -> int:
     if s.name == "fixed_rate":
         return math.floor(n / s.episodes_per_preference) + 1
     if s.name == "anneal":  # the first generation asks most: the annealer is concave in the episodes
-        from pbrl.schedule import owed
+        from pbrl.feedback.schedule import owed
 
         return owed(cfg, n)
     return s.max_per_generation
@@ -510,7 +510,7 @@ def _validate_bounds(cfg: RunConfig) -> None:
         pairs = n * (n - 1) // 2
         _check(pairs <= BOUNDS["query.candidates"][1], "query.candidates", None, f"an integer in [1, {BOUNDS['query.candidates'][1]:g}]: null scores all {pairs} pairs")
     builtin = BUILTIN.get(cfg.task.name) if not cfg.task.env_id else None
-    if builtin is not None and cfg.condition.model in (None, *MODEL_VARIANTS):  # a gymnasium env's sizes: once inspected (pbrl.train.run)
+    if builtin is not None and cfg.condition.model in (None, *MODEL_VARIANTS):  # a gymnasium env's sizes: once inspected (pbrl.loop.run)
         validate_size(cfg, builtin.steps, builtin.obs_dim, builtin.act_dim)
 
 

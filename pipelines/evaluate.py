@@ -1,6 +1,6 @@
 """`python -m pipelines.evaluate LOG`: play a policy saved in a run's log on fresh episodes.
 
-Reads the log alone (`pbrl.artifacts`: nothing else in its folder is needed). Prints the mean and
+Reads the log alone (`pbrl.job.artifacts`: nothing else in its folder is needed). Prints the mean and
 standard deviation of the true return over N fresh episodes and, in model conditions, of the saved
 return model's predicted return on those same episodes. `--video OUT.gif|OUT.mp4` draws the first
 `--video-episodes` of them: Pendulum-xy through gymnasium's own `Pendulum-v1` renderer (reset with
@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from analysis.cli import Parser, UsageError, one_line_errors, positive
-from pbrl import artifacts, rng as rngs
+from pbrl import rng as rngs
+from pbrl.job import artifacts
 from pbrl.log.reader import read_metadata
 
 

@@ -21,11 +21,11 @@ from hydra.core.utils import JobReturn, JobStatus
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from pbrl.checkpoint import CheckpointError
+from pbrl.job.checkpoint import CheckpointError
 from pbrl.config import ConfigError, RunConfig
-from pbrl.jobdir import AlreadyComplete
-from pbrl.joblock import LockError
-from pbrl.train import NonFiniteError, RunInterrupted, run
+from pbrl.job.directory import AlreadyComplete
+from pbrl.job.lock import LockError
+from pbrl.loop import NonFiniteError, RunInterrupted, run
 from pipelines.config_store import register
 
 log = logging.getLogger("pbrl")
@@ -200,7 +200,7 @@ def main(cfg: DictConfig) -> None:
 
 def _hand_over_sigusr2(stopped: str) -> None:
     """Call the SIGUSR2 handler that was installed before the run (submitit's checkpoint-and-requeue,
-    pbrl.signals): it requeues the task and exits, or raises where it will not requeue (a task timed
+    pbrl.job.signals): it requeues the task and exits, or raises where it will not requeue (a task timed
     out more often than max_num_timeout), which ends the job with one line."""
     handler = signal.getsignal(signal.SIGUSR2)
     if callable(handler):

@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from pbrl import config as config_module  # noqa: E402
-from pbrl.checkpoint import _flatten as flatten  # noqa: E402  (nested dict -> dotted keys)
+from pbrl.job.checkpoint import _flatten as flatten  # noqa: E402  (nested dict -> dotted keys)
 from pbrl.config import RunConfig  # noqa: E402
 from pbrl.log import schema  # noqa: E402
 

@@ -39,7 +39,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 import pipelines.train  # noqa: E402  (the whole pipeline, imported once: torch, hydra, pbrl)
-from pbrl import checkpoint, jobdir, joblock  # noqa: E402
+from pbrl.job import checkpoint, directory as jobdir, lock as joblock  # noqa: E402
 from pbrl.log import writer  # noqa: E402
 
 
@@ -80,11 +80,11 @@ def _plant(plan: dict) -> None:
         _plant(extra)
     at = plan.get("at")
     if at == "train_step":
-        from pbrl.preferences import PreferenceBuffer
+        from pbrl.feedback.buffer import PreferenceBuffer
 
         _nth_call(PreferenceBuffer, "sample_with_lengths", plan)
     elif at == "answer":
-        from pbrl.teacher import SyntheticTeacher
+        from pbrl.feedback.teacher import SyntheticTeacher
 
         _nth_call(SyntheticTeacher, "answer", plan)
     elif at == "copy":
@@ -249,7 +249,7 @@ def _warm_up() -> None:
     import tempfile
 
     from helpers import compose_run
-    from pbrl.train import run
+    from pbrl.loop import run
 
     with tempfile.TemporaryDirectory() as d:
         run(compose_run(["budget.episodes=64", "checkpoint.every=1"]), Path(d) / "warm")

@@ -66,11 +66,11 @@ class Killed(Exception):
 
 
 def die_at_generation(monkeypatch, generation: int) -> None:
-    """Make pbrl.train's rollout raise Killed at `generation`'s training rollout (two rollouts a
+    """Make pbrl.loop's rollout raise Killed at `generation`'s training rollout (two rollouts a
     generation); `monkeypatch.undo()` or the test's end restores it."""
-    import pbrl.train
+    import pbrl.loop
 
-    rollout, calls = pbrl.train.rollout, []
+    rollout, calls = pbrl.loop.rollout, []
 
     def dying_rollout(env, spec, params, seeds, steps):
         calls.append(1)
@@ -78,7 +78,7 @@ def die_at_generation(monkeypatch, generation: int) -> None:
             raise Killed
         return rollout(env, spec, params, seeds, steps)
 
-    monkeypatch.setattr(pbrl.train, "rollout", dying_rollout)
+    monkeypatch.setattr(pbrl.loop, "rollout", dying_rollout)
 
 
 @contextmanager

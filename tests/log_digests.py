@@ -62,7 +62,7 @@ def run_all(out: Path, names=None) -> dict[str, dict]:
     try:
         from pbrl.loop import run as train
     except ImportError:
-        from pbrl.train import run as train
+        from pbrl.loop import run as train
     result = {}
     for name in names or RUNS:
         train(compose_run(RUNS[name]), out / name)

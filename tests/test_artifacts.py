@@ -13,8 +13,8 @@ from mcap.reader import make_reader
 
 import pbrl
 from helpers import compose_run, messages
-from pbrl import artifacts
-from pbrl.train import run
+from pbrl.job import artifacts
+from pbrl.loop import run
 
 GENERATIONS = 5  # checkpoint.every=2: artifacts after generations 1 and 3, and at the end (4)
 

@@ -14,7 +14,7 @@ import pytest
 from analysis.cache import FOLDER
 from benchmarks import analysis_cache
 from helpers import compose_run
-from pbrl.train import run
+from pbrl.loop import run
 
 
 def test_tree_rss_counts_a_child_process():

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 
-import pbrl.tasks
-import pbrl.train
+import pbrl.tasks.registry
+import pbrl.loop
 from benchmarks import speed
 from helpers import messages
 
@@ -53,12 +53,12 @@ def test_projected_grid_by_hand():
 
 def test_episode_length_patch_gives_episodes_of_that_length(tmp_path):
     steps, population = 12, 8
-    original_steps = pbrl.tasks.BUILTIN["pendulum_xy"].steps
+    original_steps = pbrl.tasks.registry.BUILTIN["pendulum_xy"].steps
     cfg = speed.compose("pendulum_xy", "return_model", 2 * 2 * population, extra=(f"task.population={population}", f"task.children={population}"))
-    make_vec = pbrl.train.make_vec
+    make_vec = pbrl.loop.make_vec
     with speed.episode_length("pendulum_xy", steps):
-        summary = pbrl.train.run(cfg, tmp_path / "job")
-    assert pbrl.tasks.BUILTIN["pendulum_xy"].steps == original_steps and pbrl.train.make_vec is make_vec
+        summary = pbrl.loop.run(cfg, tmp_path / "job")
+    assert pbrl.tasks.registry.BUILTIN["pendulum_xy"].steps == original_steps and pbrl.loop.make_vec is make_vec
     _, topics = messages(summary.log_path)
     episodes = topics["/episode"]
     assert len(episodes) == 2 * (2 * population + 8)

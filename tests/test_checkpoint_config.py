@@ -1,6 +1,6 @@
 """What a resume compares: every key that can change the log, and nothing else."""
 
-from pbrl.checkpoint import config_diff
+from pbrl.job.checkpoint import config_diff
 from pbrl.config import RunConfig, to_dict
 
 

@@ -112,7 +112,7 @@ def test_paper_settings_and_the_experiments_are_well_inside_the_bounds():
 
 def test_a_gym_tasks_episode_length_is_checked_once_the_env_is_known():
     """task.max_steps (or the env's own limit) sets the episode length: validate_size, called by
-    pbrl.train.run after the env is inspected, bounds what it makes of a generation."""
+    pbrl.loop.run after the env is inspected, bounds what it makes of a generation."""
     cfg = compose_run(["task=cartpole_positions", "task.max_steps=100000", "task.population=1024", "task.children=1024"])
     validate(cfg)  # each key alone is within its range ...
     with pytest.raises(ConfigError, match=r"task.population, task.children, eval.n_best, task.max_steps=.*at most 16777216 episode steps"):

@@ -6,7 +6,7 @@ import pytest
 
 from helpers import compose_run
 from pbrl.config import ConfigError, validate
-from pbrl.train import run
+from pbrl.loop import run
 
 BAD = [
     (["teacher.eps_mistake=1.5"], "teacher.eps_mistake"),

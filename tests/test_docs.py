@@ -13,10 +13,10 @@ import pytest
 from helpers import compose_run
 from pbrl.config import RunConfig
 from pbrl.log.schema import END_METADATA, METADATA, TOPICS
-from pbrl.policy import PolicySpec
-from pbrl.return_model import TrueReturn
-from pbrl.tasks import task_env
-from pbrl.train import CHOICES, _metadata
+from pbrl.evolution.policy import PolicySpec
+from pbrl.models.return_model import TrueReturn
+from pbrl.tasks.registry import task_env
+from pbrl.loop import CHOICES, _metadata
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,7 +114,7 @@ def test_every_metadata_key_a_run_writes_is_documented():
     meta = _metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
     assert set(meta) == set(METADATA)
     cfg = compose_run([])
-    from pbrl.return_model import make
+    from pbrl.models.return_model import make
     from pbrl import rng as rngs
 
     te = task_env(cfg.task)

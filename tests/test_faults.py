@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from helpers import compose_run, messages
-from pbrl.checkpoint import CheckpointError
+from pbrl.job.checkpoint import CheckpointError
 from pbrl.log.reader import is_complete, scan_log
-from pbrl.train import NonFiniteError, run
+from pbrl.loop import NonFiniteError, run
 
 ROOT = Path(__file__).resolve().parents[1]
 # ~600 Copy Memory generations with the return model: a few seconds, long enough to kill part-way.

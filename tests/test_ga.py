@@ -1,6 +1,6 @@
 import numpy as np
 
-from pbrl import ga
+from pbrl.evolution import ga
 
 
 def test_select_keeps_best_16_of_32():

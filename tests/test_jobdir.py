@@ -1,4 +1,4 @@
-"""The job directory's state machine (pbrl/jobdir.py): every state a killed run can leave resolves
+"""The job directory's state machine (pbrl/job/directory.py): every state a killed run can leave resolves
 to a resume from a log that holds the checkpoint's generations, or to a fresh start that keeps
 every old file under a name saying what it is."""
 
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from pbrl import checkpoint, jobdir
+from pbrl.job import checkpoint, directory as jobdir
 from pbrl.log.reader import scan_log
 from pbrl.log.writer import RunLog
 

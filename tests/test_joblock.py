@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from pbrl.joblock import JobLock, JobLocked, LockFileRefused, lock_holder
+from pbrl.job.lock import JobLock, JobLocked, LockFileRefused, lock_holder
 
-HOLD = "import sys, time; from pbrl.joblock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
+HOLD = "import sys, time; from pbrl.job.lock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
 
 
 def test_holder_is_named_and_a_kill_releases_the_lock(tmp_path):
@@ -89,7 +89,7 @@ def test_an_empty_lock_file_or_an_old_record_is_taken(tmp_path):
 
 
 STALE = (
-    "import json, os, sys, time; from pbrl.joblock import JobLock; l = JobLock(sys.argv[1]).acquire(); "
+    "import json, os, sys, time; from pbrl.job.lock import JobLock; l = JobLock(sys.argv[1]).acquire(); "
     "os.pwrite(l._fd, json.dumps({'pid': int(sys.argv[2]), 'host': sys.argv[3], 'started': '2020-01-01T00:00:00+00:00'}).encode().ljust(80), 0); "
     "print('held', flush=True); time.sleep(60)"
 )

@@ -10,8 +10,8 @@ import pytest
 import rerun
 
 from helpers import compose_run, messages
-from pbrl import live, viewer
-from pbrl.train import run
+from pbrl.viz import live, viewer
+from pbrl.loop import run
 
 GENERATIONS = 3
 

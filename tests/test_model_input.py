@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbrl import model_input
-from pbrl.envs.copy_memory import CopyMemoryVecEnv
+from pbrl.models import model_input
+from pbrl.tasks.copy_memory import CopyMemoryVecEnv
 
 
 def _episode():

@@ -1,7 +1,7 @@
 import numpy as np
 import torch
 
-from pbrl.policy import PolicySpec, forward, init_population
+from pbrl.evolution.policy import PolicySpec, forward, init_population
 
 
 def test_table1_policy_sizes():

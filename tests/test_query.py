@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from pbrl import query
+from pbrl.feedback import query
 
 
 def _sig(x):

@@ -12,7 +12,7 @@ from helpers import compose_run
 from pbrl import rng as rngs
 from pbrl.models import bradley_terry as bt
 from pbrl.models.tcn import TCN, TCNSpec
-from pbrl.return_model import ReturnModel
+from pbrl.models.return_model import ReturnModel
 
 
 def _sig(x):

@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import pbrl.envs  # noqa: F401  (registers the envs)
-from pbrl.policy import PolicySpec, init_population
-from pbrl.rollout import rollout
-from pbrl.tasks import TASK_ENVS
+import pbrl.tasks  # noqa: F401  (registers the envs)
+from pbrl.evolution.policy import PolicySpec, init_population
+from pbrl.evolution.rollout import rollout
+from pbrl.tasks.registry import TASK_ENVS
 
 SPECS = {"pendulum_xy": PolicySpec(2, 1, 8, (32, 64)), "copy_memory": PolicySpec(1, 1, 4, (16, 16))}
 
@@ -37,7 +37,7 @@ def test_lockstep_rollout_equals_step_loop(task, history):
 def test_generic_path_on_pendulum_v1_equals_the_native_pendulum_xy():
     # Pendulum-v1 through task=gym with observe [cos, sin] is Pendulum-xy: same numbers bit for bit.
     from pbrl.config import TaskConfig
-    from pbrl.envs.gym_task import make_vec
+    from pbrl.tasks.gym_task import make_vec
 
     spec, n = SPECS["pendulum_xy"], 6
     params = init_population(spec, n, np.random.default_rng(5)) * 4
@@ -52,8 +52,8 @@ def test_discrete_early_termination_matches_a_single_env_loop():
     # CartPole (positions only): argmax actions, one-hot in the episodes, each episode stops at its
     # own termination; checked against one plain gymnasium env per episode.
     from pbrl.config import TaskConfig
-    from pbrl.envs.gym_task import make_vec
-    from pbrl.policy import forward
+    from pbrl.tasks.gym_task import make_vec
+    from pbrl.evolution.policy import forward
 
     spec, n, steps = PolicySpec(2, 2, 3, (8,)), 10, 60
     params = init_population(spec, n, np.random.default_rng(7)) * 3

@@ -1,4 +1,4 @@
-"""Why pbrl writes its safetensors bytes itself (pbrl/artifacts.py `_safetensors`): the same run must
+"""Why pbrl writes its safetensors bytes itself (pbrl/job/artifacts.py `_safetensors`): the same run must
 give the same log, attachments included, and the `safetensors` package does not give the same bytes
 for the same tensors in two processes (its metadata map is a Rust HashMap, serialized in the
 process's random order). If this first test ever fails, the package has become deterministic and
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbrl import artifacts
+from pbrl.job import artifacts
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,7 +26,7 @@ print(hashlib.sha256(st.save(tensors, metadata={f"key{i}": str(i) for i in range
 
 OURS = """
 import hashlib, numpy as np
-from pbrl import artifacts
+from pbrl.job import artifacts
 population = np.arange(12, dtype=np.float32).reshape(3, 4)
 info = {f"key{i}": str(i) for i in range(12)}
 data = artifacts.encode(7, True, population, np.arange(3), np.ones(3), info, {"head.weight": np.ones((1, 4), np.float32)})

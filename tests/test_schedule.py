@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from helpers import compose_run
-from pbrl import query, schedule
+from pbrl.feedback import query, schedule
 
 
 def _ask(cfg, hits, preferences=0, episodes=32):

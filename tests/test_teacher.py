@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from helpers import compose_run
-from pbrl import teacher as teachers
+from pbrl.feedback import teacher as teachers
 from pbrl.config import TeacherConfig
 
 
@@ -82,7 +82,7 @@ def test_same_stream_same_labels():
 def test_human_teacher_is_the_hooked_module(monkeypatch):
     import types, sys
 
-    fake = types.ModuleType("pbrl.human")
+    fake = types.ModuleType("pbrl.feedback.human")
     fake.make = lambda cfg: ("human teacher for", cfg.task.name)
-    monkeypatch.setitem(sys.modules, "pbrl.human", fake)
+    monkeypatch.setitem(sys.modules, "pbrl.feedback.human", fake)
     assert teachers.make(compose_run(["teacher=human"]), np.random.default_rng(0)) == ("human teacher for", "copy_memory")

@@ -11,9 +11,9 @@ import pytest
 
 from helpers import compose_run, messages
 from pbrl.config import ConfigError
-from pbrl.jobdir import AlreadyComplete
+from pbrl.job.directory import AlreadyComplete
 from pbrl.log.reader import is_complete
-from pbrl.train import run
+from pbrl.loop import run
 
 TASKS = ["copy_memory", "pendulum_xy"]
 CONDITIONS = ["return_model", "reward_model", "true_return", "no_memory"]

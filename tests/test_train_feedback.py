@@ -8,7 +8,7 @@ import math
 import pytest
 
 from helpers import Killed, compose_run, die_at_generation, messages
-from pbrl.train import run
+from pbrl.loop import run
 
 NOISY = [  # 10 Copy Memory generations each
     ["teacher=stochastic", "model.ensemble=3", "query=disagreement", "train.label_noise=0.1", "model.dropout=0.1"],

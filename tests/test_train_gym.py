@@ -16,7 +16,7 @@ import pytest
 
 from helpers import compose_run, messages
 from pbrl.config import ConfigError
-from pbrl.train import run
+from pbrl.loop import run
 
 SMALL = ["task.population=4", "task.children=4", "eval.n_best=2"]  # 8 training + 2 eval episodes per generation
 
@@ -113,7 +113,7 @@ def test_bad_input_fails_before_compute(tmp_path, overrides, key):
 def test_interrupted_cartpole_run_resumes_to_the_same_log(tmp_path, monkeypatch):
     # The checkpoint keeps the buffer's episode lengths: a run stopped after generation 2 and run
     # again logs what an uninterrupted run logs.
-    import pbrl.train as train
+    import pbrl.loop as train
 
     overrides = ["task=cartpole_positions", "condition=return_model", *SMALL, "task.max_steps=40", "budget.episodes=32",
                  "checkpoint.every=1", "seed=8"]  # fmt: skip

@@ -1,4 +1,4 @@
-"""pbrl.viewer: the one definition of the replay's and the live view's entities and blueprint."""
+"""pbrl.viz.viewer: the one definition of the replay's and the live view's entities and blueprint."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import rerun
 import rerun as rr
 
-from pbrl import viewer
+from pbrl.viz import viewer
 
 
 def _chunks(path):

@@ -9,7 +9,7 @@ Results go to benchmarks/results/speed.json and speed.md (`--json`). What the nu
 measured in one call on this machine, one thread, the process pinned to one CPU (`--cpus`):
 
 Targets (issue 14; `targets.py`), each with its measured value, its goal, and met or not:
-- generation vs step loop: a whole Pendulum-xy generation through `pbrl.train.run` (32 training +
+- generation vs step loop: a whole Pendulum-xy generation through `pbrl.loop.run` (32 training +
   8 eval episodes, selection, the model's prediction and training where the condition has one,
   logging on: `timed_run(...)["ms_per_generation"]`, a run's wall time over its generations)
   against the step-loop generation: gymnasium.make("Pendulum-v1") under an ObservationWrapper that
@@ -49,7 +49,7 @@ registry's steps and the vector env's max_episode_steps; pbrl's Pendulum-xy has 
 per training-episode-step cost (ms per generation / (2P x T)) lets one extrapolate.
 
 The other tables (`runs.py`, `rollouts.py`, `memory.py`):
-- every task x condition: one run of a few hundred generations through `pbrl.train.run` (logging
+- every task x condition: one run of a few hundred generations through `pbrl.loop.run` (logging
   on, the real MCAP log), timed end to end: generations per second, and seconds per 100k training
   episodes extrapolated linearly from it (a run's cost per generation is flat: one generation's
   work does not grow with the generation number, apart from the preference buffer's sampling);
@@ -57,10 +57,10 @@ The other tables (`runs.py`, `rollouts.py`, `memory.py`):
 - logging overhead of the return-model run, two ways: the wall time spent inside `RunLog`'s
   methods over the time outside them (timed in the run itself: immune to the machine's speed
   drifting between runs), and the difference to runs with `RunLog` replaced by a writer that does
-  nothing (`NullRunLog`, patched into `pbrl.train` here; pbrl itself is unchanged), on/off pairs
+  nothing (`NullRunLog`, patched into `pbrl.loop` here; pbrl itself is unchanged), on/off pairs
   interleaved, the fastest of each kept;
 - rollouts: one generation's Pendulum-xy training rollouts (32 episodes x 200 steps, memory policy
-  H 8, hidden 32-64) with `pbrl.rollout.rollout`, then right after it the step-loop baseline
+  H 8, hidden 32-64) with `pbrl.evolution.rollout.rollout`, then right after it the step-loop baseline
   (`step_loop`), the same policies and reset seeds; the ratio of the medians;
 - peak resident memory (ru_maxrss) of one run in a fresh subprocess, at two budgets, to show it is
   flat in the number of episodes.

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pbrl.tasks import BUILTIN
+from pbrl.tasks.registry import BUILTIN
 
 ROOT = Path(__file__).resolve().parents[2]  # this checkout: its code is measured, and results go to benchmarks/results/
-TASKS = tuple(BUILTIN)[::-1]  # the task registry's built-in tasks (pbrl/tasks.py), Pendulum-xy first
+TASKS = tuple(BUILTIN)[::-1]  # the task registry's built-in tasks (pbrl/tasks/registry.py), Pendulum-xy first
 CONDITIONS = ("return_model", "reward_model", "true_return", "no_memory")
 GENERATIONS = {"pendulum_xy": 200, "copy_memory": 600}
 QUICK_GENERATIONS = {"pendulum_xy": 40, "copy_memory": 200}

@@ -24,11 +24,11 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
     (M = episodes x T, K = channels x kernel size, N = channels), and one 1024^3 GEMM."""
     import numpy as np
     import torch
-    from pbrl import return_model
+    from pbrl.models import return_model
     from pbrl import rng as rngs
-    from pbrl.policy import PolicySpec, init_population
-    from pbrl.rollout import rollout
-    from pbrl.tasks import make_vec, task_env
+    from pbrl.evolution.policy import PolicySpec, init_population
+    from pbrl.evolution.rollout import rollout
+    from pbrl.tasks.registry import make_vec, task_env
 
     cfg = compose(task, condition, EPISODES_PER_GENERATION, seed)
     torch.set_num_threads(cfg.threads)

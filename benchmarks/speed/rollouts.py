@@ -12,7 +12,7 @@ STEP_LOOP = {"episodes": 32, "steps": 200, "history": 8, "hidden": (32, 64)}  # 
 def _pendulum_population(seed: int):
     """The policies and reset seeds both rollouts play: PolicySpec, params (32, 2721), seeds (32,)."""
     from pbrl import rng as rngs
-    from pbrl.policy import PolicySpec, init_population
+    from pbrl.evolution.policy import PolicySpec, init_population
 
     n = STEP_LOOP["episodes"]
     spec = PolicySpec(obs_dim=2, act_dim=1, history=STEP_LOOP["history"], hidden=STEP_LOOP["hidden"])
@@ -92,8 +92,8 @@ def rollout_comparison(ours_repeats: int, baseline_repeats: int, seed: int = 0) 
 
     import torch
 
-    import pbrl.envs  # noqa: F401  (registers the envs)
-    from pbrl.rollout import rollout
+    import pbrl.tasks  # noqa: F401  (registers the envs)
+    from pbrl.evolution.rollout import rollout
 
     torch.set_num_threads(1)
     spec, params, seeds = _pendulum_population(seed)

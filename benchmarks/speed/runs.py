@@ -1,4 +1,4 @@
-"""Timed runs through `pbrl.train.run`: the runs table, the logging overhead, the episode-length patch."""
+"""Timed runs through `pbrl.loop.run`: the runs table, the logging overhead, the episode-length patch."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def compose(task: str, condition: str, episodes: int, seed: int = 0, extra: tupl
 
 
 class NullRunLog:
-    """RunLog's interface, writing nothing: `pbrl.train` with logging off."""
+    """RunLog's interface, writing nothing: `pbrl.loop` with logging off."""
 
     def __init__(self, path, metadata, chunk_size=0, compression="none"):
         from pbrl.log import schema
@@ -92,7 +92,7 @@ def timed_run(task: str, condition: str, generations: int, logging: bool = True,
     wall seconds spent inside the log's methods. population P: P parents and P children
     (`task.population=P task.children=P`) instead of the task's; steps: every episode this long
     (`episode_length`, Pendulum-xy only) instead of the task's."""
-    import pbrl.train
+    import pbrl.loop
 
     per_generation = EPISODES_PER_GENERATION if population is None else 2 * population
     if population is not None:
@@ -101,12 +101,12 @@ def timed_run(task: str, condition: str, generations: int, logging: bool = True,
     log_class = _timed_run_log() if logging else NullRunLog
     with (
         tempfile.TemporaryDirectory(prefix="pbrl-bench-") as tmp,
-        mock.patch.object(pbrl.train, "RunLog", log_class),
+        mock.patch.object(pbrl.loop, "RunLog", log_class),
         episode_length(task, steps),
     ):
         job = Path(tmp) / "job"
         wall0, cpu0 = time.perf_counter(), time.process_time()
-        summary = pbrl.train.run(cfg, job)
+        summary = pbrl.loop.run(cfg, job)
         wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
         log_bytes = (job / "log.mcap").stat().st_size if logging else 0
     logged = summary.episodes + summary.eval_episodes
@@ -130,20 +130,20 @@ def timed_run(task: str, condition: str, generations: int, logging: bool = True,
 @contextlib.contextmanager
 def episode_length(task: str, steps: int | None):
     """Inside it, every episode of the built-in task has `steps` steps (None: unchanged), for the
-    benchmark only: the task registry's entry (`pbrl.tasks.BUILTIN`, which `task_env` reads) gets
-    a `dataclasses.replace`d TaskEnv, and `make_vec` (in pbrl.tasks and where it was imported by
-    name, pbrl.train) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
+    benchmark only: the task registry's entry (`pbrl.tasks.registry.BUILTIN`, which `task_env` reads) gets
+    a `dataclasses.replace`d TaskEnv, and `make_vec` (in pbrl.tasks.registry and where it was imported by
+    name, pbrl.loop) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
     if steps is None:
         yield
         return
     if task != "pendulum_xy":
         raise ValueError(f"episode length is patched for pendulum_xy only, not {task!r}")
-    import pbrl.tasks
-    import pbrl.train
-    from pbrl.envs.pendulum_xy import PendulumXYVecEnv
+    import pbrl.tasks.registry
+    import pbrl.loop
+    from pbrl.tasks.pendulum_xy import PendulumXYVecEnv
 
-    patched = dataclasses.replace(pbrl.tasks.BUILTIN[task], steps=steps)
-    original_make_vec, original_task_env = pbrl.tasks.make_vec, pbrl.tasks.task_env
+    patched = dataclasses.replace(pbrl.tasks.registry.BUILTIN[task], steps=steps)
+    original_make_vec, original_task_env = pbrl.tasks.registry.make_vec, pbrl.tasks.registry.task_env
 
     def ours(task_cfg) -> bool:
         return task_cfg.name == task and not getattr(task_cfg, "env_id", "")
@@ -155,8 +155,8 @@ def episode_length(task: str, steps: int | None):
         return patched if ours(task_cfg) else original_task_env(task_cfg)
 
     with contextlib.ExitStack() as stack:
-        stack.enter_context(mock.patch.dict(pbrl.tasks.BUILTIN, {task: patched}))
-        for module in (pbrl.tasks, pbrl.train):
+        stack.enter_context(mock.patch.dict(pbrl.tasks.registry.BUILTIN, {task: patched}))
+        for module in (pbrl.tasks.registry, pbrl.loop):
             for name, function in (("make_vec", make_vec), ("task_env", task_env)):
                 if hasattr(module, name):
                     stack.enter_context(mock.patch.object(module, name, function))

@@ -1,4 +1,4 @@
-# Any registered gymnasium environment (pbrl/envs/gym_task.py):
+# Any registered gymnasium environment (pbrl/tasks/gym_task.py):
 #   python -m pipelines.train task=gym task.env_id=Acrobot-v1 task.observe=[0,1,2,3]
 # env_id: a gymnasium id (POPGym's popgym-... ids need `pip install -e '.[popgym]'`, box2d ones '.[box2d]').
 # observe: the indices of the observation vector the agent and the model see (null: all; a

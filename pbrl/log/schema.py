@@ -136,7 +136,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
 
 
 # The metadata records, key -> meaning; every value is a string. `pbrl` is written first (so a
-# truncated log has it) by pbrl.train._metadata, `pbrl_end` when the file is closed (RunLog.close).
+# truncated log has it) by pbrl.loop._metadata, `pbrl_end` when the file is closed (RunLog.close).
 METADATA: dict[str, str] = {
     "pbrl_version": "the version of pbrl that wrote the log",
     "schema_version": "this schema's version (`SCHEMA_VERSION`)",
@@ -154,12 +154,12 @@ METADATA: dict[str, str] = {
     "receptive_field": "the steps one output of the TCN sees, 2(K - 1)(2^L - 1) + 1; empty without a model",
     "receptive_field_table1": "the paper's Table 1 formula, (K - 1)(2^L - 1) + 1; empty without a model",
     "ensemble": "`model.ensemble` (members K); empty without a model",
-    "model_input": "`model.input`: `paper` or `obs_action` (pbrl.model_input); empty without a model; absent before version 3 (read as `obs_action`)",
+    "model_input": "`model.input`: `paper` or `obs_action` (pbrl.models.model_input); empty without a model; absent before version 3 (read as `obs_action`)",
     "teacher": "`teacher.name`",
     "query": "`query.name`",
     "schedule": "`schedule.name`",
     "steps_per_episode": "the longest episode (every episode, for the built-in tasks)",
-    "choices": "the choices the paper leaves open, as JSON (`pbrl.train.CHOICES`)",
+    "choices": "the choices the paper leaves open, as JSON (`pbrl.loop.CHOICES`)",
 }
 END_METADATA: dict[str, str] = {
     "status": "complete (the whole budget), interrupted (SIGTERM, Ctrl-C) or failed",

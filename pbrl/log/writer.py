@@ -101,7 +101,7 @@ class RunLog:
         self._mcap.add_metadata("pbrl", seal("pbrl", metadata))  # a digest: metadata records carry no CRC
         self._channel_ids: dict[str, int] = {}
         self.counts = dict.fromkeys(schema.TOPICS, 0)
-        self.listeners: list = []  # e.g. pbrl.live.LiveView: told of eval episodes, model rounds, generations as written
+        self.listeners: list = []  # e.g. pbrl.viz.live.LiveView: told of eval episodes, model rounds, generations as written
 
     def _channel(self, topic: str) -> int:
         channel = self._channel_ids.get(topic)
@@ -185,14 +185,14 @@ class RunLog:
             self._write(topic, message, log_time)
         if self.counts["/generation"] != before_generation:
             raise LogError(f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy")
-        from pbrl import artifacts  # the saved policies and models of the checkpoints before it
+        from pbrl.job import artifacts  # the saved policies and models of the checkpoints before it
 
         for name, data in artifacts.iter_attachments(source):
             if artifacts.generation_of(name) < before_generation:
                 self.attach(name, data)
 
     def attach(self, name: str, data: bytes, media_type: str = "application/x-safetensors") -> None:
-        """An MCAP attachment (`pbrl.artifacts`): the chunk in progress is closed first, the file flushed after."""
+        """An MCAP attachment (`pbrl.job.artifacts`): the chunk in progress is closed first, the file flushed after."""
         self._mcap.flush()
         self._mcap.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=data)
         self._file.flush()

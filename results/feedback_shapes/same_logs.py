@@ -24,7 +24,7 @@ def run(out: Path) -> None:
 
     sys.path.insert(0, str(Path(pbrl.__file__).resolve().parents[1] / "tests"))
     from helpers import compose_run
-    from pbrl.train import run as train
+    from pbrl.loop import run as train
 
     for name, overrides in RUNS.items():
         train(compose_run(overrides), out / name)

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from helpers import compose_run
-from pbrl.train import run
+from pbrl.loop import run
 
 # (task, condition, seed, training episodes): every condition of both tasks, two seeds where the
 # metrics aggregate over runs; Copy Memory runs of different lengths to exercise alignment.

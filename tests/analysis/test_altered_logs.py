@@ -19,7 +19,7 @@ from analysis import export, report, runs
 from analysis.load import RETURN_TOLERANCE, load_dir, load_run
 from helpers import compose_run, messages
 from pbrl.log.reader import LogError
-from pbrl.train import run
+from pbrl.loop import run
 
 F = descriptor_pb2.FieldDescriptorProto
 ALTERED = ("retyped", "resummed_mcap", "resummed_bytes", "zero_chunk_crc", "zero_summary_crc", "huge_seed")

@@ -11,8 +11,8 @@ from mcap.reader import make_reader
 from analysis import report
 from analysis.load import load_dir
 from helpers import compose_run
-from pbrl.joblock import JobLock
-from pbrl.train import run
+from pbrl.job.lock import JobLock
+from pbrl.loop import run
 
 pytestmark = pytest.mark.slow  # runs holding job locks, damaged logs
 

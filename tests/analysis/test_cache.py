@@ -27,10 +27,10 @@ from analysis.load import TABLES, find_logs, load_dir, load_run
 from analysis.report import main as report_main
 from analysis.variants import finals
 from helpers import compose_run
-from pbrl.joblock import JobLock
+from pbrl.job.lock import JobLock
 from pbrl.log import schema
 from pbrl.log.reader import iter_log
-from pbrl.train import run
+from pbrl.loop import run
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -10,7 +10,7 @@ import pytest
 from analysis import feedback
 from analysis.load import group_runs, load_dir
 from helpers import compose_run, messages
-from pbrl.train import run
+from pbrl.loop import run
 
 RUNS = [("oracle", 0), ("oracle", 1), ("mistake25", 0), ("mistake25", 1)]
 

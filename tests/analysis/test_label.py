@@ -18,7 +18,7 @@ from analysis import human  # noqa: E402
 from analysis.report import main as report_main  # noqa: E402
 from helpers import compose_run, messages  # noqa: E402
 from pbrl.log.reader import iter_log  # noqa: E402
-from pbrl.train import run  # noqa: E402
+from pbrl.loop import run  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from analysis.report import main as report_main
 from helpers import compose_run
 from pbrl.log import schema
 from pbrl.log.reader import LogScan, iter_log, seal
-from pbrl.train import run
+from pbrl.loop import run
 
 OLD_TOPICS = ("/episode", "/preference", "/model", "/generation")  # /ranking came with version 4
 

@@ -13,7 +13,7 @@ from test_analysis_replay import _read, _verify  # noqa: E402
 
 from analysis import replay  # noqa: E402
 from helpers import compose_run, messages  # noqa: E402
-from pbrl.train import run  # noqa: E402
+from pbrl.loop import run  # noqa: E402
 
 
 def test_replay_of_a_cartpole_run(tmp_path, capfd):

@@ -14,7 +14,7 @@ from analysis.conditions import styles
 from analysis.final import describe
 from analysis.load import load_dir
 from helpers import compose_run, messages
-from pbrl.train import run
+from pbrl.loop import run
 
 
 def test_a_report_of_one_run_starts_with_what_it_achieved(runs_dir, tmp_path):

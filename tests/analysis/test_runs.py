@@ -38,7 +38,7 @@ def test_statuses_running_truncated_damaged(runs_dir, tmp_path):
     (tmp_path / "locked" / "log.mcap").write_bytes(data[: len(data) // 2])
     (tmp_path / "garbage" / "log.mcap").write_bytes(b"not an mcap file at all")
     shutil.copy(src, tmp_path / "done.mcap")
-    from pbrl.joblock import JobLock
+    from pbrl.job.lock import JobLock
 
     with JobLock(tmp_path / "locked"):
         table = runs.list_runs(tmp_path).set_index("path")

@@ -13,7 +13,7 @@ import pytest
 from analysis import report, shapes
 from analysis.load import load_dir
 from helpers import compose_run, messages
-from pbrl.train import run
+from pbrl.loop import run
 
 SHAPES = {
     "pairs": ["schedule=fixed_rate"],

@@ -11,8 +11,8 @@ import pytest
 from analysis import calibration_trained, stuck
 from analysis.load import load_run
 from helpers import compose_run
-from pbrl import artifacts
-from pbrl.train import run
+from pbrl.job import artifacts
+from pbrl.loop import run
 
 
 def test_stuck_at_is_the_last_rise():

@@ -15,7 +15,7 @@ from helpers import compose_run
 from pbrl.log import schema
 from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
-from pbrl.train import run
+from pbrl.loop import run
 
 pytestmark = pytest.mark.slow  # a report and replays of logs with hostile names
 

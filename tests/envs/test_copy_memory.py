@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pbrl  # noqa: F401  (registers the envs)
-from pbrl.envs import ENV_IDS, CopyMemoryEnv, CopyMemoryVecEnv
-from pbrl.policy import BatchForward, PolicySpec, init_population
+from pbrl.tasks import ENV_IDS, CopyMemoryEnv, CopyMemoryVecEnv
+from pbrl.evolution.policy import BatchForward, PolicySpec, init_population
 
 ID = ENV_IDS["copy_memory"]
 SEED = 123

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from pbrl.config import ConfigError, TaskConfig
-from pbrl.envs import gym_task
-from pbrl.envs.gym_task import Observe, inspect, make_vec
+from pbrl.tasks import gym_task
+from pbrl.tasks.gym_task import Observe, inspect, make_vec
 
 
 def task(**kw) -> TaskConfig:

@@ -9,9 +9,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pbrl  # noqa: F401  (registers the envs)
-import pbrl.envs
-from pbrl.envs import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
-from pbrl.policy import BatchForward, PolicySpec, init_population
+import pbrl.tasks
+from pbrl.tasks import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
+from pbrl.evolution.policy import BatchForward, PolicySpec, init_population
 
 ID = ENV_IDS["pendulum_xy"]
 SEEDS = [0, 1, 2, 7, 12345]
@@ -57,7 +57,7 @@ def test_torque_square_is_libm_powf_bit_for_bit() -> None:
     import ctypes
     import ctypes.util
 
-    from pbrl.envs.pendulum_xy import _powf_square
+    from pbrl.tasks.pendulum_xy import _powf_square
 
     libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
     libm.powf.restype, libm.powf.argtypes = ctypes.c_float, (ctypes.c_float, ctypes.c_float)
@@ -105,7 +105,7 @@ def test_vec_reset_options_match_single_envs() -> None:
 def test_reimport_does_not_reregister() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        importlib.reload(pbrl.envs)
+        importlib.reload(pbrl.tasks)
 
 
 def test_vec_matches_single_envs() -> None:

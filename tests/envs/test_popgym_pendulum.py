@@ -14,7 +14,7 @@ import pytest
 
 popgym = pytest.importorskip("popgym", reason="POPGym is optional: pip install -e '.[popgym]'")
 
-from pbrl.envs import ENV_IDS  # noqa: E402
+from pbrl.tasks import ENV_IDS  # noqa: E402
 
 HALF_RANGE = 16.2736044 / 2
 LENGTH = 200

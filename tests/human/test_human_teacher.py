@@ -26,12 +26,12 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-import pbrl.human.teacher as human_teacher  # noqa: E402
+import pbrl.feedback.human.teacher as human_teacher  # noqa: E402
 from analysis import human  # noqa: E402
 from analysis.load import load_dir  # noqa: E402
 from helpers import compose_run, messages  # noqa: E402
 from pbrl.config import ConfigError  # noqa: E402
-from pbrl.train import run  # noqa: E402
+from pbrl.loop import run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN = ["task=copy_memory", "budget.episodes=128", "checkpoint.every=1", "seed=3"]  # 4 generations

@@ -17,9 +17,9 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-from pbrl.human.server import MAX_BODY, LabelServer  # noqa: E402
-from pbrl.human.session import Session  # noqa: E402
-from pbrl.human.teacher import episode_payload  # noqa: E402
+from pbrl.feedback.human.server import MAX_BODY, LabelServer  # noqa: E402
+from pbrl.feedback.human.session import Session  # noqa: E402
+from pbrl.feedback.human.teacher import episode_payload  # noqa: E402
 
 BUTTONS = {"first": "Left is better", "second": "Right is better", "tie": "Equal", "skip": "Can't tell"}
 KEYS = {"first": "ArrowLeft", "second": "ArrowRight", "tie": "e", "skip": "c"}
@@ -186,7 +186,7 @@ def test_host_header_must_name_the_bound_address(served):
 
 
 def test_wildcard_bind_answers_to_ip_literals_and_this_host_only():
-    from pbrl.human.server import allowed_hosts
+    from pbrl.feedback.human.server import allowed_hosts
 
     names, any_ip = allowed_hosts("0.0.0.0")
     assert any_ip and {"localhost", "127.0.0.1"} <= names and "evil.example" not in names

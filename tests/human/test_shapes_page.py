@@ -16,12 +16,12 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-import pbrl.human.teacher as human_teacher  # noqa: E402
+import pbrl.feedback.human.teacher as human_teacher  # noqa: E402
 from helpers import compose_run, messages  # noqa: E402
-from pbrl.human.server import LabelServer  # noqa: E402
-from pbrl.human.session import Session  # noqa: E402
-from pbrl.human.teacher import episode_payload  # noqa: E402
-from pbrl.train import run  # noqa: E402
+from pbrl.feedback.human.server import LabelServer  # noqa: E402
+from pbrl.feedback.human.session import Session  # noqa: E402
+from pbrl.feedback.human.teacher import episode_payload  # noqa: E402
+from pbrl.loop import run  # noqa: E402
 
 
 def _episode(i: int, rng, task: str) -> dict:

@@ -12,7 +12,7 @@ from mcap.writer import Writer
 from alter import patch_chunks, retype, rewrite, zero_crc
 from helpers import compose_run, messages
 from pbrl.log.reader import LogError, iter_log, scan_log, schema_mismatch, summary_problems
-from pbrl.train import run
+from pbrl.loop import run
 
 F = descriptor_pb2.FieldDescriptorProto
 

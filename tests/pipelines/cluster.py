@@ -13,7 +13,7 @@ from typing import Callable
 
 from helpers import compose_run, messages
 from pbrl.log.reader import LogError, scan_log
-from pbrl.train import run
+from pbrl.loop import run
 
 ROOT = Path(__file__).resolve().parents[2]
 # 400 Copy Memory generations with the return model: long enough to be stopped part-way on a busy

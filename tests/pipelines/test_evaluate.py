@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from helpers import compose_run
-from pbrl import artifacts
-from pbrl.train import run
+from pbrl.job import artifacts
+from pbrl.loop import run
 from pipelines import evaluate
 
 

@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 
 from cluster import JOB, Sweep, job_dir, plain_logs, same_as_plain, wait_for
 from helpers import CONF
-from pbrl.joblock import lock_holder
+from pbrl.job.lock import lock_holder
 from pipelines.config_store import register
 from test_sweeps import _ray_missing
 

@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["task=copy_memory", "condition=true_return", "log.progress=false"]
-HOLD = "import sys, time; from pbrl.joblock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(3600)"
+HOLD = "import sys, time; from pbrl.job.lock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(3600)"
 
 pytestmark = pytest.mark.slow
 

@@ -1,5 +1,5 @@
 """Re-running a sweep resumes it: complete jobs are skipped untouched, incomplete ones run again
-with their partial log kept aside in the job dir (pbrl.jobdir)."""
+with their partial log kept aside in the job dir (pbrl.job.directory)."""
 
 from __future__ import annotations
 

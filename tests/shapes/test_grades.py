@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from pbrl.config import TeacherConfig
-from pbrl.shapes import grades
-from pbrl.teacher import Query, SyntheticTeacher
+from pbrl.feedback import grades
+from pbrl.feedback.teacher import Query, SyntheticTeacher
 
 
 def _pair(g_a: float, g_b: float) -> Query:

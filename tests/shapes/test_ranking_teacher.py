@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from pbrl.config import TeacherConfig
-from pbrl.shapes.ranking import RankQuery, cut_top, oracle, tie_groups
-from pbrl.shapes.teacher import order_and_groups, rank
+from pbrl.feedback.ranking import RankQuery, cut_top, oracle, tie_groups
+from pbrl.feedback.rank_teacher import order_and_groups, rank
 
 CHI2_999_DF23 = 49.728  # the chi-square distribution's 0.999 quantile for 23 degrees of freedom (tables)
 

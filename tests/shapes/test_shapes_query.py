@@ -1,5 +1,5 @@
 """Which K episodes are ranked: uniform sets, and disagreement and entropy over the ranking, which
-for K = 2 are the pair definitions of pbrl/query.py."""
+for K = 2 are the pair definitions of pbrl/feedback/query.py."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from pbrl import query as pairs
-from pbrl.shapes import query
+from pbrl.feedback import query as pairs
+from pbrl.feedback import rank_query as query
 
 
 def test_uniform_sets_are_distinct_and_uniform():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from helpers import Killed, compose_run, die_at_generation, messages
-from pbrl.train import run
+from pbrl.loop import run
 
 BASE = ["task=copy_memory", "budget.episodes=320", "seed=4", "checkpoint.every=3"]  # 10 generations
 SHAPES = {
