@@ -152,8 +152,14 @@ class Cache:
 
 def _to_arrow(frame: pd.DataFrame) -> pa.Table:
     """Column by column, values as they are (NaN stays NaN, not null; object columns hold strings)."""
-    return pa.table({c: pa.array(col) if col.dtype == "category" else pa.array(col.to_numpy(), type=pa.string() if col.dtype == object else None)
-                     for c, col in frame.items()})  # fmt: skip
+    return pa.table(
+        {
+            c: pa.array(col)
+            if col.dtype == "category"
+            else pa.array(col.to_numpy(), type=pa.string() if col.dtype == object else None)
+            for c, col in frame.items()
+        }
+    )
 
 
 def _from_arrow(table: pa.Table, dtypes: dict[str, str]) -> pd.DataFrame:

@@ -105,8 +105,13 @@ def plot(curves: pd.DataFrame, path: Path) -> None:
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks), 4), squeeze=False)
     for ax, task in zip(axes[0], tasks):
         for (cond, which), g in curves[curves["task"] == task].groupby(["condition", "set"]):
-            ax.plot(g["confidence"], g["accuracy"], "o-" if which == "fresh" else "s--", ms=3,
-                    label=f"{cond}, {which} (ECE {expected_calibration_error(g):.3f})")  # fmt: skip
+            ax.plot(
+                g["confidence"],
+                g["accuracy"],
+                "o-" if which == "fresh" else "s--",
+                ms=3,
+                label=f"{cond}, {which} (ECE {expected_calibration_error(g):.3f})",
+            )
         ax.plot([0.5, 1], [0.5, 1], ":", color="grey", lw=1)
         ax.set(title=task, xlabel="confidence", ylabel="fraction correct", xlim=(0.5, 1), ylim=(0.3, 1.02))
         ax.legend(fontsize=7)
@@ -135,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     curves.to_csv(args.out / "figure3_both.csv", index=False)
     plot(curves, args.out / "figure3_both.png")
     for (task, cond, which), g in curves.groupby(["task", "condition", "set"]):
-        print(f"{task} {cond} {which}: {int(g['n'].sum())} predictions, {int(g['runs'].iloc[0])} runs, ECE {expected_calibration_error(g):.4f}")
+        print(
+            f"{task} {cond} {which}: {int(g['n'].sum())} predictions, {int(g['runs'].iloc[0])} runs, ECE {expected_calibration_error(g):.4f}"
+        )
     return 0
 
 

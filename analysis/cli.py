@@ -12,8 +12,8 @@ import argparse
 import errno
 import functools
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from analysis.cache import FOLDER, Cache
 
@@ -82,9 +82,18 @@ def one_line_errors(main: Callable[[list[str] | None], int]) -> Callable[[list[s
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     """`--no-cache` and `--cache-dir DIR`: how the command uses the cache of derived tables (analysis.cache)."""
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--no-cache", action="store_true", help="read every log itself: neither read nor write the cache of derived tables")
-    g.add_argument("--cache-dir", type=Path, default=None, metavar="DIR",
-                   help=f"keep the cache of derived tables under DIR instead of beside each log ({FOLDER}/)")  # fmt: skip
+    g.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="read every log itself: neither read nor write the cache of derived tables",
+    )
+    g.add_argument(
+        "--cache-dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help=f"keep the cache of derived tables under DIR instead of beside each log ({FOLDER}/)",
+    )
 
 
 def cache_of(args: argparse.Namespace) -> Cache | None:

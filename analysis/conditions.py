@@ -28,7 +28,14 @@ class Style:
     linestyle: str
 
 
-def style(condition: str, kernel_size: int | None, history: int, index: int = 0, group: str | None = None, own_colour: bool = True) -> Style:
+def style(
+    condition: str,
+    kernel_size: int | None,
+    history: int,
+    index: int = 0,
+    group: str | None = None,
+    own_colour: bool = True,
+) -> Style:
     """The look of one group (`group`: its label; None: the condition alone). index picks the
     fallback colour for kernel sizes outside the paper's, and for a condition's second and later
     groups (own_colour False)."""

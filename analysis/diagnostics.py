@@ -71,11 +71,15 @@ def smooth(frame: pd.DataFrame, columns: list[str], n: int) -> pd.DataFrame:
     frame = frame.sort_values(["run", "generation"]).copy()
     for col in columns:
         if col in frame:
-            frame[col] = frame.groupby("run", observed=True)[col].transform(lambda s: s.rolling(n, min_periods=1).mean())
+            frame[col] = frame.groupby("run", observed=True)[col].transform(
+                lambda s: s.rolling(n, min_periods=1).mean()
+            )
     return frame
 
 
-def compute(episodes: pd.DataFrame, gens: pd.DataFrame, smooth_n: int = 1, points: int = 2000) -> dict[str, pd.DataFrame]:
+def compute(
+    episodes: pd.DataFrame, gens: pd.DataFrame, smooth_n: int = 1, points: int = 2000
+) -> dict[str, pd.DataFrame]:
     """The diagnostics' tables: eval_scatter, rank_correlation (per generation), and the curves
     (mean and IQR over runs against training episodes) of rank correlation, fresh accuracy and loss."""
     rank = rank_correlation(episodes, gens)
@@ -85,7 +89,9 @@ def compute(episodes: pd.DataFrame, gens: pd.DataFrame, smooth_n: int = 1, point
     return {
         "eval_scatter": eval_scatter(episodes),
         "rank_correlation": rank,
-        "rank_correlation_curves": metrics.curves(sm_rank, "rank_correlation", points=points) if len(rank) else _no_curves(),
+        "rank_correlation_curves": metrics.curves(sm_rank, "rank_correlation", points=points)
+        if len(rank)
+        else _no_curves(),
         "accuracy_curves": metrics.curves(sm, "accuracy", points=points) if len(sm) else _no_curves(),
         "loss_curves": metrics.curves(sm, "loss", points=points) if len(sm) else _no_curves(),
     }
@@ -104,13 +110,21 @@ def scatter_figure(scatter: pd.DataFrame, styles):
     for ax, task in zip(axes[0], tasks):
         sub = scatter[scatter["task"] == task] if len(scatter) else scatter
         if sub.empty:
-            figures._empty(ax, "no eval episodes with a predicted return\n(logs from before they were kept, or no model)")
+            figures._empty(
+                ax, "no eval episodes with a predicted return\n(logs from before they were kept, or no model)"
+            )
             continue
         for group in figures.ordered_groups(sub):
             c = sub[sub["group"] == group]
             st = styles[(task, group)]
-            ax.scatter(c["true_return"], c["predicted_return"], s=12, alpha=0.7, color=st.colour,
-                       label=f"{st.label}: {len(c)} episodes, {figures._runs(c['run'].nunique())}")  # fmt: skip
+            ax.scatter(
+                c["true_return"],
+                c["predicted_return"],
+                s=12,
+                alpha=0.7,
+                color=st.colour,
+                label=f"{st.label}: {len(c)} episodes, {figures._runs(c['run'].nunique())}",
+            )
         ax.set_title(f"{figures.task_title(task)}: last generation's eval episodes")
         ax.set_xlabel("true return")
         ax.set_ylabel("predicted return")
@@ -128,24 +142,65 @@ def smoothing_note(n: int) -> str:
     return f" Curves: per-run rolling mean over {n} generations (`--smooth {n}`; `--smooth 1` for the raw curves), then mean and IQR over seeds."
 
 
-def write(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int, smooth_n: int, final_generations: int = finals.GENERATIONS) -> list[str]:
+def write(
+    tables: dict[str, pd.DataFrame],
+    styles,
+    out: Path,
+    formats,
+    dpi: int,
+    smooth_n: int,
+    final_generations: int = finals.GENERATIONS,
+) -> list[str]:
     """The figures and CSVs into `out`; returns the report's markdown lines for them."""
     from analysis import figures
 
     image = "png" if "png" in formats else formats[0]
     smoothed = smoothing_note(smooth_n)
     figures.save(scatter_figure(tables["eval_scatter"], styles), out, "eval_predictions", formats, dpi)
-    figures.save(figures.lines(tables["rank_correlation_curves"], styles, "rank correlation (Spearman)",
-                               "Rank correlation on held-out eval episodes over training (mean over seeds, IQR shaded)"), out, "rank_correlation", formats, dpi)  # fmt: skip
-    figures.save(figures.lines(tables["accuracy_curves"], styles, "fresh preference accuracy",
-                               "Fresh accuracy over training: the model's accuracy on each generation's new queries, before training on them"), out, "accuracy_curves", formats, dpi)  # fmt: skip
-    figures.save(figures.lines(tables["loss_curves"], styles, "Bradley-Terry training loss",
-                               "Training loss over training (each model round's mean)"), out, "loss_curves", formats, dpi)  # fmt: skip
+    figures.save(
+        figures.lines(
+            tables["rank_correlation_curves"],
+            styles,
+            "rank correlation (Spearman)",
+            "Rank correlation on held-out eval episodes over training (mean over seeds, IQR shaded)",
+        ),
+        out,
+        "rank_correlation",
+        formats,
+        dpi,
+    )
+    figures.save(
+        figures.lines(
+            tables["accuracy_curves"],
+            styles,
+            "fresh preference accuracy",
+            "Fresh accuracy over training: the model's accuracy on each generation's new queries, before training on them",
+        ),
+        out,
+        "accuracy_curves",
+        formats,
+        dpi,
+    )
+    figures.save(
+        figures.lines(
+            tables["loss_curves"],
+            styles,
+            "Bradley-Terry training loss",
+            "Training loss over training (each model round's mean)",
+        ),
+        out,
+        "loss_curves",
+        formats,
+        dpi,
+    )
     for name in ("eval_scatter", "rank_correlation", "rank_correlation_curves", "accuracy_curves", "loss_curves"):
         tables[name].to_csv(out / f"{name}.csv", index=False)
     per_run = finals.per_run(tables["rank_correlation"], final_generations, value="rank_correlation")
-    final = (per_run.groupby(["task", "group"], observed=True)
-             .agg(runs=("final", "size"), rank_correlation=("final", "mean"), generations=("final_generations", "max")).reset_index())  # fmt: skip
+    final = (
+        per_run.groupby(["task", "group"], observed=True)
+        .agg(runs=("final", "size"), rank_correlation=("final", "mean"), generations=("final_generations", "max"))
+        .reset_index()
+    )
     from analysis import markdown
 
     return [

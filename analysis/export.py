@@ -45,9 +45,14 @@ def schema_of(table: str, arrays: bool = True) -> pa.Schema:
     """The Arrow schema of one exported table (the same for every run, so files concatenate); the
     episodes' array columns only with `arrays`."""
     fields = [
-        pa.field("run", pa.string()), pa.field("task", pa.string()), pa.field("condition", pa.string()), pa.field("group", pa.string()),
-        pa.field("seed", pa.int64()), pa.field("kernel_size", pa.int64()), pa.field("history", pa.int64()),
-    ]  # fmt: skip
+        pa.field("run", pa.string()),
+        pa.field("task", pa.string()),
+        pa.field("condition", pa.string()),
+        pa.field("group", pa.string()),
+        pa.field("seed", pa.int64()),
+        pa.field("kernel_size", pa.int64()),
+        pa.field("history", pa.int64()),
+    ]
     fields += [pa.field(name, _ARROW[dtype]) for name, dtype in scalar_dtypes(TABLES[table]).items()]
     if table == "episodes" and arrays:
         fields += [pa.field(name, pa.list_(pa.float32())) for name in ARRAYS]
@@ -85,12 +90,22 @@ def _csv_ready(t: pa.Table) -> pa.Table:
     for name in ARRAYS:
         if name in t.column_names:
             i = t.column_names.index(name)
-            text = [json.dumps(np.asarray(v, dtype=np.float32).tolist()) for v in t.column(name).to_numpy(zero_copy_only=False)]
+            text = [
+                json.dumps(np.asarray(v, dtype=np.float32).tolist())
+                for v in t.column(name).to_numpy(zero_copy_only=False)
+            ]
             t = t.set_column(i, pa.field(name, pa.string()), pa.array(text, type=pa.string()))
     return t
 
 
-def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True, arrays: bool = True, cache: Cache | None = Cache()) -> dict[str, Path]:
+def export(
+    path: Path,
+    out: Path,
+    fmt: str = "parquet",
+    progress: bool = True,
+    arrays: bool = True,
+    cache: Cache | None = Cache(),
+) -> dict[str, Path]:
     """Write the four tables of every log under `path` into `out`; returns table -> file. Logs that
     cannot be read are skipped with a line on stderr; UsageError when none can. arrays: the episodes'
     per-step arrays too (read from the logs); cache: as for `analysis.load.load_run`."""
@@ -121,14 +136,21 @@ def export(path: Path, out: Path, fmt: str = "parquet", progress: bool = True, a
                         if fmt == "csv":
                             t = _csv_ready(t)
                         if table not in writers:
-                            writers[table] = (pq.ParquetWriter(files[table], t.schema, compression="zstd") if fmt == "parquet"
-                                              else pacsv.CSVWriter(files[table], t.schema))  # fmt: skip
+                            writers[table] = (
+                                pq.ParquetWriter(files[table], t.schema, compression="zstd")
+                                if fmt == "parquet"
+                                else pacsv.CSVWriter(files[table], t.schema)
+                            )
                         writers[table].write_table(t)
         finally:
             for w in writers.values():
                 w.close()
         if not exported:
-            raise UsageError(first_error if len(logs) == 1 else f"{path}: none of its {len(logs)} log.mcap files could be exported (first: {first_error})")
+            raise UsageError(
+                first_error
+                if len(logs) == 1
+                else f"{path}: none of its {len(logs)} log.mcap files could be exported (first: {first_error})"
+            )
         for table, file in files.items():  # a table no run had a row for still gets its (empty) file
             if table not in writers:
                 t = pa.Table.from_pylist([], schema=schema_of(table, arrays))
@@ -146,9 +168,19 @@ def parser() -> argparse.ArgumentParser:
         description="Export the episodes, preferences, model rounds and generations of every pbrl log under a folder as tables.",
     )
     p.add_argument("path", type=Path, help="a folder searched recursively for log.mcap files, or one log")
-    p.add_argument("-o", "--out", type=Path, required=True, help="output folder (created): episodes, preferences, models, generations")
+    p.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        required=True,
+        help="output folder (created): episodes, preferences, models, generations",
+    )
     p.add_argument("--format", choices=["parquet", "csv"], default="parquet", help="file format (default: parquet)")
-    p.add_argument("--no-arrays", action="store_true", help="episodes without their per-step arrays (observations, actions, rewards)")
+    p.add_argument(
+        "--no-arrays",
+        action="store_true",
+        help="episodes without their per-step arrays (observations, actions, rewards)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_arguments(p)
     return p
@@ -159,7 +191,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if not find_logs(args.path):
         raise UsageError(f"{args.path}: no log.mcap in it or under it")
-    files = export(args.path, args.out, args.format, progress=not args.no_progress and sys.stderr.isatty(), arrays=not args.no_arrays, cache=cache_of(args))
+    files = export(
+        args.path,
+        args.out,
+        args.format,
+        progress=not args.no_progress and sys.stderr.isatty(),
+        arrays=not args.no_arrays,
+        cache=cache_of(args),
+    )
     for table, file in files.items():
         print(f"{table}: {file}")
     return 0

@@ -43,7 +43,9 @@ def _with_variant(frame: pd.DataFrame, var: pd.DataFrame) -> pd.DataFrame:
     return frame.merge(var[["run", "variant"]], on="run", how="inner")
 
 
-def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
+def final_table(
+    gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame, final_generations: int = finals.GENERATIONS
+) -> pd.DataFrame:
     """Per task and variant: the final return over seeds and the accuracies (module docstring)."""
     g = _with_variant(gens.dropna(subset=["mean_best8"]), var).sort_values("generation")
     per_run = finals.per_run(g, final_generations).set_index("run")
@@ -59,7 +61,9 @@ def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame
         answered = prefs["label"] != "skip"
         oracle_target = prefs["oracle_label"].map(LABELS).astype(np.float64).to_numpy()
         prefs["correct_oracle"] = correct(prefs["prob_first"].to_numpy(np.float64), oracle_target)
-        prefs["teacher_right"] = np.where(answered, (prefs["label"] == prefs["oracle_label"]).astype(np.float64), np.nan)
+        prefs["teacher_right"] = np.where(
+            answered, (prefs["label"] == prefs["oracle_label"]).astype(np.float64), np.nan
+        )
         prefs["skipped"] = (~answered).astype(np.float64)
         by = prefs.groupby("run")
         per_run["accuracy_given"] = by["correct"].mean()
@@ -68,18 +72,40 @@ def final_table(gens: pd.DataFrame, preferences: pd.DataFrame, var: pd.DataFrame
         per_run["skip_rate"] = by["skipped"].mean()
     rows = []
     for (task, variant), r in per_run.groupby(["task", "variant"], sort=True):
-        row = {"task": task, "variant": variant, "runs": len(r), "seeds": ",".join(map(str, sorted(r["seed"]))),
-               **finals.over_seeds(r.groupby("seed")["final"].mean()), "preferences": r["preferences"].mean(),
-               "episodes_per_preference": (r["episodes"] / r["preferences"].where(r["preferences"] > 0)).mean()}  # fmt: skip
+        row = {
+            "task": task,
+            "variant": variant,
+            "runs": len(r),
+            "seeds": ",".join(map(str, sorted(r["seed"]))),
+            **finals.over_seeds(r.groupby("seed")["final"].mean()),
+            "preferences": r["preferences"].mean(),
+            "episodes_per_preference": (r["episodes"] / r["preferences"].where(r["preferences"] > 0)).mean(),
+        }
         for col in ("accuracy_given", "accuracy_oracle", "teacher_agreement", "skip_rate"):
             row[col] = r[col].mean() if col in r else np.nan
         rows.append(row)
-    cols = ["task", "variant", "runs", "seeds", "final_mean", "final_sd", "final_q25", "final_q75", "preferences",
-            "episodes_per_preference", "accuracy_given", "accuracy_oracle", "teacher_agreement", "skip_rate"]  # fmt: skip
+    cols = [
+        "task",
+        "variant",
+        "runs",
+        "seeds",
+        "final_mean",
+        "final_sd",
+        "final_q25",
+        "final_q75",
+        "preferences",
+        "episodes_per_preference",
+        "accuracy_given",
+        "accuracy_oracle",
+        "teacher_agreement",
+        "skip_rate",
+    ]
     return pd.DataFrame(rows, columns=cols), per_run.reset_index()
 
 
-def reach_table(gens: pd.DataFrame, var: pd.DataFrame, per_run: pd.DataFrame, levels: dict[str, float] | None = None) -> pd.DataFrame:
+def reach_table(
+    gens: pd.DataFrame, var: pd.DataFrame, per_run: pd.DataFrame, levels: dict[str, float] | None = None
+) -> pd.DataFrame:
     """Per task and variant: preferences and episodes asked when the smoothed return first reached the level."""
     g = _with_variant(gens.dropna(subset=["mean_best8"]), var).sort_values(["run", "generation"]).copy()
     g["smoothed"] = g.groupby("run")["mean_best8"].transform(lambda s: s.rolling(REACH_SMOOTH, min_periods=1).mean())
@@ -93,14 +119,31 @@ def reach_table(gens: pd.DataFrame, var: pd.DataFrame, per_run: pd.DataFrame, le
                 hit = r[r["smoothed"] >= level]
                 if len(hit):
                     prefs.append(hit["preferences"].iloc[0]), eps.append(hit["episodes"].iloc[0])
-            rows.append({"task": task, "variant": variant, "level": level, "runs": n, "reached": len(prefs),
-                         "preferences_mean": np.mean(prefs) if prefs else np.nan, "preferences_sd": np.std(prefs, ddof=1) if len(prefs) > 1 else np.nan,
-                         "episodes_mean": np.mean(eps) if eps else np.nan})  # fmt: skip
-    return pd.DataFrame(rows, columns=["task", "variant", "level", "runs", "reached", "preferences_mean", "preferences_sd", "episodes_mean"])
+            rows.append(
+                {
+                    "task": task,
+                    "variant": variant,
+                    "level": level,
+                    "runs": n,
+                    "reached": len(prefs),
+                    "preferences_mean": np.mean(prefs) if prefs else np.nan,
+                    "preferences_sd": np.std(prefs, ddof=1) if len(prefs) > 1 else np.nan,
+                    "episodes_mean": np.mean(eps) if eps else np.nan,
+                }
+            )
+    return pd.DataFrame(
+        rows,
+        columns=["task", "variant", "level", "runs", "reached", "preferences_mean", "preferences_sd", "episodes_mean"],
+    )
 
 
-def compute(ds, levels: dict[str, float] | None = None, gens: pd.DataFrame | None = None,
-            final_generations: int = finals.GENERATIONS, smooth_n: int = 1) -> dict[str, pd.DataFrame] | None:  # fmt: skip
+def compute(
+    ds,
+    levels: dict[str, float] | None = None,
+    gens: pd.DataFrame | None = None,
+    final_generations: int = finals.GENERATIONS,
+    smooth_n: int = 1,
+) -> dict[str, pd.DataFrame] | None:
     """The section's tables, or None when no condition of any task holds several groups. The curves
     are drawn from a per-run rolling mean over `smooth_n` generations."""
     var = variants(ds.identity)
@@ -132,8 +175,15 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = f
         f = final[final["task"] == task].reset_index(drop=True)
         col = _colours(list(f["variant"]))
         for i, row in f.iterrows():
-            ax.errorbar([i], [row["final_mean"]], yerr=[[row["final_mean"] - row["final_q25"]], [row["final_q75"] - row["final_mean"]]],
-                        fmt="s", color=col[row["variant"]], capsize=4, ms=6)  # fmt: skip
+            ax.errorbar(
+                [i],
+                [row["final_mean"]],
+                yerr=[[row["final_mean"] - row["final_q25"]], [row["final_q75"] - row["final_mean"]]],
+                fmt="s",
+                color=col[row["variant"]],
+                capsize=4,
+                ms=6,
+            )
             seeds = per_run[(per_run["task"] == task) & (per_run["variant"] == row["variant"])]["final"]
             ax.plot(np.full(len(seeds), i) + 0.15, seeds, ".", color=col[row["variant"]], alpha=0.6)
         ax.set_xticks(range(len(f)), f["variant"], rotation=35, ha="right", fontsize=7)
@@ -142,7 +192,10 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = f
         ax.set_title(figures.task_title(task))
         ax.set_ylabel("final mean-of-best-8 return")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Final return per setting: mean over seeds (square), interquartile range (bar), seeds (dots)\n{definition}", fontsize=10)
+    fig.suptitle(
+        f"Final return per setting: mean over seeds (square), interquartile range (bar), seeds (dots)\n{definition}",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 
@@ -154,7 +207,9 @@ def curves_figure(curves: pd.DataFrame, x: str, xlabel: str):
         sub = curves[curves["task"] == task]
         col = _colours(sorted(sub["variant"].unique()))
         for variant, c in sub.groupby("variant", sort=True):
-            ax.plot(c[x], c["mean"], color=col[variant], lw=1.2, label=f"{variant} ({figures._runs(int(c['runs'].max()))})")
+            ax.plot(
+                c[x], c["mean"], color=col[variant], lw=1.2, label=f"{variant} ({figures._runs(int(c['runs'].max()))})"
+            )
             ax.fill_between(c[x], c["q25"], c["q75"], color=col[variant], alpha=0.15, lw=0)
         ax.set_title(figures.task_title(task))
         ax.set_xlabel(xlabel)
@@ -166,8 +221,16 @@ def curves_figure(curves: pd.DataFrame, x: str, xlabel: str):
     return fig
 
 
-def section(ds, out: Path, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150, levels: dict[str, float] | None = None,
-            gens: pd.DataFrame | None = None, final_generations: int = finals.GENERATIONS, smooth_n: int = 1) -> list[str]:  # fmt: skip
+def section(
+    ds,
+    out: Path,
+    formats: tuple[str, ...] = ("png", "pdf"),
+    dpi: int = 150,
+    levels: dict[str, float] | None = None,
+    gens: pd.DataFrame | None = None,
+    final_generations: int = finals.GENERATIONS,
+    smooth_n: int = 1,
+) -> list[str]:
     """Writes feedback_*.csv and figures into `out`; returns the report's section (markdown lines), [] without a sweep."""
     tables = compute(ds, levels, gens, final_generations, smooth_n)
     if tables is None:
@@ -177,8 +240,20 @@ def section(ds, out: Path, formats: tuple[str, ...] = ("png", "pdf"), dpi: int =
         frame.to_csv(out / f"feedback_{name}.csv", index=False)
     definition = finals.describe(final_generations)
     figures.save(final_figure(tables["final"], tables["per_run"], definition), out, "feedback_final", formats, dpi)
-    figures.save(curves_figure(tables["curve_preferences"], "preferences", "preferences asked"), out, "feedback_curves_preferences", formats, dpi)
-    figures.save(curves_figure(tables["curve_episodes"], "episodes", "training episodes"), out, "feedback_curves_episodes", formats, dpi)
+    figures.save(
+        curves_figure(tables["curve_preferences"], "preferences", "preferences asked"),
+        out,
+        "feedback_curves_preferences",
+        formats,
+        dpi,
+    )
+    figures.save(
+        curves_figure(tables["curve_episodes"], "episodes", "training episodes"),
+        out,
+        "feedback_curves_episodes",
+        formats,
+        dpi,
+    )
     image = "png" if "png" in formats else formats[0]
     final = tables["final"].copy()
     for c in final.columns:

@@ -1,9 +1,9 @@
 """Figures 2-4 of the paper, drawn from the metric tables of `analysis.metrics` (matplotlib, Agg).
 
-    figure2  mean-of-best-8 return against training episodes, one panel per task, one line per
-             group (a condition with its settings, `analysis.groups`): mean over seeds, IQR shaded
-    figure3  calibration curves (confidence against fraction correct) per task, one per model group
-    figure4  error rate and training loss per model group: pooled mean bars, IQR between seeds
+figure2  mean-of-best-8 return against training episodes, one panel per task, one line per
+         group (a condition with its settings, `analysis.groups`): mean over seeds, IQR shaded
+figure3  calibration curves (confidence against fraction correct) per task, one per model group
+figure4  error rate and training loss per model group: pooled mean bars, IQR between seeds
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-import matplotlib.patches  # noqa: F401
+import matplotlib.patches
 
 matplotlib.use("Agg")
 matplotlib.rcParams["text.parse_math"] = False  # labels come from logs: `$...$` in them is text, not mathtext
@@ -58,10 +58,18 @@ def _empty(ax, text: str) -> None:
 
 def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str = "episodes", note: str = "") -> Figure:
     """curves: `metrics.curves` output (task, condition, group, x, mean, q25, q75, runs) of mean_best8."""
-    return lines(curves, styles, "mean-of-best-8 return", "Figure 2: return over training (mean over seeds, IQR shaded)" + note, x)
+    return lines(
+        curves,
+        styles,
+        "mean-of-best-8 return",
+        "Figure 2: return over training (mean over seeds, IQR shaded)" + note,
+        x,
+    )
 
 
-def lines(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: str, title: str, x: str = "episodes") -> Figure:
+def lines(
+    curves: pd.DataFrame, styles: dict[tuple[str, str], Style], ylabel: str, title: str, x: str = "episodes"
+) -> Figure:
     """One panel per task, one line per group (mean over seeds) with its IQR shaded, against `x`."""
     tasks = sorted(curves["task"].unique()) or ["(no runs)"]
     fig, axes = _panels(1, len(tasks))
@@ -101,8 +109,15 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
             st = styles[(task, group)]
             n_lo, n_hi = int(c["n"].min()), int(c["n"].max())
             per_bin = f"{n_lo}" if n_lo == n_hi else f"{n_lo}-{n_hi}"
-            ax.plot(c["confidence"], c["accuracy"], marker="o", ms=3, color=st.colour, lw=1.2,
-                    label=f"{st.label}: {int(c['n'].sum())} predictions, {len(c)} bins of {per_bin}, {_runs(int(c['runs'].iloc[0]))}")  # fmt: skip
+            ax.plot(
+                c["confidence"],
+                c["accuracy"],
+                marker="o",
+                ms=3,
+                color=st.colour,
+                lw=1.2,
+                label=f"{st.label}: {int(c['n'].sum())} predictions, {len(c)} bins of {per_bin}, {_runs(int(c['runs'].iloc[0]))}",
+            )
         ax.set_xlim(0.49, 1.01)
         ax.set_ylim(0.0, 1.02)
         ax.set_title(task_title(task))
@@ -141,7 +156,15 @@ def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -
                     err = [[max(row["mean"] - row["q25"], 0.0)], [max(row["q75"] - row["mean"], 0.0)]]
                     ax.errorbar(k, row["mean"], yerr=err, fmt="none", ecolor="black", elinewidth=1, capsize=4)
                     top = max(top, row["q75"])
-                ax.annotate(f"{row['mean']:.3f}", (k, top), xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=7)
+                ax.annotate(
+                    f"{row['mean']:.3f}",
+                    (k, top),
+                    xytext=(0, 3),
+                    textcoords="offset points",
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                )
             ax.set_xticks(range(len(conditions)), [styles[(task, c)].short for c in conditions], fontsize=8)
             ax.set_title(f"{task_title(task)}: {METRIC_TITLES[metric]}", fontsize=9)
             ax.set_xlabel("condition")
@@ -149,12 +172,17 @@ def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -
             ax.set_xlim(-0.6, len(conditions) - 0.4)  # the bars fill the panel; each value label sits above its bar
             ax.margins(y=0.1)  # room for the value labels under the title
             ax.grid(alpha=0.3, axis="y")
-    fig.suptitle("Figure 4: mean over all records (bars); error bars: interquartile range of the seeds' means (2+ seeds)", fontsize=10)
+    fig.suptitle(
+        "Figure 4: mean over all records (bars); error bars: interquartile range of the seeds' means (2+ seeds)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 
 
-def save(fig: Figure, out_dir: Path, name: str, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150) -> list[Path]:
+def save(
+    fig: Figure, out_dir: Path, name: str, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150
+) -> list[Path]:
     """Write `name.<format>` for each format into out_dir; close the figure; return the paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -26,8 +26,14 @@ def describe(n: int = GENERATIONS) -> str:
 
 def add_argument(parser: argparse.ArgumentParser, positive) -> None:
     """The one flag that changes the definition, the same in every command."""
-    parser.add_argument(FLAG, type=positive, default=GENERATIONS, metavar="N", dest="final_generations",
-                        help="a run's final value: the mean of its mean-of-best-8 over its last N generations (1: the last one)")  # fmt: skip
+    parser.add_argument(
+        FLAG,
+        type=positive,
+        default=GENERATIONS,
+        metavar="N",
+        dest="final_generations",
+        help="a run's final value: the mean of its mean-of-best-8 over its last N generations (1: the last one)",
+    )
 
 
 def per_run(generations: pd.DataFrame, n: int = GENERATIONS, value: str = "mean_best8") -> pd.DataFrame:

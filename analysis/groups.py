@@ -45,7 +45,11 @@ def _defaults() -> dict[str, str]:
 def settings(config: dict, defaults: dict[str, str] | None = None) -> dict[str, str]:
     """A run's settings: its flattened config without EXECUTION keys, the schema's defaults filled in."""
     flat = {**(defaults if defaults is not None else _defaults()), **flatten(config)}
-    return {k: v for k, v in flat.items() if not (k in EXECUTION or k.startswith(tuple(e for e in EXECUTION if e.endswith("."))))}
+    return {
+        k: v
+        for k, v in flat.items()
+        if not (k in EXECUTION or k.startswith(tuple(e for e in EXECUTION if e.endswith("."))))
+    }
 
 
 def _shown(value: str) -> str:
@@ -67,7 +71,7 @@ def assign(runs: dict[str, tuple[str, str, dict]]) -> dict[str, str]:
         by_task[task].append(run)
         flat[run] = settings(config, defaults)
     labels = {}
-    for task, members in by_task.items():
+    for members in by_task.values():
         keys = sorted(set().union(*(flat[r] for r in members)))
         varying = [k for k in keys if len({flat[r].get(k) for r in members}) > 1]
         by_condition: dict[str, list[str]] = defaultdict(list)

@@ -20,7 +20,18 @@ import pandas as pd
 from analysis import markdown
 from pbrl.log.reader import LogError, iter_log, scan_log
 
-COLUMNS = ["task", "origin", "labeler", "answers", "skips", "ties", "human_oracle", "human_model", "model_pairs", "median_response_s"]
+COLUMNS = [
+    "task",
+    "origin",
+    "labeler",
+    "answers",
+    "skips",
+    "ties",
+    "human_oracle",
+    "human_model",
+    "model_pairs",
+    "median_response_s",
+]
 
 
 def labels_files(paths: list[Path]) -> list[Path]:
@@ -39,7 +50,12 @@ def read_labels(path: Path) -> pd.DataFrame:
     from google.protobuf.json_format import MessageToDict
 
     rows = [
-        MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True, unquote_int64_if_possible=True)
+        MessageToDict(
+            m,
+            preserving_proto_field_name=True,
+            always_print_fields_with_no_presence=True,
+            unquote_int64_if_possible=True,
+        )
         for topic, m, _ in iter_log(path, topics={"/label"})
     ]
     frame = pd.DataFrame(rows)
@@ -82,13 +98,22 @@ def agreement(frame: pd.DataFrame) -> pd.DataFrame:
         p = decided["prob_first"].to_numpy(dtype=float)
         first = (decided["label"] == "first").to_numpy()
         model = np.where(p == 0.5, 0.5, ((p > 0.5) == first).astype(float))
-        rows.append({
-            "task": task, "origin": origin, "labeler": labeler, "answers": len(g),
-            "skips": int((g["label"] == "skip").sum()), "ties": int((given["label"] == "tie").sum()),
-            "human_oracle": float((given["label"] == given["oracle_label"]).mean()) if len(given) else np.nan,
-            "human_model": float(model.mean()) if len(model) else np.nan, "model_pairs": len(model),
-            "median_response_s": float(np.nanmedian(g["response_s"].astype(float))) if g["response_s"].notna().any() else np.nan,
-        })  # fmt: skip
+        rows.append(
+            {
+                "task": task,
+                "origin": origin,
+                "labeler": labeler,
+                "answers": len(g),
+                "skips": int((g["label"] == "skip").sum()),
+                "ties": int((given["label"] == "tie").sum()),
+                "human_oracle": float((given["label"] == given["oracle_label"]).mean()) if len(given) else np.nan,
+                "human_model": float(model.mean()) if len(model) else np.nan,
+                "model_pairs": len(model),
+                "median_response_s": float(np.nanmedian(g["response_s"].astype(float)))
+                if g["response_s"].notna().any()
+                else np.nan,
+            }
+        )
     return pd.DataFrame(rows, columns=COLUMNS)
 
 

@@ -58,23 +58,44 @@ def choose_pairs(runs: list, mode: str, n: int | None, rng: np.random.Generator)
         for k, run in enumerate(runs):
             p = run.tables["preferences"]
             for r in p.itertuples(index=False):
-                rows.append((k, int(r.generation), int(r.episode_a), int(r.episode_b), int(r.preference), str(r.label), float(r.prob_first)))
+                rows.append(
+                    (
+                        k,
+                        int(r.generation),
+                        int(r.episode_a),
+                        int(r.episode_b),
+                        int(r.preference),
+                        str(r.label),
+                        float(r.prob_first),
+                    )
+                )
         if not rows:
             raise LabelError("no /preference records in the logs given (a true-return condition?); use --pairs random")
         pick = rng.permutation(len(rows))[: n if n is not None else len(rows)]
         rows = [rows[i] for i in pick]
     else:
         train = [run.tables["episodes"].query("role != 'eval'") for run in runs]
-        groups = [(k, g, frame) for k, t in enumerate(train) for g, frame in t.groupby("generation", observed=True) if len(frame) >= 2]
+        groups = [
+            (k, g, frame)
+            for k, t in enumerate(train)
+            for g, frame in t.groupby("generation", observed=True)
+            if len(frame) >= 2
+        ]
         if not groups:
             raise LabelError("no generation with two training episodes in the logs given")
         for _ in range(n if n is not None else DEFAULT_RANDOM):
             k, g, frame = groups[int(rng.integers(len(groups)))]
             i, j = rng.choice(len(frame), 2, replace=False)
             a, b = frame.iloc[i], frame.iloc[j]
-            p = 1.0 / (1.0 + math.exp(b.predicted_return - a.predicted_return)) if math.isfinite(a.predicted_return) and math.isfinite(b.predicted_return) else math.nan
+            p = (
+                1.0 / (1.0 + math.exp(b.predicted_return - a.predicted_return))
+                if math.isfinite(a.predicted_return) and math.isfinite(b.predicted_return)
+                else math.nan
+            )
             rows.append((k, int(g), int(a.episode), int(b.episode), -1, "", p))
-    return pd.DataFrame(rows, columns=["run", "generation", "episode_a", "episode_b", "preference", "run_label", "prob_first"])
+    return pd.DataFrame(
+        rows, columns=["run", "generation", "episode_a", "episode_b", "preference", "run_label", "prob_first"]
+    )
 
 
 def announce(line: str) -> None:
@@ -82,11 +103,22 @@ def announce(line: str) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = Parser(prog="python -m analysis.label", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(
+        prog="python -m analysis.label",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("source", type=Path, help="a log.mcap, or a folder searched recursively for log.mcap files")
     p.add_argument("-o", "--output", type=Path, required=True, help="the labels file to write (must not exist)")
-    p.add_argument("--pairs", choices=("queries", "random"), default="queries", help="the runs' own queries (default) or random pairs of one generation's training episodes")
-    p.add_argument("--n", type=int, default=None, help=f"how many pairs (default: every query; {DEFAULT_RANDOM} random pairs)")
+    p.add_argument(
+        "--pairs",
+        choices=("queries", "random"),
+        default="queries",
+        help="the runs' own queries (default) or random pairs of one generation's training episodes",
+    )
+    p.add_argument(
+        "--n", type=int, default=None, help=f"how many pairs (default: every query; {DEFAULT_RANDOM} random pairs)"
+    )
     p.add_argument("--seed", type=int, default=0, help="for the sample and the order of the pairs")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=0, help="0: any free port")
@@ -130,7 +162,14 @@ def label(args) -> int:
         episodes = {}  # (run, episode) -> observations, actions, true_return
         for k, chosen in pairs.groupby("run"):
             gens = set(chosen["generation"].tolist())
-            full = load_run(logs[k], root, arrays=True, want_arrays=lambda g, role, gens=gens: g in gens and role != "eval", tables=("episodes",), cache=cache)
+            full = load_run(
+                logs[k],
+                root,
+                arrays=True,
+                want_arrays=lambda g, role, gens=gens: g in gens and role != "eval",
+                tables=("episodes",),
+                cache=cache,
+            )
             e = full.tables["episodes"]
             wanted = set(chosen["episode_a"]) | set(chosen["episode_b"])
             for r in e[e["episode"].isin(wanted)].itertuples(index=False):
@@ -160,20 +199,38 @@ def label(args) -> int:
             a, b = episodes[(p.run, p.episode_a)], episodes[(p.run, p.episode_b)]
             task = run.metadata["task"]
             payload = {
-                "task": task, "question": question(run.config, task), "generation": p.generation, "preference": p.preference,
-                "a": episode_payload(p.episode_a, a.observations, a.actions), "b": episode_payload(p.episode_b, b.observations, b.actions),
-            }  # fmt: skip
+                "task": task,
+                "question": question(run.config, task),
+                "generation": p.generation,
+                "preference": p.preference,
+                "a": episode_payload(p.episode_a, a.observations, a.actions),
+                "b": episode_payload(p.episode_b, b.observations, b.actions),
+            }
             qid = session.post(payload, progress={"generation": p.generation, "pair": i, "pairs": len(pairs)})
             reply = session.wait(qid, None, stop.is_set)
             if reply is None:
                 status, code = "interrupted", 143
                 break
             labels.add(
-                source_log=str(logs[p.run]), run=run.run, task=task, condition=run.metadata["condition"], seed=int(run.metadata["seed"]),
-                pairs=args.pairs, preference=p.preference, generation=p.generation, episode_a=p.episode_a, episode_b=p.episode_b,
-                label=reply.label, oracle_label=oracle(a.true_return, b.true_return), run_label=p.run_label, prob_first=p.prob_first,
-                return_a=float(a.true_return), return_b=float(b.true_return), response_s=reply.response_s, labeler=reply.labeler,
-            )  # fmt: skip
+                source_log=str(logs[p.run]),
+                run=run.run,
+                task=task,
+                condition=run.metadata["condition"],
+                seed=int(run.metadata["seed"]),
+                pairs=args.pairs,
+                preference=p.preference,
+                generation=p.generation,
+                episode_a=p.episode_a,
+                episode_b=p.episode_b,
+                label=reply.label,
+                oracle_label=oracle(a.true_return, b.true_return),
+                run_label=p.run_label,
+                prob_first=p.prob_first,
+                return_a=float(a.true_return),
+                return_b=float(b.true_return),
+                response_s=reply.response_s,
+                labeler=reply.labeler,
+            )
     except KeyboardInterrupt:
         status, code = "interrupted", 130
     finally:

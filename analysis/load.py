@@ -30,29 +30,37 @@ import operator
 import os
 import sys
 import warnings
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
 
 import numpy as np
 import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
-from pbrl.models import model_input
 from analysis.cache import Cache, log_key
-from pbrl.log import schema
 from pbrl.job.lock import lock_holder
+from pbrl.log import schema
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
+from pbrl.models import model_input
 
 LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "group", "seed", "kernel_size", "history")  # group: analysis.groups
 TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
 # The metadata keys the analysis reads; a log without them is not one it understands.
-READABLE_VERSIONS = ("1", "2", "3", schema.SCHEMA_VERSION)  # older logs lack fields: schema.missing_fields; 1 and 2 also /episode.final_observation
+READABLE_VERSIONS = (
+    "1",
+    "2",
+    "3",
+    schema.SCHEMA_VERSION,
+)  # older logs lack fields: schema.missing_fields; 1 and 2 also /episode.final_observation
 REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
-SEED_MIN, SEED_MAX = -(2**63), 2**63 - 1  # seeds are int64 columns (pbrl.config.validate keeps runs' seeds in [0, SEED_MAX])
+SEED_MIN, SEED_MAX = (
+    -(2**63),
+    2**63 - 1,
+)  # seeds are int64 columns (pbrl.config.validate keeps runs' seeds in [0, SEED_MAX])
 
 
 class TruncatedLogWarning(UserWarning):
@@ -76,7 +84,14 @@ def warning_lines() -> Iterator[None]:
         yield
 
 
-_DTYPES = {"uint64": "int64", "int64": "int64", "uint32": "int64", "double": "float64", "string": "object", "bool": "bool"}
+_DTYPES = {
+    "uint64": "int64",
+    "int64": "int64",
+    "uint32": "int64",
+    "double": "float64",
+    "string": "object",
+    "bool": "bool",
+}
 
 
 def scalar_fields(topic: str) -> list[str]:
@@ -238,7 +253,17 @@ def load_run(
     if hit is not None:
         if progress is not None:
             progress(sum(len(f) for f in hit.tables.values()))
-        return Run(path, _run_name(path, root), hit.metadata, hit.end, True, "", hit.tables, running=_running(path), wall_s=_summary_wall_s(path))
+        return Run(
+            path,
+            _run_name(path, root),
+            hit.metadata,
+            hit.end,
+            True,
+            "",
+            hit.tables,
+            running=_running(path),
+            wall_s=_summary_wall_s(path),
+        )
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     wanted = {TABLES[t]: t for t in tables}
@@ -326,7 +351,11 @@ def _summary_wall_s(path: Path) -> float:
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     stats = summary.statistics if summary is not None else None
-    return (stats.message_end_time - stats.message_start_time) / 1e9 if stats is not None and stats.message_count else float("nan")
+    return (
+        (stats.message_end_time - stats.message_start_time) / 1e9
+        if stats is not None and stats.message_count
+        else float("nan")
+    )
 
 
 def _running(path: Path) -> str:
@@ -359,13 +388,17 @@ def load_dir(
     if jobs is None:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     jobs = 1 if want_arrays is not None else max(1, min(jobs, len(logs)))  # a callable need not pickle
-    with tqdm(total=sum(p.stat().st_size for p in logs), unit="B", unit_scale=True, desc="loading logs", disable=not progress) as bar:
+    with tqdm(
+        total=sum(p.stat().st_size for p in logs), unit="B", unit_scale=True, desc="loading logs", disable=not progress
+    ) as bar:
         if jobs == 1:
             results = (_load_one(log, base, arrays, want_arrays, tables, cache) for log in logs)
         else:
             start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
             pool = concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context(start))
-            results = pool.map(_load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache)))
+            results = pool.map(
+                _load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache))
+            )
         try:
             for log, (outcome, caught) in zip(logs, results):
                 for w in caught:  # a worker's warnings (truncated logs), raised here as if read here
@@ -431,7 +464,9 @@ def concat(runs: list[Run], name: str) -> pd.DataFrame:
         return pd.concat([_identity_frame([]), empty], axis=1)
     body = pd.concat([r.tables[name] for r in runs], ignore_index=True)
     rows = np.repeat(np.arange(len(runs)), [len(r.tables[name]) for r in runs])  # each row's run
-    front = _identity_frame([r.identity for r in runs]).take(rows).reset_index(drop=True)  # typed once per run, then repeated
+    front = (
+        _identity_frame([r.identity for r in runs]).take(rows).reset_index(drop=True)
+    )  # typed once per run, then repeated
     return pd.concat([front, body], axis=1)
 
 
@@ -495,7 +530,9 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
     except (ValueError, TypeError, KeyError) as err:
         raise LogError(f"{path}: unreadable pbrl metadata ({type(err).__name__}: {err}); schema mismatch") from err
     if not SEED_MIN <= seed <= SEED_MAX:
-        raise LogError(f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as")
+        raise LogError(
+            f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as"
+        )
 
 
 def _run_name(path: Path, root: Path | None) -> str:

@@ -6,8 +6,9 @@ import math
 
 import pandas as pd
 
-
-_MARKDOWN = str.maketrans({c: "\\" + c for c in "\\`*[]!|$~"} | {"<": "&lt;", ">": "&gt;", "&": "&amp;", "\n": " ", "\r": " "})
+_MARKDOWN = str.maketrans(
+    {c: "\\" + c for c in "\\`*[]!|$~"} | {"<": "&lt;", ">": "&gt;", "&": "&amp;", "\n": " ", "\r": " "}
+)
 
 
 def escape(text) -> str:

@@ -31,7 +31,10 @@ GROUP = ["task", "condition", "group"]
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
     """The preferences with `target` (1 first, 0 second, 0.5 tie, NaN skip), `correct` (1, 0, 0.5 at p = 0.5,
     NaN for ties and skips: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
-    from pbrl.models.bradley_terry import LABELS, correct  # here: the module imports torch (1.5 s), not needed for --help
+    from pbrl.models.bradley_terry import (  # here: the module imports torch (1.5 s), not needed for --help
+        LABELS,
+        correct,
+    )
 
     out = preferences.copy()
     p = out["prob_first"].to_numpy(dtype=np.float64)
@@ -94,7 +97,9 @@ def preference_rate(gens: pd.DataFrame, window: int = 50) -> pd.DataFrame:
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=cols)
 
 
-def run_summary(gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
+def run_summary(
+    gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFrame, final_generations: int = finals.GENERATIONS
+) -> pd.DataFrame:
     """One row per run: generations, episodes, preferences, final_mean_best8 (`analysis.final`),
     accuracy and error rate over all the run's queries, mean loss over its rounds, and training
     episodes per preference."""
@@ -109,7 +114,9 @@ def run_summary(gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFr
     out["accuracy"] = prefs.groupby("run", observed=True)["correct"].mean()
     out["error_rate"] = 1.0 - out["accuracy"]
     out["loss"] = models.groupby("run", observed=True)["loss"].mean() if len(models) else np.nan
-    out["preference_rate"] = np.where(out["preferences"] > 0, out["episodes"] / out["preferences"].where(out["preferences"] > 0, 1), np.nan)
+    out["preference_rate"] = np.where(
+        out["preferences"] > 0, out["episodes"] / out["preferences"].where(out["preferences"] > 0, 1), np.nan
+    )
     return out.reset_index().sort_values(["task", "condition", "seed", "run"], ignore_index=True)
 
 
@@ -168,7 +175,9 @@ def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str]
         values = 1.0 - frame[col] if metric == "error_rate" else frame[col]
         frame = frame.assign(_v=values)
         for key, g in frame.groupby(by, observed=True, sort=True):
-            per_run = g.groupby("seed" if "seed" in g else "run", observed=True)["_v"].mean().dropna()  # one mean per seed
+            per_run = (
+                g.groupby("seed" if "seed" in g else "run", observed=True)["_v"].mean().dropna()
+            )  # one mean per seed
             rows.append(
                 {
                     **dict(zip(by, _key(key))),
@@ -183,7 +192,9 @@ def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str]
     return pd.DataFrame(rows, columns=list(by) + ["metric", "mean", "q25", "q75", "runs", "records"])
 
 
-def curves(gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: list[str] = GROUP, points: int | None = 2000) -> pd.DataFrame:
+def curves(
+    gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: list[str] = GROUP, points: int | None = 2000
+) -> pd.DataFrame:
     """Figure 2: `y` against `x` per `by` group: mean over seeds with the interquartile range.
 
     Runs can have different x grids and lengths: each run is linearly interpolated onto the group's

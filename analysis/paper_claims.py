@@ -45,7 +45,9 @@ def missing(identity: pd.DataFrame) -> list[str]:
     out = []
     for task in TASKS:
         for condition in CONDITIONS:
-            groups = sorted(set(identity.loc[(identity["task"] == task) & (identity["condition"] == condition), "group"]))
+            groups = sorted(
+                set(identity.loc[(identity["task"] == task) & (identity["condition"] == condition), "group"])
+            )
             if not groups:
                 out.append(f"{task} / {condition}: no runs")
             elif len(groups) > 1:
@@ -116,41 +118,73 @@ def claims(
         text, order = _ordering(per_run, task)
         want = ["true_return", "return_model", "reward_model", "no_memory"]
         ok = None if len(order) < 4 else order == want
-        add("Fig. 2", f"{task}: final ordering of the conditions", " > ".join(want) + " (figure 2)", text, verdict(ok),
-            "" if ok in (None, True) else WHY_NOT["ordering"])  # fmt: skip
+        add(
+            "Fig. 2",
+            f"{task}: final ordering of the conditions",
+            " > ".join(want) + " (figure 2)",
+            text,
+            verdict(ok),
+            "" if ok in (None, True) else WHY_NOT["ordering"],
+        )
 
         tr, _ = final(task, "true_return")
         nm, _ = final(task, "no_memory")
         ok = None if np.isnan(tr) or np.isnan(nm) else tr > nm
-        add("5.1", f"{task}: memory matters (true return, H vs H = 1)", "memory drastically better", f"{_fmt(tr)} vs {_fmt(nm)}", verdict(ok))
+        add(
+            "5.1",
+            f"{task}: memory matters (true return, H vs H = 1)",
+            "memory drastically better",
+            f"{_fmt(tr)} vs {_fmt(nm)}",
+            verdict(ok),
+        )
 
         rw, _ = final(task, "reward_model")
         ok = None if np.isnan(rw) or np.isnan(nm) else rw > nm
-        add("5.3", f"{task}: reward model with memory beats memoryless with true return",
-            "reward model (memory) > no_memory (true return)", f"{_fmt(rw)} vs {_fmt(nm)}", verdict(ok),
-            "" if ok in (None, True) else WHY_NOT["reward_vs_memoryless"])  # fmt: skip
+        add(
+            "5.3",
+            f"{task}: reward model with memory beats memoryless with true return",
+            "reward model (memory) > no_memory (true return)",
+            f"{_fmt(rw)} vs {_fmt(nm)}",
+            verdict(ok),
+            "" if ok in (None, True) else WHY_NOT["reward_vs_memoryless"],
+        )
 
     rm, rm_sd = final("pendulum_xy", "return_model")
     tr, tr_sd = final("pendulum_xy", "true_return")
     ok = None if np.isnan(rm) or np.isnan(tr) else abs(tr - rm) <= max(tr_sd, rm_sd)
-    add("5.2", "pendulum_xy: return model almost equally good as the true return", "almost equal",
-        f"return model {_fmt(rm, rm_sd)} vs true return {_fmt(tr, tr_sd)} (gap {_fmt(tr - rm)})", verdict(ok),
-        "holds means the gap is within one seed-sd")  # fmt: skip
+    add(
+        "5.2",
+        "pendulum_xy: return model almost equally good as the true return",
+        "almost equal",
+        f"return model {_fmt(rm, rm_sd)} vs true return {_fmt(tr, tr_sd)} (gap {_fmt(tr - rm)})",
+        verdict(ok),
+        "holds means the gap is within one seed-sd",
+    )
 
     early = gap_at(generations, "copy_memory", "true_return", "return_model", 0.2)
     late = final("copy_memory", "true_return")[0] - final("copy_memory", "return_model")[0]
     ok = None if np.isnan(early) or np.isnan(late) else late < early
-    add("5.2", "copy_memory: return model noticeably worse, closes the gap after some time",
-        "gap shrinks over training", f"true minus return model: {_fmt(early)} at 20 % of the budget (the 100 generations around it), "
-        f"{_fmt(late)} at the end (finals)", verdict(ok))  # fmt: skip
+    add(
+        "5.2",
+        "copy_memory: return model noticeably worse, closes the gap after some time",
+        "gap shrinks over training",
+        f"true minus return model: {_fmt(early)} at 20 % of the budget (the 100 generations around it), "
+        f"{_fmt(late)} at the end (finals)",
+        verdict(ok),
+    )
 
     # Footnote 14: the optimum and the level reached.
     for cond in ("true_return", "return_model"):
         m, sd = final("copy_memory", cond)
-        add("fn. 14", f"copy_memory {cond}: 'an average reward of ca. -0.03' (optimum 0)",
+        add(
+            "fn. 14",
+            f"copy_memory {cond}: 'an average reward of ca. -0.03' (optimum 0)",
             "-0.03 per step = -0.21 per episode; or -0.03 per episode",
-            f"{_fmt(m / COPY_MEMORY_STEPS)} per step, {_fmt(m, sd)} per episode", verdict(ok := None if np.isnan(m) else m / COPY_MEMORY_STEPS >= -0.03 - 0.01),
-            "holds means the per-step reading (-0.03 ± 0.01 or better)" + ("" if ok in (None, True) else "; " + WHY_NOT["per_step"]))  # fmt: skip
+            f"{_fmt(m / COPY_MEMORY_STEPS)} per step, {_fmt(m, sd)} per episode",
+            verdict(ok := None if np.isnan(m) else m / COPY_MEMORY_STEPS >= -0.03 - 0.01),
+            "holds means the per-step reading (-0.03 ± 0.01 or better)"
+            + ("" if ok in (None, True) else "; " + WHY_NOT["per_step"]),
+        )
     eval_tr = episodes[(episodes["task"] == "pendulum_xy") & (episodes["role"] == "eval")]
     for cond in ("true_return", "return_model"):
         e = eval_tr[eval_tr["condition"] == cond]
@@ -158,34 +192,59 @@ def claims(
             last = e.groupby("run", observed=True)["generation"].transform("max")
             e = e[e["generation"] > last - last_n]
         m, sd = (float(e["true_return"].mean()), float(e["true_return"].std())) if len(e) else (np.nan, np.nan)
-        add("fn. 14", f"pendulum_xy {cond}: about -400 (sd 200), as on the fully observable original",
-            "-400 ± 200", f"{_fmt(m, sd)} (eval episodes of the last {last_n} generations, all seeds)",
-            verdict(None if np.isnan(m) else abs(m + 400) <= 200))  # fmt: skip
+        add(
+            "fn. 14",
+            f"pendulum_xy {cond}: about -400 (sd 200), as on the fully observable original",
+            "-400 ± 200",
+            f"{_fmt(m, sd)} (eval episodes of the last {last_n} generations, all seeds)",
+            verdict(None if np.isnan(m) else abs(m + 400) <= 200),
+        )
 
     # Footnote 15: where the Copy Memory reward model and the memoryless policy sit.
     rw, rw_sd = final("copy_memory", "reward_model")
     runs = per_run[(per_run["task"] == "copy_memory") & (per_run["condition"] == "reward_model")]
     near = int(((runs["final"] - REWARD_MODEL_OPTIMUM).abs() <= 0.25).sum())
-    add("fn. 15", "copy_memory reward model: stuck at the local optimum -1 (1/2 in the second half)",
-        "-1", f"{_fmt(rw, rw_sd)}; {near} of {len(runs)} runs within 0.25 of -1", verdict(ok := None if np.isnan(rw) else abs(rw - REWARD_MODEL_OPTIMUM) <= 0.25),
-        "" if ok in (None, True) else WHY_NOT["local_optimum"])  # fmt: skip
+    add(
+        "fn. 15",
+        "copy_memory reward model: stuck at the local optimum -1 (1/2 in the second half)",
+        "-1",
+        f"{_fmt(rw, rw_sd)}; {near} of {len(runs)} runs within 0.25 of -1",
+        verdict(ok := None if np.isnan(rw) else abs(rw - REWARD_MODEL_OPTIMUM) <= 0.25),
+        "" if ok in (None, True) else WHY_NOT["local_optimum"],
+    )
     nm, nm_sd = final("copy_memory", "no_memory")
-    add("fn. 15", "copy_memory no_memory: the best a memoryless policy can do is -1.25 (0 on the random half, 1/2 on the zeros)",
-        "<= -1.25 (bound; not stated in the paper)", f"{_fmt(nm, nm_sd)}", verdict(None if np.isnan(nm) else nm <= MEMORYLESS_BOUND + 0.02),
-        "a bound, so ours must not exceed it")  # fmt: skip
+    add(
+        "fn. 15",
+        "copy_memory no_memory: the best a memoryless policy can do is -1.25 (0 on the random half, 1/2 on the zeros)",
+        "<= -1.25 (bound; not stated in the paper)",
+        f"{_fmt(nm, nm_sd)}",
+        verdict(None if np.isnan(nm) else nm <= MEMORYLESS_BOUND + 0.02),
+        "a bound, so ours must not exceed it",
+    )
 
     # Section 5.4: preference rate and calibration.
     for (task, cond), g in summary[summary["preferences"] > 0].groupby(["task", "condition"], observed=True):
         rate = g["episodes"].sum() / g["preferences"].sum()
-        add("5.4", f"{task} {cond}: one preference per 13-15 episodes", "13-15",
+        add(
+            "5.4",
+            f"{task} {cond}: one preference per 13-15 episodes",
+            "13-15",
             f"{rate:.1f} (pooled over {len(g)} runs; runs {g['preference_rate'].min():.1f}-{g['preference_rate'].max():.1f})",
-            verdict(ok := 12.5 <= rate <= 15.5), "" if ok else WHY_NOT["rate"])  # fmt: skip
+            verdict(ok := 12.5 <= rate <= 15.5),
+            "" if ok else WHY_NOT["rate"],
+        )
     for (task, cond), g in calibration.groupby(["task", "condition"], observed=True):
         ece = float((g["n"] * (g["accuracy"] - g["confidence"]).abs()).sum() / g["n"].sum())
         worst = float((g["accuracy"] - g["confidence"]).abs().max())
-        add("5.4", f"{task} {cond}: 'far from calibrated' (figure 3)", "far from calibrated",
-            f"expected calibration error {ece:.3f}, worst bin {worst:.3f}", verdict(ece >= 0.05),
-            "holds means ECE >= 0.05 (bins weighted by their count)" + ("" if ece >= 0.05 else "; " + WHY_NOT["calibration"]))  # fmt: skip
+        add(
+            "5.4",
+            f"{task} {cond}: 'far from calibrated' (figure 3)",
+            "far from calibrated",
+            f"expected calibration error {ece:.3f}, worst bin {worst:.3f}",
+            verdict(ece >= 0.05),
+            "holds means ECE >= 0.05 (bins weighted by their count)"
+            + ("" if ece >= 0.05 else "; " + WHY_NOT["calibration"]),
+        )
 
     # Table 1 from the logs' metadata.
     for r in table1_rows:
@@ -193,9 +252,16 @@ def claims(
         if paper is None:
             continue
         ok = int(r["params"]) == paper[0] and int(r["receptive_field_table1"]) == paper[1]
-        add("Table 1", f"{r['task']} {r['variant']}: parameters, receptive field", f"{paper[0]}, {paper[1]}",
-            f"{r['params']}, {r['receptive_field_table1']} by Table 1's formula ({r['receptive_field']} steps really seen)", verdict(ok),
-            "the built TCN has two convolutions per level (as the parameter counts need), so it sees 2(K-1)(2^L-1)+1 steps" if r["receptive_field"] != r["receptive_field_table1"] else "")  # fmt: skip
+        add(
+            "Table 1",
+            f"{r['task']} {r['variant']}: parameters, receptive field",
+            f"{paper[0]}, {paper[1]}",
+            f"{r['params']}, {r['receptive_field_table1']} by Table 1's formula ({r['receptive_field']} steps really seen)",
+            verdict(ok),
+            "the built TCN has two convolutions per level (as the parameter counts need), so it sees 2(K-1)(2^L-1)+1 steps"
+            if r["receptive_field"] != r["receptive_field_table1"]
+            else "",
+        )
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
@@ -206,6 +272,14 @@ def table1_rows(runs) -> list[dict]:
         m = r.metadata
         variant = r.config["condition"]["model"]
         if variant and m.get("model_params"):
-            seen.setdefault((m["task"], variant), dict(task=m["task"], variant=variant, params=m["model_params"],
-                            receptive_field_table1=m["receptive_field_table1"], receptive_field=m["receptive_field"]))  # fmt: skip
+            seen.setdefault(
+                (m["task"], variant),
+                dict(
+                    task=m["task"],
+                    variant=variant,
+                    params=m["model_params"],
+                    receptive_field_table1=m["receptive_field_table1"],
+                    receptive_field=m["receptive_field"],
+                ),
+            )
     return [seen[k] for k in sorted(seen)]

@@ -45,10 +45,10 @@ from analysis import metrics, selection
 from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, positive
 from analysis.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
 from analysis.outputs import OutputFolder, partial_file
-from pbrl.viz import viewer, viewer_gym
-from pbrl.tasks.registry import BUILTIN
 from pbrl.log.reader import read_metadata
-from pbrl.viz.viewer import APP_ID, SERIES, blueprint  # noqa: F401  (one definition for the replay and the live view)
+from pbrl.tasks.registry import BUILTIN
+from pbrl.viz import viewer, viewer_gym
+from pbrl.viz.viewer import APP_ID, SERIES, blueprint
 
 
 def recording_id(run: Run) -> str:
@@ -76,41 +76,67 @@ def read_run(path: Path, root: Path | None, spec: str | None, count: int, progre
 def _load(path: Path, root: Path | None, chosen: set[int], progress: bool) -> Run:
     total = message_count(path) if progress else None
     with tqdm(total=total, unit="msg", desc=f"reading {path}", disable=not progress, leave=False) as bar:
-        return load_run(path, root, arrays=True, want_arrays=lambda g, role: role == "eval" and g in chosen, progress=bar.update)
+        return load_run(
+            path, root, arrays=True, want_arrays=lambda g, role: role == "eval" and g in chosen, progress=bar.update
+        )
 
 
-def write_recording(run: Run, generations: list[int], out: Path, timeline: str = "generation", frames: bool = True) -> Path:
+def write_recording(
+    run: Run, generations: list[int], out: Path, timeline: str = "generation", frames: bool = True
+) -> Path:
     """One .rrd for one loaded run (episodes of `generations` with arrays); returns its path. The
     recording is built in memory and written in one go (a replay of `--generations all` of a long
     Pendulum-xy run needs its few hundred MB of memory).
     frames: for a generic gymnasium task, episode 0 of each drawn generation also as the env's own
     rgb_array frames (`pbrl.viz.viewer_gym.replay_frames`), where it has a renderer."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # rgb_array frames need no display; SDL would complain of XDG_RUNTIME_DIR per env
+    os.environ.setdefault(
+        "SDL_VIDEODRIVER", "dummy"
+    )  # rgb_array frames need no display; SDL would complain of XDG_RUNTIME_DIR per env
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id(run))
     task = run.metadata["task"]
     episodes = run.tables["episodes"]
     evals = episodes[(episodes["role"] == "eval") & episodes["generation"].isin(generations)]
     gens = metrics.per_generation(concat([run], "episodes"), concat([run], "preferences"), concat([run], "models"))
     rate = metrics.preference_rate(gens, viewer.WINDOW)  # the report's "training episodes per preference"
-    gens = gens.merge(rate[["run", "generation", "rate_window"]], on=["run", "generation"], how="left") if len(rate) else gens.assign(rate_window=np.nan)
+    gens = (
+        gens.merge(rate[["run", "generation", "rate_window"]], on=["run", "generation"], how="left")
+        if len(rate)
+        else gens.assign(rate_window=np.nan)
+    )
     has = [e for e, (col, _, _) in SERIES.items() if gens[col].notna().any()]
     n_eval = int(evals.groupby("generation").size().max()) if len(evals) else 8
     steps = int(run.metadata.get("steps_per_episode") or (evals["steps"].max() if len(evals) else 1))
     last = int(gens["generation"].max()) if len(gens) else 0
-    stream = rec.binary_stream()  # written by us at the end: rerun's own file sink hangs and leaves a partial file on a full disk
-    rec.send_blueprint(blueprint(task, generations, has, timeline, steps, n_eval, last_generation=last), make_active=False, make_default=True)
+    stream = (
+        rec.binary_stream()
+    )  # written by us at the end: rerun's own file sink hangs and leaves a partial file on a full disk
+    rec.send_blueprint(
+        blueprint(task, generations, has, timeline, steps, n_eval, last_generation=last),
+        make_active=False,
+        make_default=True,
+    )
     rec.send_recording_name(f"{task} / {run.metadata['condition']} / seed {run.metadata['seed']}")
-    rec.send_property("run", rr.AnyValues(
-        task=task, condition=run.metadata["condition"], seed=int(run.metadata["seed"]), path=str(run.path),
-        status=run.status, generations=len(gens), drawn_generations=",".join(map(str, generations)),
-    ))  # fmt: skip
+    rec.send_property(
+        "run",
+        rr.AnyValues(
+            task=task,
+            condition=run.metadata["condition"],
+            seed=int(run.metadata["seed"]),
+            path=str(run.path),
+            status=run.status,
+            generations=len(gens),
+            drawn_generations=",".join(map(str, generations)),
+        ),
+    )
     _scalars(rec, gens, episodes)
     for g, group in evals.groupby("generation", sort=True):
         for slot, ep in enumerate(group.sort_values("episode").itertuples(index=False)):
             _episode(rec, task, int(g), slot, ep)
             if frames and slot == 0 and task not in BUILTIN:
-                pictures = viewer_gym.replay_frames(json.loads(run.metadata["config"]), ep.reset_seed, ep.observations, ep.actions)
+                pictures = viewer_gym.replay_frames(
+                    json.loads(run.metadata["config"]), ep.reset_seed, ep.observations, ep.actions
+                )
                 if pictures:
                     viewer_gym.send_frames(rec, viewer.episode_entity(int(g), 0), pictures, int(g), int(ep.episode))
     _preferences(rec, run.tables["preferences"])
@@ -128,20 +154,34 @@ def _scalars(rec: rr.RecordingStream, gens: pd.DataFrame, episodes: pd.DataFrame
         if rows.empty:
             continue
         viewer.series_styles(rec, [entity])
-        viewer.send_scalars(rec, entity, rows["generation"].to_numpy(), rows["episodes"].to_numpy(),
-                            last_episode.reindex(rows["generation"]).to_numpy(), rows[col].to_numpy(dtype=np.float64))  # fmt: skip
+        viewer.send_scalars(
+            rec,
+            entity,
+            rows["generation"].to_numpy(),
+            rows["episodes"].to_numpy(),
+            last_episode.reindex(rows["generation"]).to_numpy(),
+            rows[col].to_numpy(dtype=np.float64),
+        )
 
 
 def _episode(rec: rr.RecordingStream, task: str, generation: int, slot: int, ep) -> None:
     """One eval episode (an episodes row with observations (T, obs_dim), actions (T, act_dim))."""
-    viewer.send_episode(rec, task, generation, slot, ep.observations, ep.actions, int(ep.episode), float(ep.true_return), ep.rewards)
+    viewer.send_episode(
+        rec, task, generation, slot, ep.observations, ep.actions, int(ep.episode), float(ep.true_return), ep.rewards
+    )
 
 
 def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
     if prefs.empty:
         return
     out = metrics.outcomes(prefs)
-    verdict = np.where(out["correct"].isna(), "tie", np.where(out["correct"] == 1.0, "model right", np.where(out["correct"] == 0.0, "model wrong", "model undecided")))
+    verdict = np.where(
+        out["correct"].isna(),
+        "tie",
+        np.where(
+            out["correct"] == 1.0, "model right", np.where(out["correct"] == 0.0, "model wrong", "model undecided")
+        ),
+    )
     text = [
         f"#{r.preference} gen {r.generation}: episode {r.episode_a} vs episode {r.episode_b} -> {r.label} "
         f"(returns {r.return_a:.4g} vs {r.return_b:.4g}; P(first) = {r.prob_first:.3f}, {v})"
@@ -171,7 +211,9 @@ def outputs(runs: list[Run], out: Path) -> list[Path]:
     names = [safe_file_name(recording_id(r)) for r in runs]
     folded = [n.casefold() for n in names]
     names = [
-        f"{name}--{safe_file_name(run.run, 100)}-{hashlib.sha256(run.run.encode()).hexdigest()[:12]}" if folded.count(name.casefold()) > 1 else name
+        f"{name}--{safe_file_name(run.run, 100)}-{hashlib.sha256(run.run.encode()).hexdigest()[:12]}"
+        if folded.count(name.casefold()) > 1
+        else name
         for run, name in zip(runs, names)
     ]
     seen: set[str] = set()
@@ -223,11 +265,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", type=Path, required=True, help="FILE.rrd (one run) or a folder (any number of runs)")
     p.add_argument("--generations", default="auto", help="which generations' eval episodes to draw (see below)")
     p.add_argument("--count", type=positive, default=selection.DEFAULT_COUNT, help="generations drawn by `auto`")
-    p.add_argument("--timeline", default="generation", choices=["generation", "step", "episode", "training_episodes"],
-                   help="the timeline the viewer opens on")  # fmt: skip
+    p.add_argument(
+        "--timeline",
+        default="generation",
+        choices=["generation", "step", "episode", "training_episodes"],
+        help="the timeline the viewer opens on",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument("--no-frames", action="store_true",
-                   help="generic gymnasium tasks: traces only, no rgb_array frames of episode 0 re-played through the env")  # fmt: skip
+    p.add_argument(
+        "--no-frames",
+        action="store_true",
+        help="generic gymnasium tasks: traces only, no rgb_array frames of episode 0 re-played through the env",
+    )
     return p
 
 
@@ -257,7 +306,9 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(run)
             picks.append(generations)
     if not runs:
-        raise UsageError(f"{args.path}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {failed[0]})")
+        raise UsageError(
+            f"{args.path}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {failed[0]})"
+        )
     try:
         paths = outputs(runs, args.out)
     except ValueError as err:

@@ -78,36 +78,75 @@ def auto_smooth(gens: pd.DataFrame) -> int:
 def achieved(summary: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Per task and group: what its runs achieved (final over seeds, preferences, accuracy, wall time)."""
     rows = []
-    s = summary.merge(runs[["run", "status", "wall_s"]], on="run", how="left") if len(runs) else summary.assign(status=[], wall_s=[])
+    s = (
+        summary.merge(runs[["run", "status", "wall_s"]], on="run", how="left")
+        if len(runs)
+        else summary.assign(status=[], wall_s=[])
+    )
     for task, t in s.groupby("task", sort=True):
         for group in ordered_groups(t):
             g = t[t["group"] == group]
             f = finals.over_seeds(g.groupby("seed")["final_mean_best8"].mean())
             statuses = g["status"].value_counts()
-            rows.append({
-                "task": task, "group": group, "runs": len(g), "seeds": ", ".join(map(str, sorted(set(g["seed"])))),
-                "status": ", ".join(f"{n} {k}" for k, n in statuses.items()), "final_mean": f["final_mean"], "final_sd": f["final_sd"],
-                "generations": int(g["generations"].max()), "preferences": g["preferences"].mean(),
-                "accuracy": g["accuracy"].mean(), "wall_s": g["wall_s"].mean(),
-            })  # fmt: skip
-    cols = ["task", "group", "runs", "seeds", "status", "final_mean", "final_sd", "generations", "preferences", "accuracy", "wall_s"]
+            rows.append(
+                {
+                    "task": task,
+                    "group": group,
+                    "runs": len(g),
+                    "seeds": ", ".join(map(str, sorted(set(g["seed"])))),
+                    "status": ", ".join(f"{n} {k}" for k, n in statuses.items()),
+                    "final_mean": f["final_mean"],
+                    "final_sd": f["final_sd"],
+                    "generations": int(g["generations"].max()),
+                    "preferences": g["preferences"].mean(),
+                    "accuracy": g["accuracy"].mean(),
+                    "wall_s": g["wall_s"].mean(),
+                }
+            )
+    cols = [
+        "task",
+        "group",
+        "runs",
+        "seeds",
+        "status",
+        "final_mean",
+        "final_sd",
+        "generations",
+        "preferences",
+        "accuracy",
+        "wall_s",
+    ]
     return pd.DataFrame(rows, columns=cols)
 
 
-def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, smooth: int | None = 1,
-            final_generations: int = finals.GENERATIONS) -> Results:  # fmt: skip
+def compute(
+    ds: Dataset,
+    bins: int = 20,
+    window: int = 50,
+    points: int = 2000,
+    smooth: int | None = 1,
+    final_generations: int = finals.GENERATIONS,
+) -> Results:
     """All metric tables of a loaded Dataset (curves smoothed by a per-run rolling mean over `smooth`
     generations; None: `auto_smooth`)."""
     if "rankings" not in ds.tables:  # /ranking records of runs with query.k > 2 (analysis/shapes.py)
         ds.tables["rankings"] = shapes.load_rankings(ds.runs)
-    gens = shapes.with_effort(metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences)
+    gens = shapes.with_effort(
+        metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences
+    )
     smooth = auto_smooth(gens) if smooth is None else smooth
     summary = metrics.run_summary(gens, ds.preferences, ds.models, final_generations)
     rate = metrics.preference_rate(gens, window)
     calibration = metrics.calibration(ds.preferences, bins)
     runs = tables.runs_table(ds.runs, summary, ds.root)
     missing = paper_claims.missing(ds.identity)
-    claims = None if missing else paper_claims.claims(ds.episodes, summary, gens, calibration, paper_claims.table1_rows(ds.runs), final_generations)
+    claims = (
+        None
+        if missing
+        else paper_claims.claims(
+            ds.episodes, summary, gens, calibration, paper_claims.table1_rows(ds.runs), final_generations
+        )
+    )
     return Results(
         generations=gens,
         summary=summary,
@@ -116,7 +155,9 @@ def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, s
         figure3=calibration,
         figure4=metrics.model_metrics(ds.preferences, ds.models),
         preference_rate=rate,
-        preference_rate_curves=metrics.curves(diagnostics.smooth(rate, ["rate_window"], smooth), "rate_window", points=points),
+        preference_rate_curves=metrics.curves(
+            diagnostics.smooth(rate, ["rate_window"], smooth), "rate_window", points=points
+        ),
         table1=tables.table1(ds.runs),
         runs=runs,
         seeds=tables.seeds_table(ds.runs),
@@ -131,12 +172,23 @@ def compute(ds: Dataset, bins: int = 20, window: int = 50, points: int = 2000, s
 
 def preference_rate_figure(curves: pd.DataFrame, styles, window: int):
     return figures.lines(
-        curves, styles, f"training episodes per preference\n(last {window} generations)", "Preference rate over training (mean over seeds, IQR shaded)"
+        curves,
+        styles,
+        f"training episodes per preference\n(last {window} generations)",
+        "Preference rate over training (mean over seeds, IQR shaded)",
     )
 
 
-def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window: int, dpi: int, progress: bool,
-          levels: dict[str, float] | None = None) -> Path:  # fmt: skip
+def write(
+    ds: Dataset,
+    res: Results,
+    out: Path,
+    formats: tuple[str, ...],
+    window: int,
+    dpi: int,
+    progress: bool,
+    levels: dict[str, float] | None = None,
+) -> Path:
     """Figures, CSVs and report.md into the folder `out` (the report's staging folder); returns the report's path."""
     out.mkdir(parents=True, exist_ok=True)
     styles = condition_styles(ds.identity)
@@ -166,10 +218,27 @@ def write(ds: Dataset, res: Results, out: Path, formats: tuple[str, ...], window
         frame.to_csv(out / name, index=False)
     res.table1.to_csv(out / "table1.csv")
     path = out / "report.md"
-    held_out = diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth, res.final_generations) if res.diagnostics is not None else []
-    sweep = feedback.section(ds, out, formats, dpi, levels, gens=res.generations, final_generations=res.final_generations, smooth_n=res.smooth)
-    shaped = shapes.section(ds, out, res.generations, levels, formats, dpi, res.final_generations)  # shapes_*.csv and figures too
-    path.write_text(report_markdown(ds, res, formats, window, [*held_out, *sweep, *shaped, *human.section(ds, out)]))  # human.csv too
+    held_out = (
+        diagnostics.write(res.diagnostics, styles, out, formats, dpi, res.smooth, res.final_generations)
+        if res.diagnostics is not None
+        else []
+    )
+    sweep = feedback.section(
+        ds,
+        out,
+        formats,
+        dpi,
+        levels,
+        gens=res.generations,
+        final_generations=res.final_generations,
+        smooth_n=res.smooth,
+    )
+    shaped = shapes.section(
+        ds, out, res.generations, levels, formats, dpi, res.final_generations
+    )  # shapes_*.csv and figures too
+    path.write_text(
+        report_markdown(ds, res, formats, window, [*held_out, *sweep, *shaped, *human.section(ds, out)])
+    )  # human.csv too
     return path
 
 
@@ -182,18 +251,39 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
     rate = (
         s[s["preferences"] > 0]
         .groupby(["task", "group"])
-        .agg(runs=("run", "size"), preferences=("preferences", "sum"), episodes=("episodes", "sum"),
-             rate_mean=("preference_rate", "mean"), rate_min=("preference_rate", "min"), rate_max=("preference_rate", "max"))  # fmt: skip
+        .agg(
+            runs=("run", "size"),
+            preferences=("preferences", "sum"),
+            episodes=("episodes", "sum"),
+            rate_mean=("preference_rate", "mean"),
+            rate_min=("preference_rate", "min"),
+            rate_max=("preference_rate", "max"),
+        )
         .reset_index()
     )
     rate.insert(5, "episodes_per_preference", rate["episodes"] / rate["preferences"])
-    fig4 = res.figure4.drop(columns="condition").rename(columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"})
-    runs_cols = ["run", "task", "group", "seed", "status", "generations", "episodes", "preferences",
-                 "final_mean_best8", "error_rate", "loss", "preference_rate", "wall_s"]  # fmt: skip
+    fig4 = res.figure4.drop(columns="condition").rename(
+        columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"}
+    )
+    runs_cols = [
+        "run",
+        "task",
+        "group",
+        "seed",
+        "status",
+        "generations",
+        "episodes",
+        "preferences",
+        "final_mean_best8",
+        "error_rate",
+        "loss",
+        "preference_rate",
+        "wall_s",
+    ]
     if res.claims is not None:
         claims = [
             f"Each claim of sections 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
-            f"\"Final\": {definition}, then mean ± sd over its condition's seeds. Data: `claims.csv`.",
+            f'"Final": {definition}, then mean ± sd over its condition\'s seeds. Data: `claims.csv`.',
             "",
             markdown.table(res.claims),
         ]
@@ -201,7 +291,8 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         claims = [
             "Not shown: the claims compare both tasks' four conditions (copy_memory and pendulum_xy; true_return, return_model, "
             "reward_model, no_memory), each one setting run over seeds. Missing here: "
-            + "; ".join(markdown.escape(m) for m in res.claims_missing) + "."
+            + "; ".join(markdown.escape(m) for m in res.claims_missing)
+            + "."
         ]
     lines = [
         "# pbrl analysis report",
@@ -262,7 +353,7 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "## Table 1: hyperparameters",
         "",
         "Read from the logs' metadata (`config`, `policy_params`, `model_params`, `receptive_field*`); "
-        "\"x (y)\": return model (reward model); values joined by \" / \" where a task's logs disagree. Data: `table1.csv`.",
+        '"x (y)": return model (reward model); values joined by " / " where a task\'s logs disagree. Data: `table1.csv`.',
         "",
         tables.table1_markdown(res.table1, figures.task_title) if len(res.table1.columns) else "_(no runs)_",
         "",
@@ -280,19 +371,26 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "## Missing or bad logs",
         "",
     ]
-    where = lambda path: markdown.code(tables.relative(path, ds.root))  # noqa: E731
+    where = lambda path: markdown.code(tables.relative(path, ds.root))
     missing = res.seeds[res.seeds["missing_seeds"] != ""]
     for row in missing.itertuples():
-        lines.append(f"- missing: {markdown.escape(row.task)} / {markdown.escape(row.group)}: seeds {markdown.escape(row.missing_seeds)} missing")
+        lines.append(
+            f"- missing: {markdown.escape(row.task)} / {markdown.escape(row.group)}: seeds {markdown.escape(row.missing_seeds)} missing"
+        )
     for b in ds.bad:
         lines.append(f"- bad (left out): {where(b.path)}: {markdown.escape(b.reason.replace(str(b.path) + ': ', ''))}")
     for r in ds.truncated:
-        lines.append(f"- {'damaged' if r.damaged else 'truncated'} (read in part): {where(r.path)}: {r.records} records recovered ({markdown.escape(r.error)})")
+        lines.append(
+            f"- {'damaged' if r.damaged else 'truncated'} (read in part): {where(r.path)}: {r.records} records recovered ({markdown.escape(r.error)})"
+        )
     for other in ds.others:
         lines.append(f"- not analysed (not named log.mcap): {where(other)}")
     for r in ds.runs:
         if r.complete and r.status != "complete":
-            lines.append(f"- ended {markdown.escape(r.status)}: {where(r.path)}: " + "; ".join(markdown.escape(f"{k}={v}") for k, v in r.end.items() if k != "status"))
+            lines.append(
+                f"- ended {markdown.escape(r.status)}: {where(r.path)}: "
+                + "; ".join(markdown.escape(f"{k}={v}") for k, v in r.end.items() if k != "status")
+            )
     if lines[-1] == "":
         lines.append("None.")
     return "\n".join(lines) + "\n"
@@ -306,7 +404,9 @@ def _formats(text: str) -> tuple[str, ...]:
     known = FigureCanvasBase.get_supported_filetypes()
     bad = [f for f in formats if f not in known]
     if not formats or bad:
-        raise argparse.ArgumentTypeError(f"{', '.join(bad) or 'none given'}: not a figure format; matplotlib writes {', '.join(sorted(known))}")
+        raise argparse.ArgumentTypeError(
+            f"{', '.join(bad) or 'none given'}: not a figure format; matplotlib writes {', '.join(sorted(known))}"
+        )
     return formats
 
 
@@ -336,18 +436,44 @@ def parser() -> argparse.ArgumentParser:
         formatter_class=HelpFormatter,
     )
     p.add_argument("runs_dir", type=Path, help="folder searched recursively for log.mcap files (or one log file)")
-    p.add_argument("-o", "--out", type=Path, required=True, metavar="OUT_DIR",
-                   help="output folder (created; the previous report's files in it are replaced once the new one is complete)")  # fmt: skip
+    p.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        required=True,
+        metavar="OUT_DIR",
+        help="output folder (created; the previous report's files in it are replaced once the new one is complete)",
+    )
     p.add_argument("--bins", type=positive, default=20, help="equal-count calibration bins of Figure 3")
-    p.add_argument("--window", type=positive, default=50, help="generations per window of the preference rate over time")
-    p.add_argument("--points", type=positive, default=2000, help="at most about this many x values per curve of Figure 2")
-    p.add_argument("--formats", type=_formats, default="png,pdf", help="comma-separated figure formats (matplotlib savefig)")
+    p.add_argument(
+        "--window", type=positive, default=50, help="generations per window of the preference rate over time"
+    )
+    p.add_argument(
+        "--points", type=positive, default=2000, help="at most about this many x values per curve of Figure 2"
+    )
+    p.add_argument(
+        "--formats", type=_formats, default="png,pdf", help="comma-separated figure formats (matplotlib savefig)"
+    )
     p.add_argument("--dpi", type=positive, default=150, help="resolution of raster figures")
-    p.add_argument("--level", type=_level, action="append", default=[], metavar="TASK=RETURN", help="settings section: per task, the return level for the table of preferences needed to reach it (default: the 25th percentile of the task's final returns)")
-    p.add_argument("--smooth", type=_smooth, default="auto", metavar="N",
-                   help=f"curves: rolling mean over N generations per run (1: the raw curves; auto: 1 percent of the longest run's generations when it has more than {AUTO_SMOOTH_ABOVE}, else 1)")  # fmt: skip
+    p.add_argument(
+        "--level",
+        type=_level,
+        action="append",
+        default=[],
+        metavar="TASK=RETURN",
+        help="settings section: per task, the return level for the table of preferences needed to reach it (default: the 25th percentile of the task's final returns)",
+    )
+    p.add_argument(
+        "--smooth",
+        type=_smooth,
+        default="auto",
+        metavar="N",
+        help=f"curves: rolling mean over N generations per run (1: the raw curves; auto: 1 percent of the longest run's generations when it has more than {AUTO_SMOOTH_ABOVE}, else 1)",
+    )
     finals.add_argument(p, positive)
-    p.add_argument("--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)")
+    p.add_argument(
+        "--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     add_cache_arguments(p)
     return p
@@ -366,7 +492,11 @@ def main(argv: list[str] | None = None) -> int:
             ds = load_dir(args.runs_dir, progress=progress, cache=cache_of(args))
         if not ds.runs:
             first = ds.bad[0].reason if ds.bad else "no runs"
-            raise UsageError(first if len(logs) == 1 else f"{args.runs_dir}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {first})")
+            raise UsageError(
+                first
+                if len(logs) == 1
+                else f"{args.runs_dir}: none of its {len(logs)} log.mcap files is a readable pbrl log (first: {first})"
+            )
         if args.exclude_truncated and ds.truncated:
             keep = [r for r in ds.runs if r.complete]
             group_runs(keep)

@@ -39,7 +39,19 @@ from analysis.cli import Parser, UsageError, one_line_errors, positive
 from analysis.load import SEED_MAX, SEED_MIN, find_logs, load_run
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata, summary_problems
 
-COLUMNS = ["path", "task", "condition", "seed", "status", "generations", "training_episodes", "preferences", "final", "wall_s", "reason"]
+COLUMNS = [
+    "path",
+    "task",
+    "condition",
+    "seed",
+    "status",
+    "generations",
+    "training_episodes",
+    "preferences",
+    "final",
+    "wall_s",
+    "reason",
+]
 
 
 def _lock_holder(folder: Path):
@@ -105,13 +117,23 @@ def _from_stream(path: Path, last_n: int, verify: bool = False) -> dict:
     return {"meta": scan.metadata, "counts": scan.counts, "tail": tail[::-1], "wall_s": wall, "complete": scan.complete}
 
 
-def run_row(path: Path, root: Path | None = None, verify: bool = False, final_generations: int = finals.GENERATIONS) -> dict:
+def run_row(
+    path: Path, root: Path | None = None, verify: bool = False, final_generations: int = finals.GENERATIONS
+) -> dict:
     """One run's row (COLUMNS). verify: read the whole file, checking every chunk's CRC and every
     episode's stored true_return."""
     path = Path(path)
     shown = str(path.relative_to(root)) if root is not None and path.is_relative_to(root) else str(path)
     row = dict.fromkeys(COLUMNS, None)
-    row.update(path=shown, generations=0, training_episodes=0, preferences=0, final=float("nan"), wall_s=float("nan"), reason="")
+    row.update(
+        path=shown,
+        generations=0,
+        training_episodes=0,
+        preferences=0,
+        final=float("nan"),
+        wall_s=float("nan"),
+        reason="",
+    )
     try:
         meta = read_metadata(path)
         cfg = json.loads(meta["config"])
@@ -164,9 +186,12 @@ def parser() -> argparse.ArgumentParser:
     out = p.add_mutually_exclusive_group()
     out.add_argument("--csv", action="store_true", help="CSV on stdout instead of a table")
     out.add_argument("--json", action="store_true", help="JSON lines on stdout (one object per run)")
-    p.add_argument("--verify", action="store_true",
-                   help="read every record: check every chunk's CRC and every episode's stored true_return, so a damaged "
-                   "or re-summed complete log shows as damaged (reads whole files)")  # fmt: skip
+    p.add_argument(
+        "--verify",
+        action="store_true",
+        help="read every record: check every chunk's CRC and every episode's stored true_return, so a damaged "
+        "or re-summed complete log shows as damaged (reads whole files)",
+    )
     finals.add_argument(p, positive)
     return p
 

@@ -57,7 +57,9 @@ def select(spec: str | None, generations: list[int], default_count: int = DEFAUL
             try:
                 n = int(item)
             except ValueError:
-                raise ValueError(f"--generations: {item!r} is not a generation, a slice, first, last, all or auto") from None
+                raise ValueError(
+                    f"--generations: {item!r} is not a generation, a slice, first, last, all or auto"
+                ) from None
             g = gens[n] if n < 0 and -n <= len(gens) else n
             if g not in set(gens):
                 raise ValueError(f"--generations: generation {n} not in this run (it has {gens[0]}..{gens[-1]})")

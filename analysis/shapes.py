@@ -32,19 +32,39 @@ import pandas as pd
 from analysis import figures, markdown, metrics
 from analysis import final as finals
 from analysis.feedback import REACH_SMOOTH
-from pbrl.log.reader import LogError, iter_log
-from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
 from pbrl.feedback.grades import weighted_accuracy
 from pbrl.feedback.ranking import equivalents, kendall_tau, pair_hits
+from pbrl.log.reader import LogError, iter_log
+from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
-RANKING_FIELDS = ("generation", "preference", "episodes", "label", "order", "groups", "returns", "oracle_order", "oracle_groups",
-                  "predicted", "top", "source", "query_score", "response_s", "labeler")  # fmt: skip
+RANKING_FIELDS = (
+    "generation",
+    "preference",
+    "episodes",
+    "label",
+    "order",
+    "groups",
+    "returns",
+    "oracle_order",
+    "oracle_groups",
+    "predicted",
+    "top",
+    "source",
+    "query_score",
+    "response_s",
+    "labeler",
+)
 
 
 def shape_label(config: dict) -> str:
     """A run's query shape and rate, e.g. 'pairs 1/14', 'graded pairs (3 grades) 1/14', 'rankings of 4 (Plackett-Luce) 1/42'."""
-    q, t, tr, s = config.get("query", {}), config.get("teacher", {}), config.get("train", {}), config.get("schedule", {})
+    q, t, tr, s = (
+        config.get("query", {}),
+        config.get("teacher", {}),
+        config.get("train", {}),
+        config.get("schedule", {}),
+    )
     k = q.get("k", 2)
     if k > 2:
         loss = "implied pairs" if tr.get("ranking_loss") == "pairwise" else "Plackett-Luce"
@@ -53,7 +73,11 @@ def shape_label(config: dict) -> str:
         label = f"graded pairs ({len(t['grades'])} grades)"
     else:
         label = "pairs"
-    rate = f" 1/{s['episodes_per_preference']:g}" if s.get("name") == "fixed_rate" else f" {s.get('name', 'early_stopping')}"
+    rate = (
+        f" 1/{s['episodes_per_preference']:g}"
+        if s.get("name") == "fixed_rate"
+        else f" {s.get('name', 'early_stopping')}"
+    )
     return label + rate
 
 
@@ -65,7 +89,9 @@ def load_rankings(runs) -> pd.DataFrame:
             continue
         try:
             for _, m, _ in iter_log(r.path, topics={"/ranking"}):
-                rows.append({"run": r.run, "task": r.metadata["task"], **{f: _value(getattr(m, f)) for f in RANKING_FIELDS}})
+                rows.append(
+                    {"run": r.run, "task": r.metadata["task"], **{f: _value(getattr(m, f)) for f in RANKING_FIELDS}}
+                )
         except LogError:  # a cut or damaged log: its intact records were read (the run is listed as such)
             pass
     return pd.DataFrame(rows, columns=["run", "task", *RANKING_FIELDS])
@@ -80,11 +106,29 @@ def fresh(rankings: pd.DataFrame) -> pd.DataFrame:
     equivalents, implied_pairs, accuracy (pairs against the given ranking), accuracy_oracle,
     kendall (model vs given order), log_likelihood, and the implied pairs' `confidence` and `hit` lists."""
     out = rankings.copy()
-    cols = {c: [] for c in ("k", "equivalents", "implied_pairs", "accuracy", "accuracy_oracle", "teacher_agreement", "kendall", "log_likelihood", "confidence", "hit")}
+    cols = {
+        c: []
+        for c in (
+            "k",
+            "equivalents",
+            "implied_pairs",
+            "accuracy",
+            "accuracy_oracle",
+            "teacher_agreement",
+            "kendall",
+            "log_likelihood",
+            "confidence",
+            "hit",
+        )
+    }
     for row in out.itertuples():
         k, top = len(row.episodes), int(row.top) or None
         m = k - (top or k)
-        cols["k"].append(k), cols["equivalents"].append(equivalents(k, top)), cols["implied_pairs"].append(math.comb(k, 2) - math.comb(m, 2))
+        (
+            cols["k"].append(k),
+            cols["equivalents"].append(equivalents(k, top)),
+            cols["implied_pairs"].append(math.comb(k, 2) - math.comb(m, 2)),
+        )
         predicted = np.asarray(row.predicted, dtype=np.float64)
         oracle = _ranks(row.oracle_order, row.oracle_groups, k)
         cols["accuracy_oracle"].append(_nanmean(pair_hits(predicted, oracle)))
@@ -146,7 +190,9 @@ def with_effort(gens: pd.DataFrame, rankings: pd.DataFrame | None, preferences: 
     gens["imp"] = gens["pair_queries"].astype(np.float64)
     if rankings is not None and len(rankings):
         f = rankings if "equivalents" in rankings else fresh(rankings)
-        by = f.groupby(keys, observed=True).agg(q=("preference", "size"), e=("equivalents", "sum"), i=("implied_pairs", "sum"), acc=("accuracy", "mean"))
+        by = f.groupby(keys, observed=True).agg(
+            q=("preference", "size"), e=("equivalents", "sum"), i=("implied_pairs", "sum"), acc=("accuracy", "mean")
+        )
         gens = gens.merge(by.reset_index(), on=keys, how="left")
         ranked = gens["run"].isin(set(f["run"]))
         gens.loc[ranked, "queries"] = gens.loc[ranked, "q"].fillna(0).astype("int64")
@@ -168,8 +214,14 @@ def with_effort(gens: pd.DataFrame, rankings: pd.DataFrame | None, preferences: 
 def eval_kendall(episodes: pd.DataFrame) -> pd.DataFrame:
     """run, generation, kendall: tau-b of predicted vs true return over each generation's eval episodes."""
     ev = episodes[(episodes["role"] == "eval") & np.isfinite(episodes["predicted_return"].to_numpy(dtype=np.float64))]
-    rows = [{"run": run, "generation": g, "kendall": kendall_tau(e["predicted_return"].to_numpy(), e["true_return"].to_numpy())}
-            for (run, g), e in ev.groupby(["run", "generation"], observed=True)]  # fmt: skip
+    rows = [
+        {
+            "run": run,
+            "generation": g,
+            "kendall": kendall_tau(e["predicted_return"].to_numpy(), e["true_return"].to_numpy()),
+        }
+        for (run, g), e in ev.groupby(["run", "generation"], observed=True)
+    ]
     return pd.DataFrame(rows, columns=["run", "generation", "kendall"])
 
 
@@ -181,7 +233,11 @@ def _tail(frame: pd.DataFrame, value: str, n: int) -> pd.Series:
 
 def _ece(confidence: np.ndarray, hit: np.ndarray, bins: int = 20) -> float:
     table = metrics.equal_count_bins(confidence, hit, bins)
-    return float((table["n"] * (table["accuracy"] - table["confidence"]).abs()).sum() / table["n"].sum()) if len(table) else math.nan
+    return (
+        float((table["n"] * (table["accuracy"] - table["confidence"]).abs()).sum() / table["n"].sum())
+        if len(table)
+        else math.nan
+    )
 
 
 def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
@@ -192,10 +248,14 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
     g = gens[gens["run"].isin([r.run for r in runs])].dropna(subset=["mean_best8"])
     last = g.sort_values("generation").groupby("run", observed=True).tail(1).set_index("run")
     tau = eval_kendall(ds.episodes)
-    out = pd.DataFrame({
-        "run": [r.run for r in runs], "task": [r.metadata["task"] for r in runs], "shape": [shape_label(r.config) for r in runs],
-        "seed": [int(r.metadata["seed"]) for r in runs],
-    }).set_index("run")  # fmt: skip
+    out = pd.DataFrame(
+        {
+            "run": [r.run for r in runs],
+            "task": [r.metadata["task"] for r in runs],
+            "shape": [shape_label(r.config) for r in runs],
+            "seed": [int(r.metadata["seed"]) for r in runs],
+        }
+    ).set_index("run")
     out["final"] = _tail(g, "mean_best8", final_generations)
     for c in ("episodes", "preferences", "equivalents", "implied_pairs"):
         out[c] = last[c]
@@ -204,13 +264,19 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
     prob = prefs["prob_first"].to_numpy(np.float64)
     hit = correct(prob, prefs["label"].map(LABELS).astype(np.float64).to_numpy())
     hit_oracle = correct(prob, prefs["oracle_label"].map(LABELS).astype(np.float64).to_numpy())
-    p = prefs.assign(hit=hit, hit_oracle=hit_oracle, agree=(prefs["label"] == prefs["oracle_label"]).astype(np.float64),
-                     conf=np.maximum(prefs["prob_first"], 1 - prefs["prob_first"]))  # fmt: skip
+    p = prefs.assign(
+        hit=hit,
+        hit_oracle=hit_oracle,
+        agree=(prefs["label"] == prefs["oracle_label"]).astype(np.float64),
+        conf=np.maximum(prefs["prob_first"], 1 - prefs["prob_first"]),
+    )
     for run, pr in p.groupby("run", observed=True):
         out.loc[run, "accuracy"] = pr["hit"].mean()
         out.loc[run, "accuracy_oracle"] = pr["hit_oracle"].mean()
         out.loc[run, "teacher_agreement"] = pr["agree"].mean()
-        out.loc[run, "weighted_accuracy"] = weighted_accuracy(pr["hit"].to_numpy(), pr["grade"].to_numpy()) if (pr["grade"] > 0).any() else np.nan
+        out.loc[run, "weighted_accuracy"] = (
+            weighted_accuracy(pr["hit"].to_numpy(), pr["grade"].to_numpy()) if (pr["grade"] > 0).any() else np.nan
+        )
         out.loc[run, "ece"] = _ece(pr["conf"].to_numpy(), pr["hit"].to_numpy())
     for run, rk in ranked.groupby("run", observed=True):
         out.loc[run, "accuracy"] = rk["accuracy"].mean()  # over rankings: each ranking's implied pairs
@@ -218,10 +284,29 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
         out.loc[run, "teacher_agreement"] = rk["teacher_agreement"].mean()
         out.loc[run, "kendall_given"] = rk["kendall"].mean()
         out.loc[run, "log_likelihood"] = rk["log_likelihood"].mean()
-        conf, hits = np.concatenate([np.asarray(c, float) for c in rk["confidence"]] or [[]]), np.concatenate([np.asarray(h, float) for h in rk["hit"]] or [[]])
+        conf, hits = (
+            np.concatenate([np.asarray(c, float) for c in rk["confidence"]] or [[]]),
+            np.concatenate([np.asarray(h, float) for h in rk["hit"]] or [[]]),
+        )
         out.loc[run, "ece"] = _ece(conf, hits)
-    cols = ["task", "shape", "seed", "final", "episodes", "preferences", "equivalents", "implied_pairs", "eval_kendall", "accuracy",
-            "weighted_accuracy", "accuracy_oracle", "teacher_agreement", "kendall_given", "log_likelihood", "ece"]  # fmt: skip
+    cols = [
+        "task",
+        "shape",
+        "seed",
+        "final",
+        "episodes",
+        "preferences",
+        "equivalents",
+        "implied_pairs",
+        "eval_kendall",
+        "accuracy",
+        "weighted_accuracy",
+        "accuracy_oracle",
+        "teacher_agreement",
+        "kendall_given",
+        "log_likelihood",
+        "ece",
+    ]
     return out.reindex(columns=cols).reset_index().sort_values(["task", "shape", "seed"], ignore_index=True)
 
 
@@ -232,8 +317,18 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
         row = {"task": task, "shape": shape, "runs": len(r), "seeds": ",".join(map(str, sorted(r["seed"])))}
         for c in ("final", "eval_kendall"):
             row[f"{c}_mean"], row[f"{c}_sd"] = r[c].mean(), r[c].std(ddof=1) if len(r) > 1 else np.nan
-        for c in ("preferences", "equivalents", "implied_pairs", "accuracy", "weighted_accuracy", "accuracy_oracle", "teacher_agreement",
-                  "kendall_given", "log_likelihood", "ece"):  # fmt: skip
+        for c in (
+            "preferences",
+            "equivalents",
+            "implied_pairs",
+            "accuracy",
+            "weighted_accuracy",
+            "accuracy_oracle",
+            "teacher_agreement",
+            "kendall_given",
+            "log_likelihood",
+            "ece",
+        ):
             row[c] = r[c].mean()
         rows.append(row)
     return pd.DataFrame(rows)
@@ -257,8 +352,9 @@ def reach(gens: pd.DataFrame, runs: pd.DataFrame, levels: dict[str, float]) -> p
     return pd.DataFrame(rows)
 
 
-def compute(ds, gens: pd.DataFrame, levels: dict[str, float] | None = None,
-            final_generations: int = finals.GENERATIONS) -> dict[str, pd.DataFrame] | None:  # fmt: skip
+def compute(
+    ds, gens: pd.DataFrame, levels: dict[str, float] | None = None, final_generations: int = finals.GENERATIONS
+) -> dict[str, pd.DataFrame] | None:
     """The section's tables, or None when no run asked rankings or graded pairs."""
     configs = [r.config for r in ds.runs]
     if not any(c.get("query", {}).get("k", 2) > 2 or c.get("teacher", {}).get("grades") for c in configs):
@@ -268,12 +364,24 @@ def compute(ds, gens: pd.DataFrame, levels: dict[str, float] | None = None,
     runs = per_run(ds, gens, ranked, final_generations)
     g = gens.merge(runs[["run", "shape"]], on="run").rename(columns={"shape": "variant"})
     curves = {x: metrics.curves(g, "mean_best8", x=x, by=["task", "variant"]) for x in ("equivalents", "implied_pairs")}
-    return {"runs": runs, "summary": summary(runs), "reach": reach(gens, runs, {**LEVELS, **(levels or {})}),
-            "curve_equivalents": curves["equivalents"], "curve_implied_pairs": curves["implied_pairs"]}  # fmt: skip
+    return {
+        "runs": runs,
+        "summary": summary(runs),
+        "reach": reach(gens, runs, {**LEVELS, **(levels or {})}),
+        "curve_equivalents": curves["equivalents"],
+        "curve_implied_pairs": curves["implied_pairs"],
+    }
 
 
-def section(ds, out: Path, gens: pd.DataFrame, levels: dict[str, float] | None = None, formats: tuple[str, ...] = ("png", "pdf"),
-            dpi: int = 150, final_generations: int = finals.GENERATIONS) -> list[str]:  # fmt: skip
+def section(
+    ds,
+    out: Path,
+    gens: pd.DataFrame,
+    levels: dict[str, float] | None = None,
+    formats: tuple[str, ...] = ("png", "pdf"),
+    dpi: int = 150,
+    final_generations: int = finals.GENERATIONS,
+) -> list[str]:
     """Writes shapes_*.csv and the curves' figures into `out`; returns the report's section (markdown
     lines), [] without rankings or grades."""
     from analysis.feedback import curves_figure
@@ -283,7 +391,10 @@ def section(ds, out: Path, gens: pd.DataFrame, levels: dict[str, float] | None =
         return []
     for name, frame in tables.items():
         frame.to_csv(Path(out) / f"shapes_{name}.csv", index=False)
-    for x, label in (("equivalents", "preference-equivalents asked"), ("implied_pairs", "implied pairwise comparisons asked")):
+    for x, label in (
+        ("equivalents", "preference-equivalents asked"),
+        ("implied_pairs", "implied pairwise comparisons asked"),
+    ):
         figures.save(curves_figure(tables[f"curve_{x}"], x, label), out, f"shapes_curves_{x}", formats, dpi)
     image = "png" if "png" in formats else formats[0]
     show = {k: v.round(3) for k, v in tables.items()}

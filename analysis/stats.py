@@ -1,10 +1,10 @@
 """Small statistics for comparing settings over seeds, without scipy.
 
-    rank_sum_p   the exact two-sided Wilcoxon rank-sum (Mann-Whitney) test: under the null every
-                 split of the pooled values into groups of the two sizes is equally likely; p is
-                 the fraction of splits whose rank sum is at least as far from its mean as the
-                 observed one. Ties get their mean rank (the permutation distribution of mid-ranks,
-                 so the test stays exact with ties).
+rank_sum_p   the exact two-sided Wilcoxon rank-sum (Mann-Whitney) test: under the null every
+             split of the pooled values into groups of the two sizes is equally likely; p is
+             the fraction of splits whose rank sum is at least as far from its mean as the
+             observed one. Ties get their mean rank (the permutation distribution of mid-ranks,
+             so the test stays exact with ties).
 """
 
 from __future__ import annotations

@@ -54,15 +54,26 @@ def windows(run, window: int) -> pd.DataFrame:
     ep, gens, models = run.tables["episodes"], run.tables["generations"], run.tables["models"]
     train = ep[ep["role"] != "eval"]
     per_gen = train.groupby("generation").apply(
-        lambda g: pd.Series({"rho_train": _spearman(g["predicted_return"].to_numpy(), g["true_return"].to_numpy()),
-                             "spread": float(g["true_return"].std())}), include_groups=False)  # fmt: skip
+        lambda g: pd.Series(
+            {
+                "rho_train": _spearman(g["predicted_return"].to_numpy(), g["true_return"].to_numpy()),
+                "spread": float(g["true_return"].std()),
+            }
+        ),
+        include_groups=False,
+    )
     g = gens.set_index("generation")[["mean_best8", "preferences"]].join(per_gen)
     g = g.join(models.set_index("generation")[["fresh_accuracy", "loss", "queries"]])
     g["window"] = g.index // window
     out = g.groupby("window").agg(
-        first=("mean_best8", lambda s: int(s.index.min())), best8=("mean_best8", "mean"), fresh_acc=("fresh_accuracy", "mean"),
-        loss=("loss", "mean"), prefs=("queries", "sum"), rho_train=("rho_train", "mean"), spread=("spread", "mean"),
-    )  # fmt: skip
+        first=("mean_best8", lambda s: int(s.index.min())),
+        best8=("mean_best8", "mean"),
+        fresh_acc=("fresh_accuracy", "mean"),
+        loss=("loss", "mean"),
+        prefs=("queries", "sum"),
+        rho_train=("rho_train", "mean"),
+        spread=("spread", "mean"),
+    )
     return out.reset_index(drop=True)
 
 
@@ -74,13 +85,22 @@ def per_step(run, last: int) -> pd.DataFrame:
     ev = ep[(ep["role"] == "eval") & (ep["generation"] > top - last)]
     actions = np.stack([a[:, 0] for a in ev["actions"]])
     rewards = np.stack(list(ev["rewards"]))
-    return pd.DataFrame({"step": np.arange(actions.shape[1]), "action": actions.mean(0), "action_sd": actions.std(0), "reward": rewards.mean(0)})
+    return pd.DataFrame(
+        {
+            "step": np.arange(actions.shape[1]),
+            "action": actions.mean(0),
+            "action_sd": actions.std(0),
+            "reward": rewards.mean(0),
+        }
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.stuck", description=__doc__.split("\n\n")[0])
     p.add_argument("folder", type=Path)
-    p.add_argument("--below", type=float, default=-0.6, help="a run is stuck when its final is below this (default -0.6)")
+    p.add_argument(
+        "--below", type=float, default=-0.6, help="a run is stuck when its final is below this (default -0.6)"
+    )
     p.add_argument("--window", type=int, default=250, help="generations per row (default 250)")
     p.add_argument("--csv", type=Path, default=None, help="write every run's windows here")
     args = p.parse_args(argv)
@@ -106,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
         w = windows(run, args.window)
         w.insert(0, "run", run.run)
         tables.append(w)
-        print(f"{run.run}: final {final:.3f} ({'STUCK' if stuck else 'ok'}), stuck_at generation {stuck_at(gens)}, "
-              f"{int(run.tables['generations']['preferences'].iloc[-1])} preferences")  # fmt: skip
+        print(
+            f"{run.run}: final {final:.3f} ({'STUCK' if stuck else 'ok'}), stuck_at generation {stuck_at(gens)}, "
+            f"{int(run.tables['generations']['preferences'].iloc[-1])} preferences"
+        )
         if stuck:
             with pd.option_context("display.width", 160, "display.max_columns", 20, "display.precision", 3):
                 print(w.to_string(index=False))

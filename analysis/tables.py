@@ -8,8 +8,8 @@ machine's folders.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pandas as pd
 
@@ -25,7 +25,11 @@ _SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Policy", "Neurons in 1st layer", lambda c, m: _at(c["task"]["hidden"], 0)),
     ("Policy", "Neurons in 2nd layer", lambda c, m: _at(c["task"]["hidden"], 1)),
     ("Policy", "Parameters (with memory)", lambda c, m: m["policy_params"] if int(m["history"]) > 1 else None),
-    ("Policy", "Parameters (history 1, no_memory)", lambda c, m: m["policy_params"] if int(m["history"]) == 1 else None),
+    (
+        "Policy",
+        "Parameters (history 1, no_memory)",
+        lambda c, m: m["policy_params"] if int(m["history"]) == 1 else None,
+    ),
     ("Genetic algorithm", "Mutation standard deviation", lambda c, m: c["task"]["sigma"]),
     ("Genetic algorithm", "Population size", lambda c, m: c["task"]["population"]),
     ("Genetic algorithm", "Number of children", lambda c, m: c["task"]["children"]),
@@ -33,8 +37,16 @@ _SHARED: list[tuple[str, str, Callable[[dict, dict], object]]] = [
 _TRAINING: list[tuple[str, str, Callable[[dict, dict], object]]] = [
     ("Training (not in Table 1)", "Learning rate (Adam)", lambda c, m: c["train"]["lr"]),
     ("Training (not in Table 1)", "Minibatch size", lambda c, m: c["train"]["batch_size"]),
-    ("Training (not in Table 1)", "Gradient steps per preference", lambda c, m: c["train"].get("steps_per_preference", 0)),
-    ("Training (not in Table 1)", "Gradient steps per generation (fixed part)", lambda c, m: c["train"]["steps_per_generation"]),
+    (
+        "Training (not in Table 1)",
+        "Gradient steps per preference",
+        lambda c, m: c["train"].get("steps_per_preference", 0),
+    ),
+    (
+        "Training (not in Table 1)",
+        "Gradient steps per generation (fixed part)",
+        lambda c, m: c["train"]["steps_per_generation"],
+    ),
     ("Training (not in Table 1)", "Schedule patience", lambda c, m: c["schedule"]["patience"]),
     ("Training (not in Table 1)", "Queries per generation at most", lambda c, m: c["schedule"]["max_per_generation"]),
     ("Training (not in Table 1)", "Eval policies (mean-of-best-n)", lambda c, m: c["eval"]["n_best"]),
@@ -45,7 +57,11 @@ _MODEL: list[tuple[str, str, Callable[[dict, dict, str], object]]] = [
     ("Return (reward) model", "Neurons per layer", lambda c, m, v: c["task"][v]["channels"]),
     ("Return (reward) model", "Number of layers L", lambda c, m, v: c["task"][v]["levels"]),
     ("Return (reward) model", "Kernel size K", lambda c, m, v: c["task"][v]["kernel_size"]),
-    ("Return (reward) model", "Receptive field (K-1)(2^L-1)+1", lambda c, m, v: _trained(c, m, v, "receptive_field_table1")),
+    (
+        "Return (reward) model",
+        "Receptive field (K-1)(2^L-1)+1",
+        lambda c, m, v: _trained(c, m, v, "receptive_field_table1"),
+    ),
     ("Return (reward) model", "Receptive field of the built TCN", lambda c, m, v: _trained(c, m, v, "receptive_field")),
     ("Return (reward) model", "Parameters", lambda c, m, v: _trained(c, m, v, "model_params")),
 ]
@@ -86,7 +102,9 @@ def table1(runs: list[Run]) -> pd.DataFrame:
     rows = [(s, n) for s, n, _ in _SHARED + _MODEL + _TRAINING]  # Table 1's order, then the extras
     columns = pd.MultiIndex.from_tuples([(t, v) for t in tasks for v in VARIANTS], names=["task", "model"])
     data = [[" / ".join(sorted(cells[row][col], key=_sort_key)) for col in columns] for row in rows]
-    return pd.DataFrame(data, index=pd.MultiIndex.from_tuples(rows, names=["section", "hyperparameter"]), columns=columns)
+    return pd.DataFrame(
+        data, index=pd.MultiIndex.from_tuples(rows, names=["section", "hyperparameter"]), columns=columns
+    )
 
 
 def _sort_key(text: str):
@@ -180,12 +198,24 @@ def seeds_table(runs: list[Run]) -> pd.DataFrame:
                     "duplicate_seeds": ", ".join(map(str, dupes)),
                 }
             )
-    return pd.DataFrame(rows, columns=["task", "condition", "group", "runs", "seeds", "missing_seeds", "duplicate_seeds"])
+    return pd.DataFrame(
+        rows, columns=["task", "condition", "group", "runs", "seeds", "missing_seeds", "duplicate_seeds"]
+    )
 
 
 def bad_table(bad: list[BadLog], truncated: list[Run], root: Path | None = None) -> pd.DataFrame:
     """The logs left out (bad: unreadable or altered) and those read only in part (truncated or damaged), each with the reason."""
     where = (lambda p: relative(p, root)) if root is not None else str
-    rows = [{"path": where(b.path), "problem": "left out", "reason": b.reason.replace(str(b.path), where(b.path))} for b in bad]
-    rows += [{"path": where(r.path), "problem": f"{'damaged' if r.damaged else 'truncated'}, {r.records} records recovered", "reason": r.error} for r in truncated]
+    rows = [
+        {"path": where(b.path), "problem": "left out", "reason": b.reason.replace(str(b.path), where(b.path))}
+        for b in bad
+    ]
+    rows += [
+        {
+            "path": where(r.path),
+            "problem": f"{'damaged' if r.damaged else 'truncated'}, {r.records} records recovered",
+            "reason": r.error,
+        }
+        for r in truncated
+    ]
     return pd.DataFrame(rows, columns=["path", "problem", "reason"])

@@ -31,8 +31,13 @@ def _get(config: dict, dotted: str):
     return config
 
 
-def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last: int = final_def.GENERATIONS,
-           cache: Cache | None = Cache()) -> pd.DataFrame:  # fmt: skip
+def finals(
+    dirs: list[Path],
+    keys: list[str],
+    episodes: int | None = None,
+    last: int = final_def.GENERATIONS,
+    cache: Cache | None = Cache(),
+) -> pd.DataFrame:
     """One row per run: task, condition, seed, the keys' values, episodes (where measured), final.
     UsageError naming the log when a folder holds logs but none readable; cache: as for
     `analysis.load.load_run`."""
@@ -40,7 +45,11 @@ def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last:
     for d in dirs:
         ds = load_dir(d, tables=("generations",), progress=False, cache=cache)
         if ds.bad and not ds.runs:
-            raise UsageError(ds.bad[0].reason if len(ds.bad) == 1 else f"{d}: none of its {len(ds.bad)} log.mcap files is a readable pbrl log (first: {ds.bad[0].reason})")
+            raise UsageError(
+                ds.bad[0].reason
+                if len(ds.bad) == 1
+                else f"{d}: none of its {len(ds.bad)} log.mcap files is a readable pbrl log (first: {ds.bad[0].reason})"
+            )
         for run in ds.runs:
             g = run.tables["generations"].sort_values("generation")
             if episodes is not None:
@@ -48,9 +57,17 @@ def finals(dirs: list[Path], keys: list[str], episodes: int | None = None, last:
                     continue  # this run never got that far
                 g = g[g["episodes"] <= episodes]
             tail = g.tail(last)
-            row = {"task": run.metadata["task"], "condition": run.metadata["condition"], "seed": int(run.metadata["seed"])}
+            row = {
+                "task": run.metadata["task"],
+                "condition": run.metadata["condition"],
+                "seed": int(run.metadata["seed"]),
+            }
             row |= {k: _get(run.config, k) for k in keys}
-            row |= {"episodes": int(tail["episodes"].iloc[-1]), "final": float(tail["mean_best8"].mean()), "run": str(run.path)}
+            row |= {
+                "episodes": int(tail["episodes"].iloc[-1]),
+                "final": float(tail["mean_best8"].mean()),
+                "run": str(run.path),
+            }
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -59,10 +76,14 @@ def summarise(per_run: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Mean, sd, q25, q75 and n of `final` per task, condition and key values."""
     by = ["task", "condition", *keys]
     out = per_run.groupby(by, dropna=False).agg(
-        n=("final", "size"), mean=("final", "mean"), sd=("final", "std"),
-        q25=("final", lambda x: x.quantile(0.25)), q75=("final", lambda x: x.quantile(0.75)),
-        median=("final", "median"), episodes=("episodes", "max"),
-    )  # fmt: skip
+        n=("final", "size"),
+        mean=("final", "mean"),
+        sd=("final", "std"),
+        q25=("final", lambda x: x.quantile(0.25)),
+        q75=("final", lambda x: x.quantile(0.75)),
+        median=("final", "median"),
+        episodes=("episodes", "max"),
+    )
     return out.reset_index()
 
 
@@ -71,10 +92,24 @@ def main(argv: list[str] | None = None) -> int:
     p = Parser(prog="python -m analysis.variants", description=__doc__.split("\n\n")[0])
     p.add_argument("dirs", type=Path, nargs="+", help="folders searched for log.mcap files")
     p.add_argument("--keys", required=True, help="comma-separated dotted config keys, e.g. model.init,model.dropout")
-    p.add_argument("--episodes", type=positive, default=None, help="compare at this many training episodes (default: each run's end)")
-    p.add_argument("--final-generations", "--last", type=positive, default=final_def.GENERATIONS, dest="last", metavar="N",
-                   help="generations averaged for a run's final return")  # fmt: skip
-    p.add_argument("-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)")
+    p.add_argument(
+        "--episodes",
+        type=positive,
+        default=None,
+        help="compare at this many training episodes (default: each run's end)",
+    )
+    p.add_argument(
+        "--final-generations",
+        "--last",
+        type=positive,
+        default=final_def.GENERATIONS,
+        dest="last",
+        metavar="N",
+        help="generations averaged for a run's final return",
+    )
+    p.add_argument(
+        "-o", "--out", type=Path, required=True, help="CSV of the summary (a .runs.csv beside it holds every run)"
+    )
     add_cache_arguments(p)
     args = p.parse_args(argv)
     keys = [k.strip() for k in args.keys.split(",") if k.strip()]

@@ -30,8 +30,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-STEPS = ("report --no-cache", "report, cold", "report, warm", "export --no-arrays --no-cache", "export --no-arrays, warm",
-         "load_dir --no-cache", "load_dir, warm")  # fmt: skip
+STEPS = (
+    "report --no-cache",
+    "report, cold",
+    "report, warm",
+    "export --no-arrays --no-cache",
+    "export --no-arrays, warm",
+    "load_dir --no-cache",
+    "load_dir, warm",
+)
 
 
 def _tree_rss(root: int) -> int:
@@ -81,7 +88,9 @@ def measure(cmd: list[str], child_load: bool = False) -> dict:
         proc.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0), err.seek(0)
         if proc.returncode != 0:
-            raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}:\n{err.read().decode(errors='replace')[-2000:]}")
+            raise SystemExit(
+                f"{' '.join(cmd)} exited {proc.returncode}:\n{err.read().decode(errors='replace')[-2000:]}"
+            )
         if child_load:
             wall = json.loads(out.read().decode().strip().splitlines()[-1])["load_s"]
     return {"wall_s": wall, "max_rss_mb": usage.ru_maxrss / 1024, "tree_rss_mb": peak[0] / 2**20}
@@ -125,9 +134,12 @@ def run(runs: Path, repeats: int) -> dict:
     if not logs:
         raise SystemExit(f"no log.mcap under {runs}")
     result = {
-        "runs_dir": str(runs), "logs": len(logs), "log_bytes": sum(p.stat().st_size for p in logs), "machine": machine(),
+        "runs_dir": str(runs),
+        "logs": len(logs),
+        "log_bytes": sum(p.stat().st_size for p in logs),
+        "machine": machine(),
         "measurements": {s: [] for s in STEPS},
-    }  # fmt: skip
+    }
     env_path = os.environ.get("PYTHONPATH", "")
     os.environ["PYTHONPATH"] = f"{ROOT}{os.pathsep}{env_path}" if env_path else str(ROOT)  # this checkout's analysis
     for r in range(repeats):
@@ -136,7 +148,10 @@ def run(runs: Path, repeats: int) -> dict:
             for step, cmd in commands(runs, work, cache).items():
                 m = measure(cmd, child_load=step.startswith("load_dir"))
                 result["measurements"][step].append(m)
-                print(f"repeat {r + 1}/{repeats} {step}: {m['wall_s']:.2f} s, peak RSS {m['max_rss_mb']:.0f} MB (tree {m['tree_rss_mb']:.0f} MB)", file=sys.stderr)
+                print(
+                    f"repeat {r + 1}/{repeats} {step}: {m['wall_s']:.2f} s, peak RSS {m['max_rss_mb']:.0f} MB (tree {m['tree_rss_mb']:.0f} MB)",
+                    file=sys.stderr,
+                )
             result["cache_bytes"] = _folder_bytes(cache)
             result["export_bytes"] = _folder_bytes(work / "export")
     result["loadavg_end"] = os.getloadavg()
@@ -146,7 +161,9 @@ def run(runs: Path, repeats: int) -> dict:
 
 def table(result: dict) -> str:
     best = result["best"]
-    bases = {step.split()[0].rstrip(","): m["wall_s"] for step, m in best.items() if "--no-cache" in step}  # per command
+    bases = {
+        step.split()[0].rstrip(","): m["wall_s"] for step, m in best.items() if "--no-cache" in step
+    }  # per command
     m = result["machine"]
     lines = [
         f"`python -m benchmarks.analysis_cache {result['runs_dir']}`: {result['logs']} logs, {result['log_bytes'] / 1e6:.0f} MB; "
@@ -168,10 +185,18 @@ def table(result: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.analysis_cache", description=__doc__.split("\n\n")[0])
     p.add_argument("runs_dir", type=Path, help="a folder of logs (e.g. a sweep folder)")
-    p.add_argument("--repeats", type=int, default=1, help="rounds of all five measurements; the fastest of each is kept")
-    p.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "analysis_cache.json",
-                   help="where to write every measurement (a .md beside it gets the table)")  # fmt: skip
-    p.add_argument("--child-load", metavar="CACHE", help=argparse.SUPPRESS)  # a measurement's process: 'none' or a cache folder
+    p.add_argument(
+        "--repeats", type=int, default=1, help="rounds of all five measurements; the fastest of each is kept"
+    )
+    p.add_argument(
+        "--json",
+        type=Path,
+        default=ROOT / "benchmarks" / "results" / "analysis_cache.json",
+        help="where to write every measurement (a .md beside it gets the table)",
+    )
+    p.add_argument(
+        "--child-load", metavar="CACHE", help=argparse.SUPPRESS
+    )  # a measurement's process: 'none' or a cache folder
     args = p.parse_args(argv)
     if args.child_load:
         child_load(args.runs_dir, args.child_load)

@@ -20,9 +20,18 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-GENERIC = ["task=gym", "task.env_id=Pendulum-v1", "task.name=pendulum_v1_generic", "task.observe=[0,1]",
-           "task.hidden=[32,64]", "task.sigma=0.1", "task.history=8",
-           "task.return_model.channels=12", "task.return_model.levels=3", "task.reward_model.channels=32"]  # fmt: skip
+GENERIC = [
+    "task=gym",
+    "task.env_id=Pendulum-v1",
+    "task.name=pendulum_v1_generic",
+    "task.observe=[0,1]",
+    "task.hidden=[32,64]",
+    "task.sigma=0.1",
+    "task.history=8",
+    "task.return_model.channels=12",
+    "task.return_model.levels=3",
+    "task.reward_model.channels=32",
+]
 
 
 def compose(overrides: list[str]):
@@ -45,8 +54,12 @@ def timed(overrides: list[str], generations: int) -> dict:
         start, cpu = time.perf_counter(), time.process_time()
         summary = run(cfg, Path(tmp) / "job")
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return {"generations": summary.generations, "ms_per_generation": 1e3 * wall / summary.generations,
-            "cpu_ms_per_generation": 1e3 * cpu / summary.generations, "mean_best8": summary.mean_best8}  # fmt: skip
+    return {
+        "generations": summary.generations,
+        "ms_per_generation": 1e3 * wall / summary.generations,
+        "cpu_ms_per_generation": 1e3 * cpu / summary.generations,
+        "mean_best8": summary.mean_best8,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,8 +80,11 @@ def main(argv: list[str] | None = None) -> int:
         for name, overrides in paths:
             r = timed([*overrides, f"condition={condition}"], args.generations)
             rows.append({"condition": condition, "path": name, **r})
-            print(f"{condition:13s} {name:14s} {r['ms_per_generation']:8.1f} ms/gen  (CPU {r['cpu_ms_per_generation']:.1f})  "
-                  f"mean-of-best-8 {r['mean_best8']:.2f}", flush=True)  # fmt: skip
+            print(
+                f"{condition:13s} {name:14s} {r['ms_per_generation']:8.1f} ms/gen  (CPU {r['cpu_ms_per_generation']:.1f})  "
+                f"mean-of-best-8 {r['mean_best8']:.2f}",
+                flush=True,
+            )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0

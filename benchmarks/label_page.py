@@ -30,7 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=640)
     p.add_argument("--task", default="copy_memory")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--full-run-preferences", type=int, default=7300, help="preferences of a default run (docs/method.md: Copy Memory, 100k episodes, seed 0)")
+    p.add_argument(
+        "--full-run-preferences",
+        type=int,
+        default=7300,
+        help="preferences of a default run (docs/method.md: Copy Memory, 100k episodes, seed 0)",
+    )
     args = p.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from helpers import compose_run
@@ -56,13 +61,17 @@ def main(argv: list[str] | None = None) -> int:
         last = ""
         while thread.is_alive():
             try:
-                page.wait_for_function("p => { const q = document.querySelector('#pair').dataset.queryId; return q !== '' && q !== p; }", arg=last, timeout=500)
-            except Exception:  # noqa: BLE001 - the run may have ended
+                page.wait_for_function(
+                    "p => { const q = document.querySelector('#pair').dataset.queryId; return q !== '' && q !== p; }",
+                    arg=last,
+                    timeout=500,
+                )
+            except Exception:
                 continue
             pair = page.locator("#pair")
             last = pair.get_attribute("data-query-id")
             gens[int(last)] = int(pair.get_attribute("data-generation"))
-            page.locator(f"button[aria-label=\"{BUTTONS['first']}\"]").click()
+            page.locator(f'button[aria-label="{BUTTONS["first"]}"]').click()
         times = page.evaluate("() => window.pbrl")
         browser.close()
     thread.join()
@@ -73,15 +82,21 @@ def main(argv: list[str] | None = None) -> int:
         if q + 1 in shown:
             (same if gens[q + 1] == gens[q] else across).append(shown[q + 1] - t)
     s = result["summary"]
-    print(f"{args.task}, {args.episodes} training episodes, seed {args.seed}: {s.preferences} preferences answered in {s.wall_s:.1f} s")
+    print(
+        f"{args.task}, {args.episodes} training episodes, seed {args.seed}: {s.preferences} preferences answered in {s.wall_s:.1f} s"
+    )
     for name, x in (("same generation", same), ("next generation", across), ("all", same + across)):
         if x:
-            print(f"  answer -> next query on screen, {name}: n={len(x)} median {statistics.median(x):.1f} ms, "
-                  f"p90 {np.percentile(x, 90):.1f} ms, max {max(x):.1f} ms")  # fmt: skip
+            print(
+                f"  answer -> next query on screen, {name}: n={len(x)} median {statistics.median(x):.1f} ms, "
+                f"p90 {np.percentile(x, 90):.1f} ms, max {max(x):.1f} ms"
+            )
     wait_s = statistics.median(same + across) / 1000
     for per in (3.0, 5.0, 10.0):  # a person's seconds per answer (the Copy Memory animation alone lasts 7 x 0.45 s)
         hours = args.full_run_preferences * (per + wait_s) / 3600
-        print(f"  a person at {per:.0f} s per answer: {hours:.1f} h for {args.full_run_preferences} preferences (a default 100k-episode run)")
+        print(
+            f"  a person at {per:.0f} s per answer: {hours:.1f} h for {args.full_run_preferences} preferences (a default 100k-episode run)"
+        )
     return 0
 
 

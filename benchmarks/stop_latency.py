@@ -51,7 +51,12 @@ def one_stop(args: list[str], job: Path, window: float, rng: random.Random) -> d
     marker.unlink(missing_ok=True)
     out = job.parent / "out.txt"
     with out.open("w") as f:
-        proc = subprocess.Popen([sys.executable, "-c", CHILD, str(marker), *args, f"hydra.run.dir={job}"], cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [sys.executable, "-c", CHILD, str(marker), *args, f"hydra.run.dir={job}"],
+            cwd=ROOT,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+        )
     while not marker.exists():
         if proc.poll() is not None:
             text = out.read_text()
@@ -71,9 +76,13 @@ def one_stop(args: list[str], job: Path, window: float, rng: random.Random) -> d
     text = out.read_text()
     where = re.search(r"SIGTERM (in|at) generation (\d+)", text)
     return {
-        "load": os.getloadavg()[0], "latency_s": latency, "cpu_s": usage.ru_utime + usage.ru_stime - cpu_before, "code": proc.returncode, "where": {"in": "inside", "at": "at its end"}.get(where[1]) if where else "?",
+        "load": os.getloadavg()[0],
+        "latency_s": latency,
+        "cpu_s": usage.ru_utime + usage.ru_stime - cpu_before,
+        "code": proc.returncode,
+        "where": {"in": "inside", "at": "at its end"}.get(where[1]) if where else "?",
         "generation": int(where[2]) if where else -1,
-    }  # fmt: skip
+    }
 
 
 def _cpu_s(pid: int) -> float:
@@ -101,7 +110,9 @@ def copy_time(job: Path) -> float:
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--signals", type=int, default=30, help="SIGTERMs to send (the run is resumed after each)")
-    p.add_argument("--window", type=float, default=5.0, help="seconds after the loop starts within which the signal lands")
+    p.add_argument(
+        "--window", type=float, default=5.0, help="seconds after the loop starts within which the signal lands"
+    )
     p.add_argument("--label", default="", help="a name for this configuration in the table")
     p.add_argument("--seed", type=int, default=0, help="random moments (not the run's seed, which is 0)")
     p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "stop_latency.md")
@@ -117,8 +128,11 @@ def main(argv: list[str] | None = None) -> None:
             if stop is None:
                 break
             stops.append(stop)
-            print(f"{len(stops):3d}  {stop['latency_s']:7.3f} s wall  {stop['cpu_s']:6.3f} s CPU  exit {stop['code']}  "
-                  f"{stop['where']} generation {stop['generation']}  load {os.getloadavg()[0]:.1f}", flush=True)  # fmt: skip
+            print(
+                f"{len(stops):3d}  {stop['latency_s']:7.3f} s wall  {stop['cpu_s']:6.3f} s CPU  exit {stop['code']}  "
+                f"{stop['where']} generation {stop['generation']}  load {os.getloadavg()[0]:.1f}",
+                flush=True,
+            )
         copy_s = copy_time(job) if (job / "log.mcap").exists() else float("nan")
         size_mb = (job / "log.mcap").stat().st_size / 1e6 if (job / "log.mcap").exists() else float("nan")
     walls, cpus = sorted(s["latency_s"] for s in stops), sorted(s["cpu_s"] for s in stops)
@@ -135,7 +149,15 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "| SIGTERM to exit | wall s | CPU s after the signal |",
         "| --- | ---: | ---: |",
-        *(f"| {name} | {walls[i]:.3f} | {cpus[i]:.3f} |" for name, i in (("median", len(walls) // 2), ("90th percentile", int(0.9 * (len(walls) - 1))), ("worst", -1)) if walls),
+        *(
+            f"| {name} | {walls[i]:.3f} | {cpus[i]:.3f} |"
+            for name, i in (
+                ("median", len(walls) // 2),
+                ("90th percentile", int(0.9 * (len(walls) - 1))),
+                ("worst", -1),
+            )
+            if walls
+        ),
         f"| the resume's copy of the {size_mb:.0f} MB log at the end (a signal during it waits for it) | {copy_s:.3f} | |",
         "",
     ]

@@ -47,8 +47,11 @@ PAIRS, PREDICT = 16, 40
 
 def load_before(rev: str) -> types.ModuleType:
     """pbrl.models.return_model as of `rev`, importing pbrl.models.tcn as of `rev` (the rest is today's)."""
+
     def source(path: str) -> str:
-        return subprocess.run(["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+        return subprocess.run(
+            ["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True
+        ).stdout
 
     tcn = types.ModuleType("before_tcn")
     sys.modules["before_tcn"] = tcn  # dataclasses look their module up
@@ -105,8 +108,12 @@ def flops(fn) -> int:
     from torch.utils.flop_counter import FlopCounterMode, register_flop_formula
 
     if not _registered:  # the in-place accumulation the tap products use is not in torch's registry
-        register_flop_formula(torch.ops.aten.addmm_)(lambda self, a, b, *args, out_shape=None, **kw: 2 * a[0] * a[1] * b[1])
-        register_flop_formula(torch.ops.aten.baddbmm_)(lambda self, a, b, *args, out_shape=None, **kw: 2 * a[0] * a[1] * a[2] * b[2])
+        register_flop_formula(torch.ops.aten.addmm_)(
+            lambda self, a, b, *args, out_shape=None, **kw: 2 * a[0] * a[1] * b[1]
+        )
+        register_flop_formula(torch.ops.aten.baddbmm_)(
+            lambda self, a, b, *args, out_shape=None, **kw: 2 * a[0] * a[1] * a[2] * b[2]
+        )
         _registered.append(True)
     with FlopCounterMode(display=False) as counter:
         fn()
@@ -162,40 +169,64 @@ def main() -> None:
             for k in models:
                 times["step", k].append(thread_ms(step[k], calls))
                 times["predict", k].append(thread_ms(pred[k], calls))
-        useful = {"step": useful_flops(spec, 2 * PAIRS, steps, True), "predict": useful_flops(spec, PREDICT, steps, False)}
+        useful = {
+            "step": useful_flops(spec, 2 * PAIRS, steps, True),
+            "predict": useful_flops(spec, PREDICT, steps, False),
+        }
         for what, fns in (("step", step), ("predict", pred)):
             counted = {k: flops(fn) for k, fn in fns.items()}
             med = {k: statistics.median(times[what, k]) for k in models}
-            rows.append((name, what, *(med[k] for k in models), *(min(times[what, k]) for k in models),
-                         med["before"] / med["after"], useful[what], *(counted[k] for k in models),
-                         *(useful[what] / med[k] / 1e6 for k in models)))  # fmt: skip
+            rows.append(
+                (
+                    name,
+                    what,
+                    *(med[k] for k in models),
+                    *(min(times[what, k]) for k in models),
+                    med["before"] / med["after"],
+                    useful[what],
+                    *(counted[k] for k in models),
+                    *(useful[what] / med[k] / 1e6 for k in models),
+                )
+            )
         c_in, c, _, kernel = spec
         widest = max(c_in, c) * kernel
         gemms.append((name, 2 * PAIRS * steps, widest, c, *gemm_ms(2 * PAIRS * steps, widest, c, args.reps)))
 
-    print(f"one torch thread, cpu {args.cpu if args.cpu is not None else 'any'}; before = {args.before}, after = working tree; "
-          f"ms are thread CPU time, median (min) of {args.reps} interleaved rounds\n")  # fmt: skip
+    print(
+        f"one torch thread, cpu {args.cpu if args.cpu is not None else 'any'}; before = {args.before}, after = working tree; "
+        f"ms are thread CPU time, median (min) of {args.reps} interleaved rounds\n"
+    )
     head = f"{'model':20} {'what':8} {'before ms':>16} {'after ms':>16} {'speed-up':>8} {'useful MFLOP':>12} {'counted before':>14} {'counted after':>13} {'GFLOP/s before':>14} {'after':>6}"
     print(head)
     print("-" * len(head))
     for r in rows:
         name, what, mb, ma, nb, na, up, useful, cb, ca, gb, ga = r
-        print(f"{name:20} {what:8} {mb:8.2f} ({nb:5.2f}) {ma:8.2f} ({na:5.2f}) {up:7.2f}x {useful / 1e6:12.2f} {cb / 1e6:14.2f} {ca / 1e6:13.2f} {gb:14.1f} {ga:6.1f}")
+        print(
+            f"{name:20} {what:8} {mb:8.2f} ({nb:5.2f}) {ma:8.2f} ({na:5.2f}) {up:7.2f}x {useful / 1e6:12.2f} {cb / 1e6:14.2f} {ca / 1e6:13.2f} {gb:14.1f} {ga:6.1f}"
+        )
     print("\n'what': step = one training step on 16 pairs (32 episodes); predict = 40 episodes, no grad.")
-    print("'useful MFLOP': by hand (useful_flops); 'counted': FlopCounterMode over the code as run (after: padding columns included).")
+    print(
+        "'useful MFLOP': by hand (useful_flops); 'counted': FlopCounterMode over the code as run (after: padding columns included)."
+    )
     c_in, c, levels, kernel = SIZES[0][1]
     n = 2 * PAIRS * SIZES[0][2]
     print(f"\nBy hand, Pendulum-xy return model, one step on {n} steps (2 FLOPs per multiply-add):")
-    print(f"  forward: level 0 conv1 2*{n}*{c_in}*{kernel}*{c} + conv2 2*{n}*{c}*{kernel}*{c} + 1x1 2*{n}*{c_in}*{c}"
-          f" + levels 1-2 4*(2*{n}*{c}*{kernel}*{c}) + head 2*{n}*{c} = {useful_flops(SIZES[0][1], 2 * PAIRS, SIZES[0][2], False) / 1e6:.2f} MFLOP")
-    print(f"  backward: weight gradients as much again, input gradients of all but the two layers reading x: total {useful_flops(SIZES[0][1], 2 * PAIRS, SIZES[0][2], True) / 1e6:.2f} MFLOP")
+    print(
+        f"  forward: level 0 conv1 2*{n}*{c_in}*{kernel}*{c} + conv2 2*{n}*{c}*{kernel}*{c} + 1x1 2*{n}*{c_in}*{c}"
+        f" + levels 1-2 4*(2*{n}*{c}*{kernel}*{c}) + head 2*{n}*{c} = {useful_flops(SIZES[0][1], 2 * PAIRS, SIZES[0][2], False) / 1e6:.2f} MFLOP"
+    )
+    print(
+        f"  backward: weight gradients as much again, input gradients of all but the two layers reading x: total {useful_flops(SIZES[0][1], 2 * PAIRS, SIZES[0][2], True) / 1e6:.2f} MFLOP"
+    )
     print("\nThe arithmetic limit: torch.matmul on this core for each size's widest convolution as one GEMM")
     head = f"{'model':20} {'M=B*T':>6} {'K=C_in*k':>8} {'N=C':>4} {'rows ms':>8} {'GFLOP/s':>8} {'chan-first ms':>13} {'GFLOP/s':>8}"
     print(head)
     print("-" * len(head))
     for name, m, k, n_, rows_ms, cf_ms in gemms:
         fl = 2 * m * k * n_
-        print(f"{name:20} {m:6d} {k:8d} {n_:4d} {rows_ms:8.3f} {fl / rows_ms / 1e6:8.1f} {cf_ms:13.3f} {fl / cf_ms / 1e6:8.1f}")
+        print(
+            f"{name:20} {m:6d} {k:8d} {n_:4d} {rows_ms:8.3f} {fl / rows_ms / 1e6:8.1f} {cf_ms:13.3f} {fl / cf_ms / 1e6:8.1f}"
+        )
 
 
 if __name__ == "__main__":

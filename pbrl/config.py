@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 from pbrl.tasks.registry import BUILTIN
 
@@ -48,8 +47,8 @@ class TaskConfig:
     env_id: str = ""  # any registered gymnasium id (task=gym; popgym-... ids import POPGym first); "" for the built-ins
     # the indices of the env's observation vector the policy and the model see (null: all; a
     # Discrete observation is one-hot first); gymnasium envs only
-    observe: Optional[list[int]] = None
-    max_steps: Optional[int] = None  # the episode's time limit (null: the env's registered one); gymnasium envs only
+    observe: list[int] | None = None
+    max_steps: int | None = None  # the episode's time limit (null: the env's registered one); gymnasium envs only
     vector: str = "sync"  # gymnasium's SyncVectorEnv (sync) or AsyncVectorEnv (async, a process per sub-env)
     history: int = 4  # policy history length H: the policy sees the last H observations
     hidden: list[int] = field(default_factory=lambda: [16, 16])  # the policy MLP's hidden layer widths
@@ -59,8 +58,10 @@ class TaskConfig:
     return_model: ModelSpecConfig = field(default_factory=ModelSpecConfig)  # the return model's size
     reward_model: ModelSpecConfig = field(default_factory=lambda: ModelSpecConfig(10, 2, 1))  # the reward model's size
     return_scale: float = 1.0  # typical spread of returns within a generation (teacher.return_scale's default)
-    skip_below: Optional[float] = None  # the skip teacher's threshold for this task (conf/teacher/skip.yaml)
-    question: str = "Which episode is better?"  # what a person labelling by hand is asked (teacher=human, analysis.label)
+    skip_below: float | None = None  # the skip teacher's threshold for this task (conf/teacher/skip.yaml)
+    question: str = (
+        "Which episode is better?"  # what a person labelling by hand is asked (teacher=human, analysis.label)
+    )
 
 
 @dataclass
@@ -69,8 +70,8 @@ class ConditionConfig:
 
     name: str = "return_model"  # the condition's name in logs, run folders and figures
     selection: str = "model"  # what the GA selects on: model (the predicted return) or true_return
-    model: Optional[str] = "return_model"  # which of the task's TCN sizes is trained; null without a model
-    history: Optional[int] = None  # overrides the task's history length (1: the memoryless policy); null keeps it
+    model: str | None = "return_model"  # which of the task's TCN sizes is trained; null without a model
+    history: int | None = None  # overrides the task's history length (1: the memoryless policy); null keeps it
 
 
 @dataclass
@@ -103,9 +104,13 @@ class ModelTrainConfig:
     lr: float = 3e-3  # Adam's learning rate
     batch_size: int = 16  # preference pairs per minibatch, drawn uniformly with replacement
     steps_per_generation: int = 0  # gradient steps in every training round, whatever was asked
-    steps_per_preference: int = 1  # gradient steps in a round per preference asked in it (added to steps_per_generation)
+    steps_per_preference: int = (
+        1  # gradient steps in a round per preference asked in it (added to steps_per_generation)
+    )
     label_noise: float = 0.0  # eps_n: P(a > b) = eps_n / 2 + (1 - eps_n) sigmoid(G_a - G_b)
-    ranking_loss: str = "plackett_luce"  # query.k > 2: plackett_luce (the ranking's likelihood) | pairwise (its implied pairs)
+    ranking_loss: str = (
+        "plackett_luce"  # query.k > 2: plackett_luce (the ranking's likelihood) | pairwise (its implied pairs)
+    )
 
 
 @dataclass
@@ -116,9 +121,9 @@ class TeacherConfig:
 
     name: str = "oracle"  # the preset's name (conf/teacher/); human: a person on the labelling page
     gamma: float = 1.0  # discount of the judged return G = sum_t gamma^(T-t) r_t (the last step weighs 1)
-    skip_below: Optional[float] = None  # no answer (label skip) when both returns are below this; null: never
+    skip_below: float | None = None  # no answer (label skip) when both returns are below this; null: never
     beta: float = float("inf")  # rationality: P(a preferred) = sigmoid(beta (G_a - G_b) / s); inf: the higher G wins
-    return_scale: Optional[float] = None  # s, the unit of return differences; null: task.return_scale
+    return_scale: float | None = None  # s, the unit of return differences; null: task.return_scale
     eps_mistake: float = 0.0  # probability that first and second are swapped (ties are not)
     eps_equal: float = 0.0  # a tie if |G_a - G_b| < eps_equal * s
     # Graded pairs (pbrl/grades.py): ascending thresholds, in units of return_scale, on the judged
@@ -127,7 +132,9 @@ class TeacherConfig:
     grades: list[float] = field(default_factory=list)
     host: str = "127.0.0.1"  # teacher=human: where the labelling page is served
     port: int = 0  # teacher=human: the page's port; 0: any free port
-    timeout_s: Optional[float] = None  # teacher=human: seconds a query may wait unanswered before it counts as skip; null: forever
+    timeout_s: float | None = (
+        None  # teacher=human: seconds a query may wait unanswered before it counts as skip; null: forever
+    )
     labeler: str = ""  # teacher=human: the name recorded when the page gives none
 
 
@@ -135,10 +142,14 @@ class TeacherConfig:
 class QueryConfig:
     """Which pairs are asked (pbrl/feedback/query.py)."""
 
-    name: str = "uniform"  # uniform (two distinct training episodes), disagreement or entropy (need model.ensemble >= 2)
-    candidates: Optional[int] = None  # distinct pairs of the generation's training episodes that a query method scores; null: all
+    name: str = (
+        "uniform"  # uniform (two distinct training episodes), disagreement or entropy (need model.ensemble >= 2)
+    )
+    candidates: int | None = (
+        None  # distinct pairs of the generation's training episodes that a query method scores; null: all
+    )
     k: int = 2  # episodes per query: 2 = a pair (the paper); k > 2 = a ranking of k episodes (pbrl/shapes)
-    top: Optional[int] = None  # k > 2: the teacher ranks only its best `top` episodes (null: all k)
+    top: int | None = None  # k > 2: the teacher ranks only its best `top` episodes (null: all k)
 
 
 @dataclass
@@ -169,7 +180,9 @@ class LogConfig:
     progress: bool = True  # a progress bar on the terminal
     live: str = "off"  # `rerun`: stream metrics and eval episodes to a Rerun viewer while training (pbrl.viz.live)
     live_addr: str = "spawn"  # spawn | rerun+http://HOST:PORT/proxy | PATH.rrd
-    artifacts: bool = True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.job.artifacts)
+    artifacts: bool = (
+        True  # keep population, best policy and model in the log at checkpoints and the end (pbrl.job.artifacts)
+    )
 
 
 @dataclass
@@ -202,7 +215,7 @@ class RunConfig:
         return self.condition.history if self.condition.history is not None else self.task.history
 
     @property
-    def model_spec(self) -> Optional[ModelSpecConfig]:
+    def model_spec(self) -> ModelSpecConfig | None:
         return None if self.condition.model is None else getattr(self.task, self.condition.model)
 
     @property
@@ -230,7 +243,9 @@ INFINITE_OK = {"teacher.beta": "inf: the teacher always prefers the higher retur
 
 def _check_finite(node, prefix: str = "") -> None:
     """Every float anywhere in the config (lists included) is finite, except +inf where INFINITE_OK says."""
-    items = ((f.name, getattr(node, f.name)) for f in dataclasses.fields(node)) if dataclasses.is_dataclass(node) else ()
+    items = (
+        ((f.name, getattr(node, f.name)) for f in dataclasses.fields(node)) if dataclasses.is_dataclass(node) else ()
+    )
     for name, value in items:
         key = f"{prefix}{name}"
         if dataclasses.is_dataclass(value):
@@ -247,7 +262,12 @@ SEED_MAX = 2**63 - 1  # seeds are int64 wherever they are held (analysis tables,
 
 
 def _check_seed(seed) -> None:
-    _check(isinstance(seed, int) and 0 <= seed <= SEED_MAX, "seed", seed, f"an integer in [0, 2**63 - 1 = {SEED_MAX}] (int64)")
+    _check(
+        isinstance(seed, int) and 0 <= seed <= SEED_MAX,
+        "seed",
+        seed,
+        f"an integer in [0, 2**63 - 1 = {SEED_MAX}] (int64)",
+    )
 
 
 def validate(cfg: RunConfig) -> RunConfig:
@@ -262,16 +282,33 @@ def validate(cfg: RunConfig) -> RunConfig:
     if not t.env_id:
         _check(t.name in TASKS, "task.name", t.name, ", ".join(TASKS) + ", or any name with task.env_id set (task=gym)")
         for key in ("observe", "max_steps"):
-            _check(getattr(t, key) is None, f"task.{key}", getattr(t, key), "null for a built-in task (set task.env_id: task=gym)")
+            _check(
+                getattr(t, key) is None,
+                f"task.{key}",
+                getattr(t, key),
+                "null for a built-in task (set task.env_id: task=gym)",
+            )
     else:
-        _check(t.name not in TASKS and bool(t.name), "task.name", t.name, f"a name other than {', '.join(TASKS)} for a gymnasium env")
+        _check(
+            t.name not in TASKS and bool(t.name),
+            "task.name",
+            t.name,
+            f"a name other than {', '.join(TASKS)} for a gymnasium env",
+        )
         obs = t.observe
-        ok = obs is None or (len(obs) >= 1 and all(isinstance(i, int) and i >= 0 for i in obs) and len(set(obs)) == len(obs))
+        ok = obs is None or (
+            len(obs) >= 1 and all(isinstance(i, int) and i >= 0 for i in obs) and len(set(obs)) == len(obs)
+        )
         _check(ok, "task.observe", obs, "null (all) or a non-empty list of distinct indices >= 0")
         _check(t.max_steps is None or t.max_steps >= 1, "task.max_steps", t.max_steps, "null or an integer >= 1")
     _check(t.vector in VECTOR_MODES, "task.vector", t.vector, ", ".join(VECTOR_MODES))
     _check(t.history >= 1, "task.history", t.history, "an integer >= 1")
-    _check(len(t.hidden) >= 1 and all(h >= 1 for h in t.hidden), "task.hidden", t.hidden, "a non-empty list of integers >= 1")
+    _check(
+        len(t.hidden) >= 1 and all(h >= 1 for h in t.hidden),
+        "task.hidden",
+        t.hidden,
+        "a non-empty list of integers >= 1",
+    )
     _check(t.sigma > 0, "task.sigma", t.sigma, "a number > 0")
     _check(t.population >= 1, "task.population", t.population, "an integer >= 1")
     _check(t.children >= 1, "task.children", t.children, "an integer >= 1")
@@ -299,8 +336,18 @@ def validate(cfg: RunConfig) -> RunConfig:
     )
     _check(cfg.train.lr > 0, "train.lr", cfg.train.lr, "a number > 0")
     _check(cfg.train.batch_size >= 1, "train.batch_size", cfg.train.batch_size, "an integer >= 1")
-    _check(cfg.train.steps_per_generation >= 0, "train.steps_per_generation", cfg.train.steps_per_generation, "an integer >= 0")
-    _check(cfg.train.steps_per_preference >= 0, "train.steps_per_preference", cfg.train.steps_per_preference, "an integer >= 0")
+    _check(
+        cfg.train.steps_per_generation >= 0,
+        "train.steps_per_generation",
+        cfg.train.steps_per_generation,
+        "an integer >= 0",
+    )
+    _check(
+        cfg.train.steps_per_preference >= 0,
+        "train.steps_per_preference",
+        cfg.train.steps_per_preference,
+        "an integer >= 0",
+    )
     _check(cfg.schedule.patience >= 1, "schedule.patience", cfg.schedule.patience, "an integer >= 1")
     _check(
         cfg.schedule.max_per_generation >= cfg.schedule.patience,
@@ -312,16 +359,23 @@ def validate(cfg: RunConfig) -> RunConfig:
     _validate_feedback(cfg)
     _validate_human(cfg.teacher)
     _check(
-        1 <= cfg.eval.n_best <= t.population, "eval.n_best", cfg.eval.n_best, f"an integer in [1, task.population={t.population}]"
+        1 <= cfg.eval.n_best <= t.population,
+        "eval.n_best",
+        cfg.eval.n_best,
+        f"an integer in [1, task.population={t.population}]",
     )
     _check(cfg.checkpoint.every >= 1, "checkpoint.every", cfg.checkpoint.every, "an integer >= 1")
     _check(cfg.log.chunk_size >= 1024, "log.chunk_size", cfg.log.chunk_size, "an integer >= 1024")
     _check(cfg.log.compression in ("zstd", "lz4", "none"), "log.compression", cfg.log.compression, "zstd, lz4, none")
     _check(cfg.log.live in ("off", "rerun"), "log.live", cfg.log.live, "off, rerun")
     _check(
-        cfg.log.live_addr == "spawn" or cfg.log.live_addr.endswith(".rrd") or cfg.log.live_addr.startswith(("rerun://", "rerun+http://", "rerun+https://")),
-        "log.live_addr", cfg.log.live_addr, "spawn, rerun+http://HOST:PORT/proxy, or a path ending in .rrd",
-    )  # fmt: skip
+        cfg.log.live_addr == "spawn"
+        or cfg.log.live_addr.endswith(".rrd")
+        or cfg.log.live_addr.startswith(("rerun://", "rerun+http://", "rerun+https://")),
+        "log.live_addr",
+        cfg.log.live_addr,
+        "spawn, rerun+http://HOST:PORT/proxy, or a path ending in .rrd",
+    )
     return cfg
 
 
@@ -333,26 +387,42 @@ def _validate_feedback(cfg: RunConfig) -> None:
     _check(tc.beta > 0, "teacher.beta", tc.beta, "a number > 0, or inf")
     _check(0.0 <= tc.eps_mistake <= 1.0, "teacher.eps_mistake", tc.eps_mistake, "a number in [0, 1]")
     _check(tc.eps_equal >= 0.0, "teacher.eps_equal", tc.eps_equal, "a number >= 0")
-    _check(tc.return_scale is None or tc.return_scale > 0, "teacher.return_scale", tc.return_scale, "null or a number > 0")
+    _check(
+        tc.return_scale is None or tc.return_scale > 0, "teacher.return_scale", tc.return_scale, "null or a number > 0"
+    )
     _check(cfg.task.return_scale > 0, "task.return_scale", cfg.task.return_scale, "a number > 0")
-    _check(tc.skip_below is None or math.isfinite(tc.skip_below), "teacher.skip_below", tc.skip_below, "null or a finite number")
+    _check(
+        tc.skip_below is None or math.isfinite(tc.skip_below),
+        "teacher.skip_below",
+        tc.skip_below,
+        "null or a finite number",
+    )
     if cfg.condition.selection != "model":
         default = TeacherConfig()
         changed = [f"teacher.{k}" for k in dataclasses.asdict(default) if getattr(tc, k) != getattr(default, k)]
         _check(
-            not changed, ", ".join(changed), [getattr(tc, k.split(".")[1]) for k in changed],
+            not changed,
+            ", ".join(changed),
+            [getattr(tc, k.split(".")[1]) for k in changed],
             f"the oracle teacher's defaults: condition={cfg.condition.name} asks no preferences",
-        )  # fmt: skip
+        )
     _check(0.0 <= cfg.train.label_noise < 1.0, "train.label_noise", cfg.train.label_noise, "a number in [0, 1)")
     _check(m.ensemble >= 1, "model.ensemble", m.ensemble, "an integer >= 1")
     _check(q.name in QUERIES, "query.name", q.name, ", ".join(QUERIES))
     if q.name != "uniform":
-        _check(m.ensemble >= 2, "query.name, model.ensemble", f"{q.name}, {m.ensemble}", f"model.ensemble >= 2 for query={q.name}")
+        _check(
+            m.ensemble >= 2,
+            "query.name, model.ensemble",
+            f"{q.name}, {m.ensemble}",
+            f"model.ensemble >= 2 for query={q.name}",
+        )
     n = cfg.episodes_per_generation
     _check(
-        q.candidates is None or 1 <= q.candidates <= math.comb(n, q.k), "query.candidates", q.candidates,
+        q.candidates is None or 1 <= q.candidates <= math.comb(n, q.k),
+        "query.candidates",
+        q.candidates,
         f"null (all) or an integer in [1, {math.comb(n, q.k)}] (distinct {'pairs' if q.k == 2 else f'sets of {q.k}'} of {n} training episodes)",
-    )  # fmt: skip
+    )
     _check(s.name in SCHEDULES, "schedule.name", s.name, ", ".join(SCHEDULES))
     _check(s.episodes_per_preference > 0, "schedule.episodes_per_preference", s.episodes_per_preference, "a number > 0")
     _check(s.total >= 1, "schedule.total", s.total, "an integer >= 1")
@@ -367,28 +437,72 @@ MAX_ENTROPY_K = 6  # entropy over rankings sums over k! orders
 def _validate_shape(cfg: RunConfig) -> None:
     """Rankings of query.k episodes and graded pairs (issue 24, pbrl/shapes)."""
     q, tc, n = cfg.query, cfg.teacher, cfg.episodes_per_generation
-    _check(isinstance(q.k, int) and 2 <= q.k <= n, "query.k", q.k, f"an integer in [2, {n}] (episodes per query, at most the generation's {n})")
-    _check(q.top is None or (q.k > 2 and 1 <= q.top < q.k), "query.top", q.top, "null (a full ranking), or with query.k > 2 an integer in [1, query.k - 1]")
-    _check(cfg.train.ranking_loss in RANKING_LOSSES, "train.ranking_loss", cfg.train.ranking_loss, ", ".join(RANKING_LOSSES))
+    _check(
+        isinstance(q.k, int) and 2 <= q.k <= n,
+        "query.k",
+        q.k,
+        f"an integer in [2, {n}] (episodes per query, at most the generation's {n})",
+    )
+    _check(
+        q.top is None or (q.k > 2 and 1 <= q.top < q.k),
+        "query.top",
+        q.top,
+        "null (a full ranking), or with query.k > 2 an integer in [1, query.k - 1]",
+    )
+    _check(
+        cfg.train.ranking_loss in RANKING_LOSSES,
+        "train.ranking_loss",
+        cfg.train.ranking_loss,
+        ", ".join(RANKING_LOSSES),
+    )
     if q.k > 2:
-        _check(cfg.train.label_noise == 0.0, "train.label_noise, query.k", f"{cfg.train.label_noise}, {q.k}", "label_noise 0 with rankings (the noise-aware loss is for pairs)")
+        _check(
+            cfg.train.label_noise == 0.0,
+            "train.label_noise, query.k",
+            f"{cfg.train.label_noise}, {q.k}",
+            "label_noise 0 with rankings (the noise-aware loss is for pairs)",
+        )
         if q.name != "uniform":
-            _check(q.candidates is not None or math.comb(n, q.k) <= MAX_CANDIDATE_SETS, "query.candidates", q.candidates,
-                   f"an integer with query.k={q.k}: all {math.comb(n, q.k)} sets are more than {MAX_CANDIDATE_SETS} to score")  # fmt: skip
+            _check(
+                q.candidates is not None or math.comb(n, q.k) <= MAX_CANDIDATE_SETS,
+                "query.candidates",
+                q.candidates,
+                f"an integer with query.k={q.k}: all {math.comb(n, q.k)} sets are more than {MAX_CANDIDATE_SETS} to score",
+            )
         if q.name == "entropy":
-            _check(q.k <= MAX_ENTROPY_K, "query.k", q.k, f"at most {MAX_ENTROPY_K} with query=entropy (its sum runs over k! rankings)")
+            _check(
+                q.k <= MAX_ENTROPY_K,
+                "query.k",
+                q.k,
+                f"at most {MAX_ENTROPY_K} with query=entropy (its sum runs over k! rankings)",
+            )
     g = tc.grades
     ok = all(isinstance(t, (int, float)) and t >= 0 for t in g) and all(a < b for a, b in zip(g, g[1:])) and len(g) <= 3
     _check(ok, "teacher.grades", g, "[] or 1 to 3 strictly increasing thresholds >= 0, in units of the return scale")
     if g:
         _check(q.k == 2, "teacher.grades, query.k", f"{g}, {q.k}", "grades for pairs only (query.k=2)")
-        _check(tc.eps_equal == 0.0, "teacher.grades, teacher.eps_equal", f"{g}, {tc.eps_equal}", "eps_equal 0 with grades (the first threshold is the equal band)")
-        _check(cfg.train.label_noise == 0.0, "teacher.grades, train.label_noise", f"{g}, {cfg.train.label_noise}", "label_noise 0 with grades (the noise-aware loss is Bradley-Terry's)")
+        _check(
+            tc.eps_equal == 0.0,
+            "teacher.grades, teacher.eps_equal",
+            f"{g}, {tc.eps_equal}",
+            "eps_equal 0 with grades (the first threshold is the equal band)",
+        )
+        _check(
+            cfg.train.label_noise == 0.0,
+            "teacher.grades, train.label_noise",
+            f"{g}, {cfg.train.label_noise}",
+            "label_noise 0 with grades (the noise-aware loss is Bradley-Terry's)",
+        )
 
 
 def _validate_human(tc: TeacherConfig) -> None:
     """The labelling page's keys (teacher=human, pbrl/human); checked for every teacher."""
-    _check(isinstance(tc.host, str) and bool(tc.host.strip()), "teacher.host", tc.host, "a host name or IP address to serve the labelling page on")
+    _check(
+        isinstance(tc.host, str) and bool(tc.host.strip()),
+        "teacher.host",
+        tc.host,
+        "a host name or IP address to serve the labelling page on",
+    )
     _check(0 <= tc.port <= 65535, "teacher.port", tc.port, "an integer in [0, 65535] (0: any free port)")
     ok = tc.timeout_s is None or (math.isfinite(tc.timeout_s) and tc.timeout_s > 0)
     _check(ok, "teacher.timeout_s", tc.timeout_s, "null (wait forever) or a number of seconds > 0")
@@ -418,7 +532,12 @@ def check_path_part(key: str, value, hint: str = "") -> str:
     """`value` unchanged if it is safe as one component of a path, else ConfigError naming `key`."""
     text = str(value)
     ok = text not in ("", ".") and not any(c in text for c in ("/", "\\", "\0")) and ".." not in text
-    _check(ok, key, value, "a non-empty name without a path separator (/ or \\) or '..' (it becomes part of the run's folder)" + hint)
+    _check(
+        ok,
+        key,
+        value,
+        "a non-empty name without a path separator (/ or \\) or '..' (it becomes part of the run's folder)" + hint,
+    )
     return text
 
 
@@ -426,7 +545,9 @@ def _validate_names(cfg: RunConfig) -> None:
     for key in PATH_KEYS:
         # task=gym without task.env_id leaves the name, ${task.env_id}, empty: say what is missing
         gym = key == "task.name" and not cfg.task.env_id
-        check_path_part(key, _get(cfg, key), "; task=gym needs task.env_id=... (the name defaults to it)" if gym else "")
+        check_path_part(
+            key, _get(cfg, key), "; task=gym needs task.env_id=... (the name defaults to it)" if gym else ""
+        )
 
 
 # Every key that sets how much work or memory a generation takes: its allowed range. The ranges are
@@ -440,7 +561,11 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "task.population": (1, 4096),
     "task.children": (1, 4096),
     "task.max_steps": (1, 100_000),  # null: the env's own limit (checked with the episode length below)
-    **{f"task.{v}.{k}": r for v in MODEL_VARIANTS for k, r in (("channels", (1, 1024)), ("levels", (1, 16)), ("kernel_size", (1, 256)))},
+    **{
+        f"task.{v}.{k}": r
+        for v in MODEL_VARIANTS
+        for k, r in (("channels", (1, 1024)), ("levels", (1, 16)), ("kernel_size", (1, 256)))
+    },
     "model.ensemble": (1, 64),
     "train.batch_size": (1, 65_536),
     "train.steps_per_generation": (0, 100_000),
@@ -492,25 +617,38 @@ def _validate_bounds(cfg: RunConfig) -> None:
     if s.name == "fixed_rate":
         lo = n / MAX_QUERIES
         _check(
-            s.episodes_per_preference >= lo, "schedule.episodes_per_preference", s.episodes_per_preference,
+            s.episodes_per_preference >= lo,
+            "schedule.episodes_per_preference",
+            s.episodes_per_preference,
             f"a number in [{lo:g}, {BOUNDS['schedule.episodes_per_preference'][1]:g}]: at most {MAX_QUERIES} preferences per generation of {n} training episodes",
-        )  # fmt: skip
+        )
     queries = queries_per_generation(cfg) if s.name != "anneal" or 0 <= s.pretrain <= s.total else 0
     _check(
-        queries <= MAX_QUERIES, "schedule.total, schedule.pretrain", f"{s.total}, {s.pretrain}",
+        queries <= MAX_QUERIES,
+        "schedule.total, schedule.pretrain",
+        f"{s.total}, {s.pretrain}",
         f"at most {MAX_QUERIES} preferences in a generation; anneal's first generation would ask {queries} (budget.episodes={cfg.budget.episodes})",
-    )  # fmt: skip
+    )
     steps = cfg.train.steps_per_generation + cfg.train.steps_per_preference * queries
     _check(
-        steps <= MAX_TRAIN_STEPS, "train.steps_per_generation, train.steps_per_preference",
+        steps <= MAX_TRAIN_STEPS,
+        "train.steps_per_generation, train.steps_per_preference",
         f"{cfg.train.steps_per_generation}, {cfg.train.steps_per_preference}",
         f"at most {MAX_TRAIN_STEPS} training steps in a generation (steps_per_generation + steps_per_preference x up to {queries} preferences)",
-    )  # fmt: skip
+    )
     if cfg.query.name != "uniform" and cfg.query.candidates is None:
         pairs = n * (n - 1) // 2
-        _check(pairs <= BOUNDS["query.candidates"][1], "query.candidates", None, f"an integer in [1, {BOUNDS['query.candidates'][1]:g}]: null scores all {pairs} pairs")
+        _check(
+            pairs <= BOUNDS["query.candidates"][1],
+            "query.candidates",
+            None,
+            f"an integer in [1, {BOUNDS['query.candidates'][1]:g}]: null scores all {pairs} pairs",
+        )
     builtin = BUILTIN.get(cfg.task.name) if not cfg.task.env_id else None
-    if builtin is not None and cfg.condition.model in (None, *MODEL_VARIANTS):  # a gymnasium env's sizes: once inspected (pbrl.loop.run)
+    if builtin is not None and cfg.condition.model in (
+        None,
+        *MODEL_VARIANTS,
+    ):  # a gymnasium env's sizes: once inspected (pbrl.loop.run)
         validate_size(cfg, builtin.steps, builtin.obs_dim, builtin.act_dim)
 
 
@@ -520,14 +658,21 @@ def validate_size(cfg: RunConfig, steps: int, obs_dim: int, act_dim: int) -> Non
     ConfigError naming the keys, before any compute."""
     t, n = cfg.task, cfg.episodes_per_generation + cfg.eval.n_best
     keys = "task.population, task.children, eval.n_best" + (", task.max_steps" if t.env_id else "")
-    _check(n * steps <= MAX_STEPS, keys, f"{n} episodes of {steps} steps", f"at most {MAX_STEPS} episode steps per generation")
+    _check(
+        n * steps <= MAX_STEPS,
+        keys,
+        f"{n} episodes of {steps} steps",
+        f"at most {MAX_STEPS} episode steps per generation",
+    )
     widths = [cfg.history * obs_dim, *t.hidden, act_dim]
     params = sum(a * b + b for a, b in zip(widths, widths[1:]))
     macs = params * n * steps
     _check(
-        macs <= MAX_POLICY_MACS, "task.history, task.hidden, " + keys, f"{params} policy parameters x {n * steps} steps",
+        macs <= MAX_POLICY_MACS,
+        "task.history, task.hidden, " + keys,
+        f"{params} policy parameters x {n * steps} steps",
         f"at most {MAX_POLICY_MACS} policy multiply-adds per generation",
-    )  # fmt: skip
+    )
     m = cfg.model_spec
     if m is None:
         return
@@ -535,11 +680,12 @@ def validate_size(cfg: RunConfig, steps: int, obs_dim: int, act_dim: int) -> Non
     sequences = max(cfg.episodes_per_generation, 2 * cfg.train.batch_size)
     floats = cfg.model.ensemble * m.channels * sequences * (steps + pad) * 2 * m.levels
     _check(
-        floats <= MAX_MODEL_FLOATS, f"train.batch_size, model.ensemble, task.{cfg.condition.model}",
+        floats <= MAX_MODEL_FLOATS,
+        f"train.batch_size, model.ensemble, task.{cfg.condition.model}",
         f"{cfg.train.batch_size}, {cfg.model.ensemble}, {m.channels} channels x {m.levels} levels x kernel {m.kernel_size}",
         f"at most {MAX_MODEL_FLOATS} floats of activations in one model forward (here {floats}: ensemble x channels x "
         f"max(episodes per generation, 2 x batch_size) x (steps + padding {pad}) x 2 x levels)",
-    )  # fmt: skip
+    )
 
 
 def to_dict(cfg: RunConfig) -> dict:

@@ -18,31 +18,31 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 import pbrl
-from pbrl.job import artifacts, checkpoint, directory as jobdir
-from pbrl.evolution import ga
-from pbrl.feedback import query, schedule
-from pbrl.models import return_model
 from pbrl import rng as rngs
-from pbrl.feedback import teacher as teachers
 from pbrl.config import RunConfig, to_dict, validate, validate_size
+from pbrl.evolution import ga
+from pbrl.evolution.policy import PolicySpec, init_population
+from pbrl.evolution.rollout import rollout
+from pbrl.feedback import query, schedule, shapes
+from pbrl.feedback import rank_loop as shapes_loop
+from pbrl.feedback import teacher as teachers
+from pbrl.job import artifacts, checkpoint
+from pbrl.job import directory as jobdir
+from pbrl.job.signals import Stopped, StopRequest
 from pbrl.log.writer import RunLog
 from pbrl.models import bradley_terry as bt
-from pbrl.evolution.policy import PolicySpec, init_population
+from pbrl.models import return_model
 from pbrl.models.return_model import NonFiniteError, ReturnModel, TrueReturn, nanmean
-from pbrl.evolution.rollout import rollout
-from pbrl.feedback import shapes
-from pbrl.feedback import rank_loop as shapes_loop
-from pbrl.job.signals import StopRequest, Stopped
 from pbrl.tasks.registry import TaskEnv, make_vec, task_env
 
 # Choices the paper leaves open, written into every log's metadata (docs/method.md, "Choices the paper leaves open").
@@ -139,11 +139,17 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
             generation=0,
             parents=init_population(spec, n_pop, rng["policy_init"]),
             parent_ids=np.arange(n_pop, dtype=np.int64),
-            next_id=n_pop, episode=0, train_episodes=0, preferences=0, mean_best8=math.nan,
-        )  # fmt: skip
+            next_id=n_pop,
+            episode=0,
+            train_episodes=0,
+            preferences=0,
+            mean_best8=math.nan,
+        )
     resumed_from = state.generation if job.payload is not None else None
     if resumed_from is not None:
-        logging.getLogger("pbrl").info("resuming from the checkpoint at generation %d", resumed_from)  # at the start, not when it ends
+        logging.getLogger("pbrl").info(
+            "resuming from the checkpoint at generation %d", resumed_from
+        )  # at the start, not when it ends
 
     job.dir.mkdir(parents=True, exist_ok=True)
     train_env, eval_env = make_vec(cfg.task, n_children + n_pop), make_vec(cfg.task, n_best)
@@ -168,23 +174,33 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
     def keep(at: checkpoint.LoopState, final: bool = False) -> None:
         """What was learned into the log (pbrl.job.artifacts), before the checkpoint that would skip it on resume."""
         if cfg.log.artifacts and parts.kept_signal is not None:
-            artifacts.save(log, at.generation - 1, final, at.parents, at.parent_ids, parts.kept_signal, cfg, spec, task, signal)
+            artifacts.save(
+                log, at.generation - 1, final, at.parents, at.parent_ids, parts.kept_signal, cfg, spec, task, signal
+            )
 
     bar = _progress(cfg, state.generation)
     status, reason = "failed", ""
     try:
         with nullcontext(job.stop) as stop, teachers.make(cfg, rng["teacher"]) as teacher:
-            if teacher.source == "human":  # waits give up on SIGTERM / Ctrl-C; an interrupted run's answers are taken back
+            if (
+                teacher.source == "human"
+            ):  # waits give up on SIGTERM / Ctrl-C; an interrupted run's answers are taken back
                 teacher.attach(lambda: stop.signal is not None, teacher.previous_logs(job), state.generation)
             parts = Parts(cfg, spec, task, rng, train_env, eval_env, signal, teacher, log, stop=stop)
             while state.generation < cfg.generations:
                 boundary = Boundary(state, {k: g.bit_generator.state for k, g in rng.items()}, signal.snapshot())
                 try:
                     state = _generation(parts, state)
-                except (teachers.AnswerInterrupted, Stopped):  # SIGTERM / Ctrl-C inside the generation: back to its boundary
+                except (
+                    teachers.AnswerInterrupted,
+                    Stopped,
+                ):  # SIGTERM / Ctrl-C inside the generation: back to its boundary
                     back_to(boundary)
                     status, reason = "interrupted", stop.signal
-                    raise RunInterrupted(f"{stop.signal} in generation {state.generation}: abandoned, checkpoint of its start written, run again to resume", stop.signal)
+                    raise RunInterrupted(
+                        f"{stop.signal} in generation {state.generation}: abandoned, checkpoint of its start written, run again to resume",
+                        stop.signal,
+                    ) from None
                 except NonFiniteError as err:
                     back_to(boundary)
                     reason = str(err)
@@ -192,12 +208,20 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
                 log.flush()
                 if bar is not None:
                     bar.update(1)
-                    bar.set_postfix(episodes=str(state.train_episodes), prefs=str(state.preferences), best8=f"{state.mean_best8:.3f}", refresh=False)  # str: tqdm writes 1e+5
+                    bar.set_postfix(
+                        episodes=str(state.train_episodes),
+                        prefs=str(state.preferences),
+                        best8=f"{state.mean_best8:.3f}",
+                        refresh=False,
+                    )  # str: tqdm writes 1e+5
                 if stop.signal is not None and state.generation < cfg.generations:
                     keep(state)
                     save_checkpoint(state)
                     status, reason = "interrupted", stop.signal
-                    raise RunInterrupted(f"{stop.signal} at generation {state.generation}: checkpoint written, run again to resume", stop.signal)
+                    raise RunInterrupted(
+                        f"{stop.signal} at generation {state.generation}: checkpoint written, run again to resume",
+                        stop.signal,
+                    )
                 if state.generation % cfg.checkpoint.every == 0 and state.generation < cfg.generations:
                     keep(state)
                     save_checkpoint(state)
@@ -217,9 +241,15 @@ def _run(cfg: RunConfig, task, job: jobdir.Job) -> Summary:
         eval_env.close()
     job.checkpoint_path.unlink(missing_ok=True)  # the complete log is the record; the checkpoint is spent
     return Summary(
-        cfg.generations, state.train_episodes, state.episode - state.train_episodes, state.preferences,
-        state.mean_best8, job.log_path, time.perf_counter() - start, resumed_from,
-    )  # fmt: skip
+        cfg.generations,
+        state.train_episodes,
+        state.episode - state.train_episodes,
+        state.preferences,
+        state.mean_best8,
+        job.log_path,
+        time.perf_counter() - start,
+        resumed_from,
+    )
 
 
 def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopState:
@@ -237,7 +267,9 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
     parent_of = np.concatenate([state.parent_ids[picked], np.full(n_pop, -1, dtype=np.int64)])
 
     # 2. One episode per child and per parent.
-    eps = rollout(parts.train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps)
+    eps = rollout(
+        parts.train_env, spec, candidates, rngs.reset_seeds(rng["train_seeds"], n_children + n_pop), task.steps
+    )
     parts.stop.check()
 
     # 3. Selection on the condition's signal: the members' mean predicted return (one batched call) or the true return.
@@ -249,21 +281,46 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
     # 4. Mean-of-best-8 on fresh episodes with the true return.
     evals = rollout(parts.eval_env, spec, parents[:n_best], rngs.reset_seeds(rng["eval_seeds"], n_best), task.steps)
     mean_best8 = float(evals.returns.mean())
-    eval_predicted = parts.signal.predict(evals, g).predicted  # held out: never shown to the model or the teacher; NaN without one
+    eval_predicted = parts.signal.predict(
+        evals, g
+    ).predicted  # held out: never shown to the model or the teacher; NaN without one
     parts.stop.check()
 
     first_train = episode
     for role, rows in (("child", slice(0, n_children)), ("parent", slice(n_children, None))):
         log.episodes(
-            episode + rows.indices(n_children + n_pop)[0], g, role,
-            eps.obs[rows], eps.actions[rows], eps.rewards[rows], eps.returns[rows], eps.seeds[rows],
-            ids[rows], parent_of[rows], pred.predicted[rows], pred.signal[rows], eps.lengths[rows], final_obs=eps.final_obs[rows],
-        )  # fmt: skip
+            episode + rows.indices(n_children + n_pop)[0],
+            g,
+            role,
+            eps.obs[rows],
+            eps.actions[rows],
+            eps.rewards[rows],
+            eps.returns[rows],
+            eps.seeds[rows],
+            ids[rows],
+            parent_of[rows],
+            pred.predicted[rows],
+            pred.signal[rows],
+            eps.lengths[rows],
+            final_obs=eps.final_obs[rows],
+        )
     episode += n_children + n_pop
     log.episodes(
-        episode, g, "eval", evals.obs, evals.actions, evals.rewards, evals.returns, evals.seeds,
-        parent_ids[:n_best], np.full(n_best, -1), eval_predicted, np.full(n_best, math.nan), evals.lengths, final_obs=evals.final_obs,
-    )  # fmt: skip
+        episode,
+        g,
+        "eval",
+        evals.obs,
+        evals.actions,
+        evals.rewards,
+        evals.returns,
+        evals.seeds,
+        parent_ids[:n_best],
+        np.full(n_best, -1),
+        eval_predicted,
+        np.full(n_best, math.nan),
+        evals.lengths,
+        final_obs=evals.final_obs,
+    )
     episode += n_best
     train_episodes = state.train_episodes + n_children + n_pop
 
@@ -272,9 +329,14 @@ def _generation(parts: Parts, state: checkpoint.LoopState) -> checkpoint.LoopSta
         preferences = _feedback(parts, g, eps, pred, first_train, preferences, train_episodes)
 
     log.generation(
-        generation=g, episodes=train_episodes, preferences=preferences, mean_best8=mean_best8,
-        best_signal=float(kept_signal[0]), mean_signal=float(kept_signal.mean()), eval_episodes=n_best,
-    )  # fmt: skip
+        generation=g,
+        episodes=train_episodes,
+        preferences=preferences,
+        mean_best8=mean_best8,
+        best_signal=float(kept_signal[0]),
+        mean_signal=float(kept_signal.mean()),
+        eval_episodes=n_best,
+    )
     return checkpoint.LoopState(
         g + 1, parents, parent_ids, state.next_id + n_children, episode, train_episodes, preferences, mean_best8
     )
@@ -297,34 +359,74 @@ def _feedback(parts: Parts, g: int, eps, pred, first_train: int, preferences: in
         i, j, score = (*query.uniform_pair(rng["query"], n), math.nan) if probe else selector.next()
         ti, tj = int(eps.lengths[i]), int(eps.lengths[j])  # each episode's real steps, without the padding
         ask = teachers.Query(
-            cfg.task.name, g, preferences, first_train + i, first_train + j, eps.obs[i, :ti], eps.obs[j, :tj],
-            eps.actions[i, :ti], eps.actions[j, :tj], eps.rewards[i, :ti], eps.rewards[j, :tj], float(true_returns[i]), float(true_returns[j]),
-        )  # fmt: skip
+            cfg.task.name,
+            g,
+            preferences,
+            first_train + i,
+            first_train + j,
+            eps.obs[i, :ti],
+            eps.obs[j, :tj],
+            eps.actions[i, :ti],
+            eps.actions[j, :tj],
+            eps.rewards[i, :ti],
+            eps.rewards[j, :tj],
+            float(true_returns[i]),
+            float(true_returns[j]),
+        )
         answer = parts.teacher.answer(ask)
         p = 1.0 / (1.0 + np.exp(predicted[j] - predicted[i]))  # equation (2) on predicted returns
-        hit = math.nan if answer.label == "skip" else float(bt.correct(np.array([p]), np.array([bt.LABELS[answer.label]]))[0])
+        hit = (
+            math.nan
+            if answer.label == "skip"
+            else float(bt.correct(np.array([p]), np.array([bt.LABELS[answer.label]]))[0])
+        )
         plan.record(hit, probe)
         log.preference(
-            preference=preferences, generation=g, episode_a=ask.episode_a, episode_b=ask.episode_b,
-            label=answer.label, prob_first=float(p), return_a=ask.return_a, return_b=ask.return_b,
+            preference=preferences,
+            generation=g,
+            episode_a=ask.episode_a,
+            episode_b=ask.episode_b,
+            label=answer.label,
+            prob_first=float(p),
+            return_a=ask.return_a,
+            return_b=ask.return_b,
             oracle_label=teachers.oracle_labels(true_returns[i : i + 1], true_returns[j : j + 1])[0],
-            source=parts.teacher.source, query_score=score, response_s=answer.response_s, labeler=answer.labeler,
+            source=parts.teacher.source,
+            query_score=score,
+            response_s=answer.response_s,
+            labeler=answer.labeler,
             grade=answer.grade,
-        )  # fmt: skip
+        )
         if parts.teacher.source == "human":
             log.flush()  # a person's answer is on disk the moment it arrives
         preferences += 1
         hits.append(hit)
         if answer.label != "skip":  # a skipped pair is logged, never trained on
-            answered_a.append(i), answered_b.append(j), targets.append(bt.LABELS[answer.label]), grades.append(answer.grade)
+            (
+                answered_a.append(i),
+                answered_b.append(j),
+                targets.append(bt.LABELS[answer.label]),
+                grades.append(answer.grade),
+            )
     a, b = np.array(answered_a, dtype=np.int64), np.array(answered_b, dtype=np.int64)
-    graded = {"grades": np.array(grades, dtype=np.int64)} if cfg.teacher.grades else {}  # pbrl/models/shaped.py's GradedModel
-    model.add(pred.features[a], pred.features[b], np.array(targets, dtype=np.float32), pred.lengths[a], pred.lengths[b], **graded)
+    graded = (
+        {"grades": np.array(grades, dtype=np.int64)} if cfg.teacher.grades else {}
+    )  # pbrl/models/shaped.py's GradedModel
+    model.add(
+        pred.features[a],
+        pred.features[b],
+        np.array(targets, dtype=np.float32),
+        pred.lengths[a],
+        pred.lengths[b],
+        **graded,
+    )
     train_round(parts, g, train_episodes, preferences, first, len(targets), hits, plan)
     return preferences
 
 
-def train_round(parts: Parts, g: int, train_episodes: int, preferences: int, first: int, answered: int, hits: list, plan) -> None:
+def train_round(
+    parts: Parts, g: int, train_episodes: int, preferences: int, first: int, answered: int, hits: list, plan
+) -> None:
     """The generation's training round after its queries: steps_per_generation + steps_per_preference
     per preference answered (pbrl/feedback/rank_loop.py passes preference-equivalents), then its /model record."""
     cfg = parts.cfg
@@ -332,10 +434,18 @@ def train_round(parts: Parts, g: int, train_episodes: int, preferences: int, fir
     with parts.stop.interruptible():  # a stop request raises at once: back_to undoes every step
         losses, accuracies = parts.signal.train_round(steps, parts.rng["minibatch"], g)
     parts.log.model_round(
-        round=g, generation=g, episodes=train_episodes, preferences=preferences, queries=preferences - first,
-        fresh_accuracy=nanmean(hits), loss=nanmean(losses), train_accuracy=nanmean(accuracies),
-        steps=len(losses), decision=plan.decision, streak=plan.streak,
-    )  # fmt: skip
+        round=g,
+        generation=g,
+        episodes=train_episodes,
+        preferences=preferences,
+        queries=preferences - first,
+        fresh_accuracy=nanmean(hits),
+        loss=nanmean(losses),
+        train_accuracy=nanmean(accuracies),
+        steps=len(losses),
+        decision=plan.decision,
+        streak=plan.streak,
+    )
 
 
 def _metadata(cfg: RunConfig, spec: PolicySpec, signal: ReturnModel | TrueReturn, task: TaskEnv) -> dict[str, str]:
@@ -367,7 +477,16 @@ def _live_view(cfg: RunConfig, task, signal):
         return None
     from pbrl.viz.live import LiveView
 
-    return LiveView(cfg.log.live_addr, cfg.task.name, cfg.condition.name, cfg.seed, cfg.generations, task.steps, cfg.eval.n_best, signal.learns)
+    return LiveView(
+        cfg.log.live_addr,
+        cfg.task.name,
+        cfg.condition.name,
+        cfg.seed,
+        cfg.generations,
+        task.steps,
+        cfg.eval.n_best,
+        signal.learns,
+    )
 
 
 def _progress(cfg: RunConfig, initial: int):

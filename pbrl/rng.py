@@ -11,7 +11,17 @@ import zlib
 import numpy as np
 import torch
 
-STREAMS = ("policy_init", "mutation", "train_seeds", "eval_seeds", "query", "minibatch", "model_init", "dropout", "teacher")
+STREAMS = (
+    "policy_init",
+    "mutation",
+    "train_seeds",
+    "eval_seeds",
+    "query",
+    "minibatch",
+    "model_init",
+    "dropout",
+    "teacher",
+)
 
 
 def stream(seed: int, name: str) -> np.random.Generator:

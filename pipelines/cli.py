@@ -48,8 +48,12 @@ def summary(name: str) -> str:
 
 def usage() -> str:
     width = max(map(len, COMMANDS))
-    lines = ["usage: pbrl SUBCOMMAND [ARGS...]   (pbrl SUBCOMMAND --help: the module's own help)", "",
-             "Evolutionary preference-based RL for POMDPs. Each subcommand runs `python -m MODULE ARGS...`:", ""]  # fmt: skip
+    lines = [
+        "usage: pbrl SUBCOMMAND [ARGS...]   (pbrl SUBCOMMAND --help: the module's own help)",
+        "",
+        "Evolutionary preference-based RL for POMDPs. Each subcommand runs `python -m MODULE ARGS...`:",
+        "",
+    ]
     for name, (module, prefix) in COMMANDS.items():
         lines.append(f"  {name:<{width}}  {' '.join(['python -m', module, *prefix])}")
         lines.append(f"  {'':<{width}}    {summary(name)}")

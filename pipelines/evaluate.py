@@ -37,14 +37,22 @@ def parser() -> argparse.ArgumentParser:
         prog="python -m pipelines.evaluate",
         description="Play a policy saved in a pbrl log on fresh episodes; print the true (and predicted) return.",
     )
-    p.add_argument("log", type=Path, help="a run's log.mcap (complete, or killed after a checkpoint), or its run folder")
+    p.add_argument(
+        "log", type=Path, help="a run's log.mcap (complete, or killed after a checkpoint), or its run folder"
+    )
     p.add_argument("--episodes", type=positive, default=100, help="fresh episodes to play (default: 100)")
     p.add_argument("--seed", type=int, default=0, help="decides the episodes' reset seeds (default: 0)")
-    p.add_argument("--policy", default="best", help="`best` (highest selection signal) or a policy id of the kept population (default: best)")
+    p.add_argument(
+        "--policy",
+        default="best",
+        help="`best` (highest selection signal) or a policy id of the kept population (default: best)",
+    )
     p.add_argument("--generation", type=int, default=None, help="a checkpoint's generation (default: the last saved)")
     p.add_argument("--video", type=Path, default=None, help="write OUT.gif or OUT.mp4 of the first episodes")
     p.add_argument("--video-episodes", type=positive, default=1, help="episodes drawn in the video (default: 1)")
-    p.add_argument("--fps", type=positive, default=None, help="video frame rate (default: 30 for Pendulum-xy, 2 for Copy Memory)")
+    p.add_argument(
+        "--fps", type=positive, default=None, help="video frame rate (default: 30 for Pendulum-xy, 2 for Copy Memory)"
+    )
     return p
 
 
@@ -53,7 +61,9 @@ def episode_seeds(seed: int, n: int) -> np.ndarray:
     return rngs.reset_seeds(rngs.stream(seed, "evaluate"), n)
 
 
-def frames(task: str, env_id: str, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, seed: int) -> list[np.ndarray]:
+def frames(
+    task: str, env_id: str, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, seed: int
+) -> list[np.ndarray]:
     """One episode as RGB frames (H, W, 3) uint8, one per step: obs (T, obs_dim), actions (T, act_dim)."""
     if task == "pendulum_xy":
         return pendulum_frames(actions, seed, obs)
@@ -131,17 +141,23 @@ def write_video(path: Path, images: list[np.ndarray], fps: int, suffix: str | No
     try:
         if suffix == ".gif":
             # loop forever; Pillow would merge identical frames, which would break the one-frame-per-step count
-            iio.imwrite(path, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0, optimize=False, disposal=2)
+            iio.imwrite(
+                path, np.stack(images), extension=".gif", duration=1000.0 / fps, loop=0, optimize=False, disposal=2
+            )
         elif suffix == ".mp4":
             try:
                 iio.imwrite(path, np.stack(images), extension=".mp4", fps=fps, plugin="FFMPEG")
             except OSError:
                 raise
             except Exception as err:  # no ffmpeg backend
-                raise SystemExit(f"--video {path}: mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); {type(err).__name__}: {err}") from err
+                raise SystemExit(
+                    f"--video {path}: mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); {type(err).__name__}: {err}"
+                ) from err
         else:
             raise SystemExit(f"--video {path}: the file must end in .gif or .mp4")
-    except OSError as err:  # a full disk: imageio's writer, when collected, would fail its flush again and print a traceback
+    except (
+        OSError
+    ) as err:  # a full disk: imageio's writer, when collected, would fail its flush again and print a traceback
         code, cause = err.errno, err.strerror or str(err)
         hook, sys.unraisablehook = sys.unraisablehook, lambda _: None
         try:
@@ -157,7 +173,11 @@ def video_needs(path: Path, task: str) -> str:
     """What `--video path` lacks on this machine for this task ("" when nothing): checked before playing."""
     if path.suffix.lower() not in (".gif", ".mp4"):
         return f"--video {path}: the file must end in .gif or .mp4"
-    missing = [name for name, module in (("imageio", "imageio"), ("pygame", "pygame")) if (name == "imageio" or task == "pendulum_xy") and find_spec(module) is None]
+    missing = [
+        name
+        for name, module in (("imageio", "imageio"), ("pygame", "pygame"))
+        if (name == "imageio" or task == "pendulum_xy") and find_spec(module) is None
+    ]
     if missing:
         return f"--video needs {' and '.join(missing)}: pip install -e '.[video]'"
     if path.suffix.lower() == ".mp4" and find_spec("imageio_ffmpeg") is None:
@@ -191,19 +211,31 @@ def main(argv: list[str] | None = None) -> int:
     seeds = episode_seeds(args.seed, args.episodes)
     eps = policy.play(seeds)
     returns = eps.returns
-    print(f"{log}: policy {policy.policy_id} (generation {art.generation}, {art.meta['task']}, {art.meta['condition']})")
-    print(f"true return over {args.episodes} episodes (seed {args.seed}): {returns.mean():.4f} ± {returns.std(ddof=1) if args.episodes > 1 else 0.0:.4f} (mean ± sd)")
+    print(
+        f"{log}: policy {policy.policy_id} (generation {art.generation}, {art.meta['task']}, {art.meta['condition']})"
+    )
+    print(
+        f"true return over {args.episodes} episodes (seed {args.seed}): {returns.mean():.4f} ± {returns.std(ddof=1) if args.episodes > 1 else 0.0:.4f} (mean ± sd)"
+    )
     if art.model_state:
         predicted = artifacts.predict_returns(artifacts.model_from(art), *eps.features(artifacts.model_input_of(art)))
         sd = predicted.std(ddof=1) if args.episodes > 1 else 0.0
-        r = np.corrcoef(predicted, returns)[0, 1] if args.episodes > 2 and returns.std() > 0 and predicted.std() > 0 else float("nan")
-        print(f"predicted return (the saved model): {predicted.mean():.4f} ± {sd:.4f} (mean ± sd); Pearson r with the true return {r:.3f}")
+        r = (
+            np.corrcoef(predicted, returns)[0, 1]
+            if args.episodes > 2 and returns.std() > 0 and predicted.std() > 0
+            else float("nan")
+        )
+        print(
+            f"predicted return (the saved model): {predicted.mean():.4f} ± {sd:.4f} (mean ± sd); Pearson r with the true return {r:.3f}"
+        )
     if args.video is not None:
         n = min(args.video_episodes, args.episodes)
         images = []
         for i in range(n):
             t = int(eps.lengths[i])  # the episode's own steps: the rows after it are padding
-            images += frames(art.meta["task"], policy.env_id, eps.obs[i, :t], eps.actions[i, :t], eps.rewards[i, :t], int(seeds[i]))
+            images += frames(
+                art.meta["task"], policy.env_id, eps.obs[i, :t], eps.actions[i, :t], eps.rewards[i, :t], int(seeds[i])
+            )
         fps = args.fps or (30 if art.meta["task"] == "pendulum_xy" else 2)
         from analysis.outputs import partial_file
 

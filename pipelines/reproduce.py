@@ -75,17 +75,33 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--quick", action="store_true", help="the small grid (+experiment=quick) instead of the paper's (+experiment=paper)")
-    p.add_argument("--launcher", choices=sorted(LAUNCHERS), default="joblib", help="where the runs execute (default: joblib)")
     p.add_argument(
-        "--sweep-dir", type=Path, default=None,
+        "--quick",
+        action="store_true",
+        help="the small grid (+experiment=quick) instead of the paper's (+experiment=paper)",
+    )
+    p.add_argument(
+        "--launcher", choices=sorted(LAUNCHERS), default="joblib", help="where the runs execute (default: joblib)"
+    )
+    p.add_argument(
+        "--sweep-dir",
+        type=Path,
+        default=None,
         help="folder of the runs (default: multirun/paper or multirun/quick); the same folder resumes",
-    )  # fmt: skip
-    p.add_argument("--out", "-o", type=Path, default=None, help="folder for the report and figures (default: reports/paper or reports/quick)")
+    )
+    p.add_argument(
+        "--out",
+        "-o",
+        type=Path,
+        default=None,
+        help="folder for the report and figures (default: reports/paper or reports/quick)",
+    )
     p.add_argument("--no-report", action="store_true", help="only run the grid")
     p.add_argument("--report-only", action="store_true", help="only run the report over an existing sweep folder")
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
-    p.add_argument("overrides", nargs="*", metavar="OVERRIDE", help="Hydra overrides passed to pipelines.train (see below)")
+    p.add_argument(
+        "overrides", nargs="*", metavar="OVERRIDE", help="Hydra overrides passed to pipelines.train (see below)"
+    )
     return p
 
 
@@ -95,7 +111,15 @@ def commands(args: argparse.Namespace) -> tuple[list[str], list[str], Path, Path
     sweep_dir = args.sweep_dir or Path("multirun") / experiment
     out = args.out or Path("reports") / experiment
     config, _, _ = LAUNCHERS[args.launcher]
-    train = [sys.executable, "-m", "pipelines.train", "-m", f"+experiment={experiment}", f"hydra/launcher={config}", f"hydra.sweep.dir={sweep_dir}"]
+    train = [
+        sys.executable,
+        "-m",
+        "pipelines.train",
+        "-m",
+        f"+experiment={experiment}",
+        f"hydra/launcher={config}",
+        f"hydra.sweep.dir={sweep_dir}",
+    ]
     given = {o.split("=", 1)[0].lstrip("+~") for o in args.overrides}
     if args.launcher != "basic" and "log.progress" not in given:
         train.append("log.progress=false")  # parallel runs' progress bars would garble one terminal

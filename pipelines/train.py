@@ -1,7 +1,7 @@
 """Run one experiment into the Hydra job directory (log.mcap beside .hydra/).
 
-    python -m pipelines.train task=pendulum_xy condition=return_model seed=3
-    python -m pipelines.train -m task=copy_memory,pendulum_xy seed=0,1,2
+python -m pipelines.train task=pendulum_xy condition=return_model seed=3
+python -m pipelines.train -m task=copy_memory,pendulum_xy seed=0,1,2
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from hydra.core.utils import JobReturn, JobStatus
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from pbrl.job.checkpoint import CheckpointError
 from pbrl.config import ConfigError, RunConfig
+from pbrl.job.checkpoint import CheckpointError
 from pbrl.job.directory import AlreadyComplete
 from pbrl.job.lock import LockError
 from pbrl.loop import NonFiniteError, RunInterrupted, run
@@ -36,7 +36,9 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
     """The typed config; ConfigError naming any key the schema does not have (`+foo=1` adds one)."""
     unknown = _unknown_keys(cfg, RunConfig)
     if unknown:
-        raise ConfigError(f"invalid config: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; not in the schema (pbrl.config.RunConfig)")
+        raise ConfigError(
+            f"invalid config: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; not in the schema (pbrl.config.RunConfig)"
+        )
     return OmegaConf.to_object(cfg)
 
 
@@ -135,11 +137,16 @@ def _one_line_errors(report):
                 if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise
                 if os_error is not None or config_error is not None:
-                    print(os_error_line(os_error) if os_error is not None else f"error: {config_error}", file=sys.stderr)
+                    print(
+                        os_error_line(os_error) if os_error is not None else f"error: {config_error}", file=sys.stderr
+                    )
                     sys.exit(2)
                 if type(err).__module__.startswith("ray."):  # the launcher lost a job (a worker or node died)
-                    print(f"error: {type(err).__name__}: {str(err).strip().splitlines()[0]} (run the sweep again: "
-                          "complete jobs are skipped, the others resume)", file=sys.stderr)  # fmt: skip
+                    print(
+                        f"error: {type(err).__name__}: {str(err).strip().splitlines()[0]} (run the sweep again: "
+                        "complete jobs are skipped, the others resume)",
+                        file=sys.stderr,
+                    )
                     sys.exit(1)
                 raise
             if _failed_jobs:
@@ -166,7 +173,11 @@ def _write_hydra_dir(task_cfg: DictConfig, out_dir: Path) -> None:
     hydra_cfg = HydraConfig.instance().cfg  # {"hydra": ...}, as Hydra saves it
     folder = out_dir / ".hydra"
     folder.mkdir(parents=True, exist_ok=True)
-    for name, node in (("config.yaml", task_cfg), ("hydra.yaml", hydra_cfg), ("overrides.yaml", hydra_cfg.hydra.overrides.task)):
+    for name, node in (
+        ("config.yaml", task_cfg),
+        ("hydra.yaml", hydra_cfg),
+        ("overrides.yaml", hydra_cfg.hydra.overrides.task),
+    ):
         (folder / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 
 
@@ -193,9 +204,14 @@ def main(cfg: DictConfig) -> None:
         sys.exit({"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130))  # 128 + the signal's number
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
-        summary.generations, summary.episodes, summary.eval_episodes, summary.preferences,
-        summary.mean_best8, summary.wall_s, summary.log_path,
-    )  # fmt: skip
+        summary.generations,
+        summary.episodes,
+        summary.eval_episodes,
+        summary.preferences,
+        summary.mean_best8,
+        summary.wall_s,
+        summary.log_path,
+    )
 
 
 def _hand_over_sigusr2(stopped: str) -> None:
@@ -206,7 +222,7 @@ def _hand_over_sigusr2(stopped: str) -> None:
     if callable(handler):
         try:
             handler(signal.SIGUSR2, None)
-        except Exception as err:  # noqa: BLE001 (submitit's UncompletedJobError)
+        except Exception as err:
             _fail(f"error: {stopped}; not requeued: {err}", 140)
 
 

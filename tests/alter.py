@@ -1,20 +1,20 @@
 """Ways to alter a pbrl log behind valid CRCs, as an adversary (or a careless tool) would.
 
-    rewrite          rewrite a log with the mcap library (every CRC computed by it): the same metadata
-                     (seals intact, or resealed after an edit), with an edited schema and/or messages
-    retype           a FileDescriptorSet edit: one field of one message declared with another type
-    set_field        a message edit: decode, set a field, encode again
-    patch_chunks     own byte edits in an uncompressed log (`log.compression=none`): replace bytes in
-                     the chunks' data (same length), then recompute each chunk's CRC and the summary's
-    zero_crc         set a chunk's CRC field, or the summary's, to 0 ("not computed")
+rewrite          rewrite a log with the mcap library (every CRC computed by it): the same metadata
+                 (seals intact, or resealed after an edit), with an edited schema and/or messages
+retype           a FileDescriptorSet edit: one field of one message declared with another type
+set_field        a message edit: decode, set a field, encode again
+patch_chunks     own byte edits in an uncompressed log (`log.compression=none`): replace bytes in
+                 the chunks' data (same length), then recompute each chunk's CRC and the summary's
+zero_crc         set a chunk's CRC field, or the summary's, to 0 ("not computed")
 """
 
 from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from google.protobuf import descriptor_pb2
 from mcap.reader import make_reader
@@ -27,8 +27,13 @@ MAGIC = b"\x89MCAP0\r\n"
 CHUNK, FOOTER = 0x06, 0x02
 
 
-def rewrite(src: Path, dst: Path, schema_edit: Callable[[str, bytes], bytes] | None = None,
-            message_edit: Callable[[str, bytes], bytes] | None = None, metadata_edit: Callable[[dict], dict] | None = None) -> Path:  # fmt: skip
+def rewrite(
+    src: Path,
+    dst: Path,
+    schema_edit: Callable[[str, bytes], bytes] | None = None,
+    message_edit: Callable[[str, bytes], bytes] | None = None,
+    metadata_edit: Callable[[dict], dict] | None = None,
+) -> Path:
     """dst: src's metadata, schemas, channels and messages through mcap's own Writer (valid CRCs),
     schema data passed through schema_edit(name, data), message data through message_edit(topic, data),
     and the `pbrl` metadata (without its seal) through metadata_edit(entries), sealed again as pbrl would."""
@@ -78,7 +83,9 @@ def retype(message: str, field: str, kind: int) -> Callable[[str, bytes], bytes]
     return edit
 
 
-def set_field(topic: str, field: str, value, where: Callable | None = None, times: int = 1) -> Callable[[str, bytes], bytes]:
+def set_field(
+    topic: str, field: str, value, where: Callable | None = None, times: int = 1
+) -> Callable[[str, bytes], bytes]:
     """A message_edit setting `field` of the first `times` messages of `topic` for which where(msg) holds."""
     left = [times]
 

@@ -12,7 +12,9 @@ import pytest
 
 @pytest.fixture(scope="session")
 def browser():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install -e '.[test]')")
+    sync_api = pytest.importorskip(
+        "playwright.sync_api", reason="playwright is not installed (pip install -e '.[test]')"
+    )
     exe = shutil.which("chromium-headless-shell") or shutil.which("chromium")
     if exe is None:
         pytest.skip("no chromium-headless-shell or chromium on PATH (apt-get install -y chromium-headless-shell)")

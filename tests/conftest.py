@@ -3,7 +3,7 @@ import os
 # The rerun CLI prints an analytics notice on first use; keep test output clean.
 os.environ.setdefault("RERUN_ANALYTICS", "false")
 
-from browser import browser, page  # noqa: E402, F401  (headless Chromium for the labelling-page tests; tests/browser.py)
+from browser import browser, page  # noqa: F401  (headless Chromium for the labelling-page tests; tests/browser.py)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -31,16 +31,18 @@ import signal
 import subprocess
 import sys
 import traceback
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-import pipelines.train  # noqa: E402  (the whole pipeline, imported once: torch, hydra, pbrl)
-from pbrl.job import checkpoint, directory as jobdir, lock as joblock  # noqa: E402
-from pbrl.log import writer  # noqa: E402
+import pipelines.train
+from pbrl.job import checkpoint
+from pbrl.job import directory as jobdir
+from pbrl.job import lock as joblock
+from pbrl.log import writer
 
 
 def _fire(plan: dict) -> None:
@@ -67,7 +69,7 @@ def _usr2_marker(path: str) -> None:
         job = Path(sys.argv[-1].split("=", 1)[1])
         try:
             status = scan_log(job / "log.mcap").metadata.get("pbrl_end", {}).get("status", "open")
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:
             status = f"unreadable: {err}"
         Path(path).write_text(status)
         sys.exit(7)
@@ -172,7 +174,7 @@ def _child(request: dict) -> None:
         code = 0
     except SystemExit as err:
         code = err.code if isinstance(err.code, int) else (0 if err.code is None else 1)
-    except BaseException:  # noqa: BLE001
+    except BaseException:
         traceback.print_exc()
     finally:
         sys.stdout.flush()
@@ -199,9 +201,13 @@ class Client:
     def __init__(self, args: list[str]) -> None:
         self.args = list(args)
         self.proc = subprocess.Popen(
-            [sys.executable, os.path.abspath(__file__)], cwd=ROOT,
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1,
-        )  # fmt: skip
+            [sys.executable, os.path.abspath(__file__)],
+            cwd=ROOT,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            bufsize=1,
+        )
 
     def _ask(self, request: dict) -> dict:
         self.proc.stdin.write(json.dumps(request) + "\n")
@@ -211,7 +217,9 @@ class Client:
         return json.loads(line)
 
     def start(self, job: Path, out: Path, plan: dict | None = None, extra: tuple[str, ...] = ()) -> int:
-        return self._ask({"run": [*self.args, *extra, f"hydra.run.dir={job}"], "out": str(out), "plan": plan or {}})["pid"]
+        return self._ask({"run": [*self.args, *extra, f"hydra.run.dir={job}"], "out": str(out), "plan": plan or {}})[
+            "pid"
+        ]
 
     def wait(self, pid: int, timeout: float = 120) -> int:
         code = self._ask({"wait": pid, "timeout": timeout})["code"]
@@ -249,6 +257,7 @@ def _warm_up() -> None:
     import tempfile
 
     from helpers import compose_run
+
     from pbrl.loop import run
 
     with tempfile.TemporaryDirectory() as d:

@@ -34,7 +34,12 @@ def messages(path) -> tuple[LogScan, dict[str, list[dict]]]:
     scan = LogScan(Path(path))
     out: dict[str, list[dict]] = {}
     for topic, msg, _ in iter_log(path, scan=scan):
-        d = MessageToDict(msg, preserving_proto_field_name=True, always_print_fields_with_no_presence=True, unquote_int64_if_possible=True)
+        d = MessageToDict(
+            msg,
+            preserving_proto_field_name=True,
+            always_print_fields_with_no_presence=True,
+            unquote_int64_if_possible=True,
+        )
         out.setdefault(topic, []).append(d)
     return scan, out
 
@@ -52,8 +57,20 @@ def write_tiny_log(path, generations: int = 3, close: bool = True):
     rng = np.random.default_rng(0)
     for g in range(generations):
         obs = rng.random((4, 7, 1), dtype=np.float32)
-        log.episodes(4 * g, g, "child", obs, obs, obs[..., 0], obs[..., 0].sum(1, dtype=np.float64),
-                     np.arange(4), np.arange(4), np.full(4, -1), np.full(4, math.nan), np.zeros(4))  # fmt: skip
+        log.episodes(
+            4 * g,
+            g,
+            "child",
+            obs,
+            obs,
+            obs[..., 0],
+            obs[..., 0].sum(1, dtype=np.float64),
+            np.arange(4),
+            np.arange(4),
+            np.full(4, -1),
+            np.full(4, math.nan),
+            np.zeros(4),
+        )
         log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
         log.flush()
     if close:
@@ -85,7 +102,9 @@ def die_at_generation(monkeypatch, generation: int) -> None:
 def mounted_tmpfs(path: Path, size: str):
     """A tmpfs of `size` (mount's size=, e.g. 64k) at `path`, made here; the test skips where it cannot mount (not root)."""
     path.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True).returncode:
+    if subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True
+    ).returncode:
         pytest.skip("cannot mount a tmpfs here (needs root)")
     try:
         yield path

@@ -28,17 +28,49 @@ RUNS: dict[str, list[str]] = {
     "cm_true": ["task=copy_memory", "condition=true_return", "budget.episodes=320"],
     "cm_memoryless": ["task=copy_memory", "condition=no_memory", "budget.episodes=320"],
     "pxy_return": ["task=pendulum_xy", "budget.episodes=160", "seed=2"],
-    "pxy_reward": ["task=pendulum_xy", "condition=reward_model", "budget.episodes=160", "teacher=equal", "train.label_noise=0.1"],
+    "pxy_reward": [
+        "task=pendulum_xy",
+        "condition=reward_model",
+        "budget.episodes=160",
+        "teacher=equal",
+        "train.label_noise=0.1",
+    ],
     "pxy_true": ["task=pendulum_xy", "condition=true_return", "budget.episodes=160"],
     "pxy_memoryless": ["task=pendulum_xy", "condition=no_memory", "budget.episodes=160"],
     "cm_rank4": ["task=copy_memory", "+shape=rank4", "budget.episodes=640", "seed=3"],
     "cm_rank4_pairwise": ["task=copy_memory", "+shape=rank4_pairwise", "budget.episodes=640", "seed=3"],
     "cm_graded": ["task=copy_memory", "+shape=graded", "budget.episodes=640", "seed=4"],
-    "cm_noisy_ensemble": ["task=copy_memory", "budget.episodes=320", "teacher=mistake", "model.ensemble=3", "query=disagreement"],
-    "cm_stochastic_entropy": ["task=copy_memory", "budget.episodes=320", "model.ensemble=3", "query=entropy", "teacher=stochastic", "schedule=fixed_rate"],
+    "cm_noisy_ensemble": [
+        "task=copy_memory",
+        "budget.episodes=320",
+        "teacher=mistake",
+        "model.ensemble=3",
+        "query=disagreement",
+    ],
+    "cm_stochastic_entropy": [
+        "task=copy_memory",
+        "budget.episodes=320",
+        "model.ensemble=3",
+        "query=entropy",
+        "teacher=stochastic",
+        "schedule=fixed_rate",
+    ],
     "gym_cartpole": ["task=cartpole_positions", "budget.episodes=160"],
 }
-VOLATILE = {"commit", "git", "host", "hostname", "machine", "started", "time", "date", "python", "versions", "pid", "wall_s"}
+VOLATILE = {
+    "commit",
+    "git",
+    "host",
+    "hostname",
+    "machine",
+    "started",
+    "time",
+    "date",
+    "python",
+    "versions",
+    "pid",
+    "wall_s",
+}
 
 
 def digest(path: Path) -> dict[str, object]:
@@ -49,9 +81,18 @@ def digest(path: Path) -> dict[str, object]:
     with open(path, "rb") as f:
         reader = make_reader(f)
         for _, channel, message in reader.iter_messages(log_time_order=False):
-            h.update(channel.topic.encode() + b"\0" + message.sequence.to_bytes(8, "little") + len(message.data).to_bytes(8, "little") + message.data)
+            h.update(
+                channel.topic.encode()
+                + b"\0"
+                + message.sequence.to_bytes(8, "little")
+                + len(message.data).to_bytes(8, "little")
+                + message.data
+            )
             n += 1
-        meta = sorted((m.name, sorted((k, v) for k, v in m.metadata.items() if k not in VOLATILE and k != "pbrl_sha256")) for m in reader.iter_metadata())
+        meta = sorted(
+            (m.name, sorted((k, v) for k, v in m.metadata.items() if k not in VOLATILE and k != "pbrl_sha256"))
+            for m in reader.iter_metadata()
+        )
     return {"messages": n, "sha256": h.hexdigest(), "metadata": hashlib.sha256(json.dumps(meta).encode()).hexdigest()}
 
 

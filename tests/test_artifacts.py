@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from helpers import compose_run, messages
 from mcap.reader import make_reader
 
 import pbrl
-from helpers import compose_run, messages
 from pbrl.job import artifacts
 from pbrl.loop import run
 
@@ -22,7 +22,15 @@ GENERATIONS = 5  # checkpoint.every=2: artifacts after generations 1 and 3, and 
 @pytest.fixture(scope="module")
 def model_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("artifacts")
-    cfg = compose_run(["task=copy_memory", "condition=return_model", f"budget.episodes={32 * GENERATIONS}", "seed=3", "checkpoint.every=2"])
+    cfg = compose_run(
+        [
+            "task=copy_memory",
+            "condition=return_model",
+            f"budget.episodes={32 * GENERATIONS}",
+            "seed=3",
+            "checkpoint.every=2",
+        ]
+    )
     run(cfg, out)
     _, log = messages(out / "log.mcap")
     return out / "log.mcap", log

@@ -10,16 +10,22 @@ import sys
 import time
 
 import pytest
+from helpers import compose_run
 
 from analysis.cache import FOLDER
 from benchmarks import analysis_cache
-from helpers import compose_run
 from pbrl.loop import run
 
 
 def test_tree_rss_counts_a_child_process():
     mb200 = 200 * 2**20
-    child = subprocess.Popen([sys.executable, "-c", f"import time; b = bytearray({mb200}); b[::4096] = bytes(len(b[::4096])); time.sleep(60)"])
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"import time; b = bytearray({mb200}); b[::4096] = bytes(len(b[::4096])); time.sleep(60)",
+        ]
+    )
     try:
         deadline = time.time() + 30
         while analysis_cache._tree_rss(child.pid) < mb200:  # bytearray zero-fills: its pages are resident

@@ -5,14 +5,20 @@ from __future__ import annotations
 
 import math
 
-import pbrl.tasks.registry
-import pbrl.loop
-from benchmarks import speed
 from helpers import messages
+
+import pbrl.loop
+import pbrl.tasks.registry
+from benchmarks import speed
 
 
 def _run(ms: float, s100k: float = 0.0) -> dict:
-    return {"ms_per_generation": ms, "cpu_ms_per_generation": ms, "s_per_100k_train_episodes": s100k, "wall_s": ms / 1e3}
+    return {
+        "ms_per_generation": ms,
+        "cpu_ms_per_generation": ms,
+        "s_per_100k_train_episodes": s100k,
+        "wall_s": ms / 1e3,
+    }
 
 
 def test_target_rows_against_hand_computed_ratios():
@@ -26,9 +32,15 @@ def test_target_rows_against_hand_computed_ratios():
         "logging": [{"task": "pendulum_xy", "overhead_inside_log_pct": 5.5, "overhead_pct": 2.0}],
         "memory": [{"task": "pendulum_xy", "growth_mb": 10.0, "runs": [{"max_rss_mb": 400.0, "train_episodes": 1}]}],
         "model": {},
-    }  # fmt: skip
+    }
     rows = {r["key"]: r for r in speed.target_rows(measured)}
-    assert set(rows) == {"true_return_generation", "return_model_generation", "copy_memory_return_model", "logging", "memory"}
+    assert set(rows) == {
+        "true_return_generation",
+        "return_model_generation",
+        "copy_memory_return_model",
+        "logging",
+        "memory",
+    }
     t = rows["true_return_generation"]
     assert (t["value"], t["met"], t["goal"]) == (100.0, True, ">= 100")
     r = rows["return_model_generation"]
@@ -46,7 +58,10 @@ def test_target_rows_against_hand_computed_ratios():
 
 
 def test_projected_grid_by_hand():
-    runs = [{"task": "a", "condition": "x", "s_per_100k_train_episodes": 30.0}, {"task": "b", "condition": "x", "s_per_100k_train_episodes": 90.0}]
+    runs = [
+        {"task": "a", "condition": "x", "s_per_100k_train_episodes": 30.0},
+        {"task": "b", "condition": "x", "s_per_100k_train_episodes": 90.0},
+    ]
     p = speed.projected_grid(runs)
     assert (p["runs"], p["cpu_s"], p["wall_s"]) == (16, 120.0 * 8, 120.0 * 8 / 2)
 
@@ -54,7 +69,12 @@ def test_projected_grid_by_hand():
 def test_episode_length_patch_gives_episodes_of_that_length(tmp_path):
     steps, population = 12, 8
     original_steps = pbrl.tasks.registry.BUILTIN["pendulum_xy"].steps
-    cfg = speed.compose("pendulum_xy", "return_model", 2 * 2 * population, extra=(f"task.population={population}", f"task.children={population}"))
+    cfg = speed.compose(
+        "pendulum_xy",
+        "return_model",
+        2 * 2 * population,
+        extra=(f"task.population={population}", f"task.children={population}"),
+    )
     make_vec = pbrl.loop.make_vec
     with speed.episode_length("pendulum_xy", steps):
         summary = pbrl.loop.run(cfg, tmp_path / "job")
@@ -89,7 +109,13 @@ def test_model_throughput_counts_the_tcn_flops_by_hand():
 def test_scaling_rows_are_consistent():
     scale = speed.scaling(points=((8, 10),), conditions=("true_return",), generations=1)
     (row,) = scale["rows"]
-    assert (row["population"], row["children"], row["steps"], row["train_episodes_per_generation"], row["eval_episodes_per_generation"]) == (8, 8, 10, 16, 8)
+    assert (
+        row["population"],
+        row["children"],
+        row["steps"],
+        row["train_episodes_per_generation"],
+        row["eval_episodes_per_generation"],
+    ) == (8, 8, 10, 16, 8)
     assert math.isclose(row["us_per_train_episode_step"], 1e3 * row["ms_per_generation"] / (16 * 10))
     lines = speed.scaling_markdown(scale)
     assert any(line.startswith("| true_return | 8 | 8 | 10 | 160 |") for line in lines)

@@ -1,7 +1,7 @@
 """What a resume compares: every key that can change the log, and nothing else."""
 
-from pbrl.job.checkpoint import config_diff
 from pbrl.config import RunConfig, to_dict
+from pbrl.job.checkpoint import config_diff
 
 
 def test_keys_that_cannot_change_the_log_are_not_compared():

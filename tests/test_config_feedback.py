@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from helpers import compose_run
+
 from pbrl.config import ConfigError, validate
 from pbrl.loop import run
 
@@ -39,6 +39,12 @@ def test_bad_feedback_settings_name_their_keys(overrides, key, tmp_path):
 
 
 def test_good_settings_pass():
-    for overrides in (["teacher=mistake25"], ["teacher=skip"], ["query=entropy", "model.ensemble=2", "query.candidates=496"],
-                      ["schedule=anneal"], ["condition=true_return", "teacher=oracle"], ["teacher.beta=inf"]):  # fmt: skip
+    for overrides in (
+        ["teacher=mistake25"],
+        ["teacher=skip"],
+        ["query=entropy", "model.ensemble=2", "query.candidates=496"],
+        ["schedule=anneal"],
+        ["condition=true_return", "teacher=oracle"],
+        ["teacher.beta=inf"],
+    ):
         validate(compose_run(overrides))

@@ -9,14 +9,14 @@ import typing
 from pathlib import Path
 
 import pytest
-
 from helpers import compose_run
+
 from pbrl.config import RunConfig
-from pbrl.log.schema import END_METADATA, METADATA, TOPICS
 from pbrl.evolution.policy import PolicySpec
+from pbrl.log.schema import END_METADATA, METADATA, TOPICS
+from pbrl.loop import CHOICES, _metadata
 from pbrl.models.return_model import TrueReturn
 from pbrl.tasks.registry import task_env
-from pbrl.loop import CHOICES, _metadata
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -96,7 +96,9 @@ def test_config_groups_list_every_option_with_what_it_changes(pages):
         for path in (ROOT / "conf" / group).glob("*.yaml"):
             assert f"| `{path.stem}`" in text, f"{group}={path.stem} is not in the configuration reference"
     row = next(line for line in text.splitlines() if line.startswith("| `pendulum_xy` |"))
-    assert "`task.history=8`" in row and "`task.hidden=[32,64]`" in row and "`task.sigma=0.1`" in row  # conf/task/pendulum_xy.yaml
+    assert (
+        "`task.history=8`" in row and "`task.hidden=[32,64]`" in row and "`task.sigma=0.1`" in row
+    )  # conf/task/pendulum_xy.yaml
 
 
 def test_log_reference_has_every_field_and_metadata_key(pages):
@@ -114,8 +116,8 @@ def test_every_metadata_key_a_run_writes_is_documented():
     meta = _metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
     assert set(meta) == set(METADATA)
     cfg = compose_run([])
-    from pbrl.models.return_model import make
     from pbrl import rng as rngs
+    from pbrl.models.return_model import make
 
     te = task_env(cfg.task)
     model = make(cfg, te.obs_dim, te.act_dim, te.steps, rngs.streams(0))

@@ -10,15 +10,22 @@ import time
 from pathlib import Path
 
 import pytest
-
 from helpers import compose_run, messages
+
 from pbrl.job.checkpoint import CheckpointError
 from pbrl.log.reader import is_complete, scan_log
 from pbrl.loop import NonFiniteError, run
 
 ROOT = Path(__file__).resolve().parents[1]
 # ~600 Copy Memory generations with the return model: a few seconds, long enough to kill part-way.
-ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=19200", "seed=3", "checkpoint.every=40", "log.progress=false"]
+ARGS = [
+    "task=copy_memory",
+    "condition=return_model",
+    "budget.episodes=19200",
+    "seed=3",
+    "checkpoint.every=40",
+    "log.progress=false",
+]
 
 
 def _start(job_dir: Path) -> subprocess.Popen:
@@ -45,11 +52,16 @@ def reference(tmp_path_factory) -> dict:
 
 def _resume_and_compare(job: Path, reference: dict) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "pipelines.train", *ARGS, f"hydra.run.dir={job}"], cwd=ROOT, capture_output=True, text=True
+        [sys.executable, "-m", "pipelines.train", *ARGS, f"hydra.run.dir={job}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 0, out.stdout + out.stderr
     text = out.stdout + out.stderr
-    assert "resuming from the checkpoint at generation" in text and text.index("resuming from") < text.index("done:")  # said at the start
+    assert "resuming from the checkpoint at generation" in text and text.index("resuming from") < text.index(
+        "done:"
+    )  # said at the start
     scan, resumed = messages(job / "log.mcap")
     assert scan.complete and scan.metadata["pbrl_end"]["status"] == "complete"
     assert resumed == reference  # every message, field by field (timestamps aside)

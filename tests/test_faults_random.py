@@ -10,7 +10,6 @@ milliseconds), plus a few cold `python -m pipelines.train` starts killed during 
 from __future__ import annotations
 
 import collections
-import json
 import os
 import signal
 import subprocess
@@ -20,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fault_server import reference_run, serving
 from helpers import messages
 
@@ -28,7 +26,14 @@ pytestmark = pytest.mark.slow  # kill campaigns: dozens of runs killed and resum
 
 ROOT = Path(__file__).resolve().parents[1]
 # 20 Copy Memory generations with the return model, a checkpoint (and artifacts) after each: about a second.
-ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=640", "seed=5", "checkpoint.every=1", "log.progress=false"]
+ARGS = [
+    "task=copy_memory",
+    "condition=return_model",
+    "budget.episodes=640",
+    "seed=5",
+    "checkpoint.every=1",
+    "log.progress=false",
+]
 LEFTOVERS = ("checkpoint.pt", "checkpoint.pt.tmp", "log.resume.mcap", "log.resume.prev.mcap")
 TIME_BOUND_S = 240  # per campaign: a hang or a far too slow machine fails it; no timing is asserted otherwise
 
@@ -74,8 +79,12 @@ def _phase(job: Path) -> str:
 
 def _cold_start_killed(job: Path, delay: float, sig: int) -> int:
     """A real `python -m pipelines.train` killed `delay` s after exec (during its imports)."""
-    proc = subprocess.Popen([sys.executable, "-m", "pipelines.train", *ARGS, f"hydra.run.dir={job}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pipelines.train", *ARGS, f"hydra.run.dir={job}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     time.sleep(delay)
     proc.send_signal(sig)
     return proc.wait(timeout=60)
@@ -113,7 +122,11 @@ def _campaign(server, reference, tmp_path, sig: str, seed: int, faults_wanted: i
                     pass
             code = server.wait(pid)
             assert code in allowed | {-signal.SIGKILL}, out.read_text()
-            where = f"planted: {plan['at']}" + (f" ({plan.get('when')})" if "when" in plan else "") if plan else f"random moment, {phase}"
+            where = (
+                f"planted: {plan['at']}" + (f" ({plan.get('when')})" if "when" in plan else "")
+                if plan
+                else f"random moment, {phase}"
+            )
             outcomes[(where, code)] += 1
             faults += code in (-signum, 143, -signal.SIGKILL)
             if code == 0 and (job / "log.mcap").exists() and not any((job / n).exists() for n in LEFTOVERS):
@@ -144,7 +157,9 @@ def test_random_sigterms_then_one_rerun_give_the_uninterrupted_log(server, refer
 def test_second_process_on_a_directory_exits_2_and_touches_nothing(server, reference, tmp_path, stagger):
     """Started at the same moment (two forks back to back), and one while the other writes its log."""
     job = tmp_path / "job"
-    first = server.start(job, tmp_path / "first.txt", {"at": "slow", "sleep": 0.05})  # still running when the second starts
+    first = server.start(
+        job, tmp_path / "first.txt", {"at": "slow", "sleep": 0.05}
+    )  # still running when the second starts
     if stagger:
         while not (job / "log.mcap").exists():
             time.sleep(0.005)
@@ -157,6 +172,13 @@ def test_second_process_on_a_directory_exits_2_and_touches_nothing(server, refer
     loser = out[codes.index(2)]
     lines = [line for line in loser.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in loser, loser
-    assert lines[0].startswith(f"error: {job}: job directory is in use by pid ") and " on " in lines[0] and "started" in lines[0]
-    assert sorted(p.name for p in job.iterdir() if not p.name.startswith((".hydra", "train.log"))) == [".pbrl.lock", "log.mcap"]
+    assert (
+        lines[0].startswith(f"error: {job}: job directory is in use by pid ")
+        and " on " in lines[0]
+        and "started" in lines[0]
+    )
+    assert sorted(p.name for p in job.iterdir() if not p.name.startswith((".hydra", "train.log"))) == [
+        ".pbrl.lock",
+        "log.mcap",
+    ]
     assert messages(job / "log.mcap")[1] == reference[0]

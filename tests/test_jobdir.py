@@ -10,7 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from pbrl.job import checkpoint, directory as jobdir
+from pbrl.job import checkpoint
+from pbrl.job import directory as jobdir
 from pbrl.log.reader import scan_log
 from pbrl.log.writer import RunLog
 
@@ -22,8 +23,20 @@ def _log(path, generations: int, config=CONFIG, close: str | None = None):
     log = RunLog(path, {"config": json.dumps(config)})
     obs = np.zeros((2, 7, 1), dtype=np.float32)
     for g in range(generations):
-        log.episodes(2 * g, g, "child", obs, obs, obs[..., 0], np.zeros(2), np.arange(2), np.arange(2),
-                     np.full(2, -1), np.full(2, math.nan), np.zeros(2))  # fmt: skip
+        log.episodes(
+            2 * g,
+            g,
+            "child",
+            obs,
+            obs,
+            obs[..., 0],
+            np.zeros(2),
+            np.arange(2),
+            np.arange(2),
+            np.full(2, -1),
+            np.full(2, math.nan),
+            np.zeros(2),
+        )
         log.generation(generation=g, episodes=2 * (g + 1), mean_best8=-1.0)
         log.flush()
     if close is not None:
@@ -34,7 +47,11 @@ def _log(path, generations: int, config=CONFIG, close: str | None = None):
 
 
 def _checkpoint(d, generation: int, config=CONFIG):
-    payload = {"format": checkpoint.FORMAT, "config": checkpoint.comparable_config(config), "state": {"generation": generation}}
+    payload = {
+        "format": checkpoint.FORMAT,
+        "config": checkpoint.comparable_config(config),
+        "state": {"generation": generation},
+    }
     checkpoint.write_atomic(d / checkpoint.NAME, payload)
 
 

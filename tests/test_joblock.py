@@ -22,7 +22,9 @@ def test_holder_is_named_and_a_kill_releases_the_lock(tmp_path):
         assert proc.stdout.readline().strip() == "held"
         holder = lock_holder(tmp_path)
         assert holder is not None and holder.pid == proc.pid and holder.host == socket.gethostname()
-        with pytest.raises(JobLocked, match=rf"{tmp_path}: job directory is in use by pid {proc.pid} on .*, started 20"):
+        with pytest.raises(
+            JobLocked, match=rf"{tmp_path}: job directory is in use by pid {proc.pid} on .*, started 20"
+        ):
             JobLock(tmp_path).acquire()
     finally:
         proc.send_signal(signal.SIGKILL)
@@ -60,10 +62,17 @@ def _planted(tmp_path, kind: str):
     return lock, target
 
 
-@pytest.mark.parametrize("kind,why", [
-    ("symlink", "a symbolic link"), ("dangling symlink", "a symbolic link"), ("hard link", "a file with 2 hard links"),
-    ("fifo", "not a regular file"), ("directory", "a directory"), ("foreign file", "holds no lock record"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "kind,why",
+    [
+        ("symlink", "a symbolic link"),
+        ("dangling symlink", "a symbolic link"),
+        ("hard link", "a file with 2 hard links"),
+        ("fifo", "not a regular file"),
+        ("directory", "a directory"),
+        ("foreign file", "holds no lock record"),
+    ],
+)
 def test_a_planted_lock_file_is_refused_and_left_as_it_was(tmp_path, kind, why):
     lock, target = _planted(tmp_path, kind)
     before = os.lstat(lock)
@@ -73,7 +82,12 @@ def test_a_planted_lock_file_is_refused_and_left_as_it_was(tmp_path, kind, why):
     assert message.startswith(f"{lock}: ") and why in message and "\n" not in message
     assert target.read_text() == "keep me" and not (tmp_path / "nowhere").exists()  # never followed, never truncated
     after = os.lstat(lock)
-    assert (after.st_mode, after.st_ino, after.st_size, after.st_mtime_ns) == (before.st_mode, before.st_ino, before.st_size, before.st_mtime_ns)
+    assert (after.st_mode, after.st_ino, after.st_size, after.st_mtime_ns) == (
+        before.st_mode,
+        before.st_ino,
+        before.st_size,
+        before.st_mtime_ns,
+    )
     if kind == "foreign file":
         assert lock.read_text() == "not a lock: someone's notes"
     assert lock_holder(lock.parent) is None  # analysis: no holder, and no hang on the FIFO
@@ -82,7 +96,7 @@ def test_a_planted_lock_file_is_refused_and_left_as_it_was(tmp_path, kind, why):
 def test_an_empty_lock_file_or_an_old_record_is_taken(tmp_path):
     """What pbrl itself leaves: an empty file (killed before it wrote its name) or a previous holder's record."""
     (tmp_path / ".pbrl.lock").write_text("")
-    with JobLock(tmp_path) as lock:
+    with JobLock(tmp_path):
         assert lock_holder(tmp_path).pid == os.getpid()
     with JobLock(tmp_path):  # the file now holds this process's old record
         pass
@@ -101,7 +115,9 @@ def test_a_lock_held_under_a_dead_holders_name_is_named_stale(tmp_path):
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     host = socket.gethostname()
-    proc = subprocess.Popen([sys.executable, "-c", STALE, str(tmp_path), str(dead.pid), host], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", STALE, str(tmp_path), str(dead.pid), host], stdout=subprocess.PIPE, text=True
+    )
     try:
         assert proc.stdout.readline().strip() == "held"
         with pytest.raises(JobLocked) as locked:

@@ -8,10 +8,10 @@ from collections import defaultdict
 import numpy as np
 import pytest
 import rerun
-
 from helpers import compose_run, messages
-from pbrl.viz import live, viewer
+
 from pbrl.loop import run
+from pbrl.viz import live, viewer
 
 GENERATIONS = 3
 
@@ -61,7 +61,10 @@ def test_live_stream_matches_the_log(tmp_path, task):
     values = sorted(
         (int(g), float(v[0]))
         for c in batch
-        for g, v in zip(c.to_record_batch().column("generation").to_pylist(), c.to_record_batch().column("Scalars:scalars").to_pylist())
+        for g, v in zip(
+            c.to_record_batch().column("generation").to_pylist(),
+            c.to_record_batch().column("Scalars:scalars").to_pylist(),
+        )
     )
     assert [v for _, v in values] == pytest.approx([m["mean_best8"] for m in with_live["/generation"]], rel=1e-12)
 

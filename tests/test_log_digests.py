@@ -6,7 +6,6 @@ A change that alters a log must say so, regenerate results/ and record the diges
 import json
 
 import pytest
-
 from log_digests import DIGESTS, RUNS, run_all
 
 WANT = json.loads(DIGESTS.read_text())

@@ -50,7 +50,12 @@ def _sequential_float32(spec: PolicySpec, row: np.ndarray, x: np.ndarray) -> np.
 
 def test_forward_is_plain_float32_arithmetic_bit_for_bit():
     # The compiled forward pass (every rollout path's) against the hand-written float32 order.
-    for spec in (PolicySpec(2, 1, 8, (32, 64)), PolicySpec(1, 1, 4, (16, 16)), PolicySpec(3, 2, 2, (5,)), PolicySpec(2, 3, 1, ())):
+    for spec in (
+        PolicySpec(2, 1, 8, (32, 64)),
+        PolicySpec(1, 1, 4, (16, 16)),
+        PolicySpec(3, 2, 2, (5,)),
+        PolicySpec(2, 3, 1, ()),
+    ):
         params = init_population(spec, 5, np.random.default_rng(0)) * 3
         x = np.random.default_rng(1).standard_normal((5, spec.sizes[0])).astype(np.float32)
         out = forward(spec, params, x)

@@ -18,7 +18,9 @@ def test_buffer_grows_and_samples_what_was_added():
 
 def test_member_minibatches_are_row_major_draws():
     buf = PreferenceBuffer(steps=1, channels=1)
-    buf.add(np.arange(10, dtype=np.float32).reshape(10, 1, 1), np.zeros((10, 1, 1), np.float32), np.ones(10, np.float32))
+    buf.add(
+        np.arange(10, dtype=np.float32).reshape(10, 1, 1), np.zeros((10, 1, 1), np.float32), np.ones(10, np.float32)
+    )
     one, _ = buf.sample(np.random.default_rng(3), 5)
     members, _ = buf.sample(np.random.default_rng(3), (2, 5))
     assert members.shape == (2, 5, 2, 1, 1)
@@ -42,5 +44,7 @@ def test_lengths_are_kept_sampled_with_the_pairs_and_checkpointed():
         assert (la, lb) in ({(4, 4), (1, 4)} if p == 0.0 else {(2, 4)} if p == 1.0 else {(3, 2)})
     copy = PreferenceBuffer(steps=4, channels=1)
     copy.load_state_dict(buf.state_dict())
-    assert copy.variable and np.array_equal(copy.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy(),
-                                            buf.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy())  # fmt: skip
+    assert copy.variable and np.array_equal(
+        copy.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy(),
+        buf.sample_with_lengths(np.random.default_rng(1), 8)[2].numpy(),
+    )

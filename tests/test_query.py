@@ -30,7 +30,8 @@ def test_selector_asks_best_remaining_then_falls_back_to_uniform():
     members = np.array([[0.0, 0.1, 5.0, 9.0], [0.0, -0.1, 9.0, 5.0]])
     sel = query.Selector("disagreement", None, rng, members, 4)
     asked = [sel.next() for _ in range(6)]
-    a = np.array([x[0] for x in asked]); b = np.array([x[1] for x in asked])
+    a = np.array([x[0] for x in asked])
+    b = np.array([x[1] for x in asked])
     scores = [x[2] for x in asked]
     np.testing.assert_allclose(scores, query.disagreement(members, a, b))
     assert scores == sorted(scores, reverse=True)

@@ -2,8 +2,9 @@
 what the README says of incomplete runs (they resume)."""
 
 import re
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 from pipelines import reproduce
 

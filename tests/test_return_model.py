@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 import torch
-
 from helpers import compose_run
+
 from pbrl import rng as rngs
 from pbrl.models import bradley_terry as bt
-from pbrl.models.tcn import TCN, TCNSpec
 from pbrl.models.return_model import ReturnModel
+from pbrl.models.tcn import TCN, TCNSpec
 
 
 def _sig(x):
@@ -53,7 +53,9 @@ def test_training_the_ensemble_equals_training_k_models_one_by_one():
     G_a - G_b, so their true gradient is 0 and Adam, dividing by sqrt(v), turns the rounding
     noise there into full steps of size lr, differently in the grouped and the single nets."""
     k, steps = 3, 6
-    cfg = compose_run([f"model.ensemble={k}", "train.label_noise=0.1", "task.return_model.channels=3", "model.input=obs_action"])
+    cfg = compose_run(
+        [f"model.ensemble={k}", "train.label_noise=0.1", "task.return_model.channels=3", "model.input=obs_action"]
+    )
     data = np.random.default_rng(1)
     x_a, x_b = data.normal(size=(2, 20, 7, 2)).astype(np.float32)
     y = data.choice([0.0, 0.5, 1.0], size=20).astype(np.float32)
@@ -96,7 +98,9 @@ def test_training_the_ensemble_equals_training_k_models_one_by_one():
     pred = model.predict(Eps(), 0)
     nets = [TCN(model.spec) for _ in range(k)]
     for m, net in enumerate(nets):  # member m's rows of every parameter, as a lone TCN
-        net.load_state_dict({name: p[m * p.shape[0] // k : (m + 1) * p.shape[0] // k] for name, p in model.net.state_dict().items()})
+        net.load_state_dict(
+            {name: p[m * p.shape[0] // k : (m + 1) * p.shape[0] // k] for name, p in model.net.state_dict().items()}
+        )
     with torch.no_grad():
         each = torch.stack([net.predict_returns(torch.from_numpy(feats)) for net in nets]).double().numpy()
     np.testing.assert_allclose(pred.members, each, rtol=1e-5, atol=1e-7)

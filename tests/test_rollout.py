@@ -23,7 +23,9 @@ def test_lockstep_rollout_equals_step_loop(task, history):
     params *= 4  # large actions: Pendulum's clipping to [-2, 2] is exercised
     seeds = np.random.default_rng(4).integers(0, 2**31, n)
     env = gym.make_vec(env_info.env_id, num_envs=n, vectorization_mode="vector_entry_point")
-    wrapped = gym.vector.VectorWrapper(gym.make_vec(env_info.env_id, num_envs=n, vectorization_mode="vector_entry_point"))
+    wrapped = gym.vector.VectorWrapper(
+        gym.make_vec(env_info.env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    )
     for _ in range(2):  # twice: the second episode starts after the first one's autoreset state
         fast = rollout(env, spec, params, seeds, env_info.steps)
         slow = rollout(wrapped, spec, params, seeds, env_info.steps)  # a wrapper: the generic env.step path
@@ -43,7 +45,13 @@ def test_generic_path_on_pendulum_v1_equals_the_native_pendulum_xy():
     params = init_population(spec, n, np.random.default_rng(5)) * 4
     seeds = np.random.default_rng(6).integers(0, 2**31, n)
     generic = rollout(make_vec(TaskConfig(name="p", env_id="Pendulum-v1", observe=[0, 1]), n), spec, params, seeds, 200)
-    native = rollout(gym.make_vec(TASK_ENVS["pendulum_xy"].env_id, num_envs=n, vectorization_mode="vector_entry_point"), spec, params, seeds, 200)
+    native = rollout(
+        gym.make_vec(TASK_ENVS["pendulum_xy"].env_id, num_envs=n, vectorization_mode="vector_entry_point"),
+        spec,
+        params,
+        seeds,
+        200,
+    )
     for name in ("obs", "actions", "rewards", "lengths"):
         np.testing.assert_array_equal(getattr(generic, name), getattr(native, name), err_msg=name)
 
@@ -52,13 +60,19 @@ def test_discrete_early_termination_matches_a_single_env_loop():
     # CartPole (positions only): argmax actions, one-hot in the episodes, each episode stops at its
     # own termination; checked against one plain gymnasium env per episode.
     from pbrl.config import TaskConfig
-    from pbrl.tasks.gym_task import make_vec
     from pbrl.evolution.policy import forward
+    from pbrl.tasks.gym_task import make_vec
 
     spec, n, steps = PolicySpec(2, 2, 3, (8,)), 10, 60
     params = init_population(spec, n, np.random.default_rng(7)) * 3
     seeds = np.arange(n) + 100
-    eps = rollout(make_vec(TaskConfig(name="c", env_id="CartPole-v1", observe=[0, 2], max_steps=steps), n), spec, params, seeds, steps)
+    eps = rollout(
+        make_vec(TaskConfig(name="c", env_id="CartPole-v1", observe=[0, 2], max_steps=steps), n),
+        spec,
+        params,
+        seeds,
+        steps,
+    )
     assert eps.lengths.min() < eps.lengths.max() <= steps  # episodes of different lengths
     for i in range(n):
         env = gym.make("CartPole-v1", max_episode_steps=steps)

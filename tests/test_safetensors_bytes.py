@@ -37,8 +37,16 @@ print(hashlib.sha256(data).hexdigest())
 def _digests(code: str, n: int) -> set[str]:
     out = set()
     for seed in range(n):
-        env = {**os.environ, "PYTHONHASHSEED": str(seed), "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-        out.add(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout.strip())
+        env = {
+            **os.environ,
+            "PYTHONHASHSEED": str(seed),
+            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+        }
+        out.add(
+            subprocess.run(
+                [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+            ).stdout.strip()
+        )
     return out
 
 
@@ -53,7 +61,11 @@ def test_our_bytes_are_the_same_in_every_process():
 
 def test_the_package_reads_our_bytes_back_exactly():
     st = pytest.importorskip("safetensors.numpy")
-    tensors = {"b": np.arange(6, dtype=np.float32).reshape(2, 3), "a": np.arange(3, dtype=np.int64), "c": np.full(5, 0.25)}
+    tensors = {
+        "b": np.arange(6, dtype=np.float32).reshape(2, 3),
+        "a": np.arange(3, dtype=np.int64),
+        "c": np.full(5, 0.25),
+    }
     data = artifacts._safetensors(tensors, {"z": "1", "y": "2"})
     back = st.load(data)
     assert back.keys() == tensors.keys()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from helpers import compose_run
+
 from pbrl.feedback import query, schedule
 
 

@@ -2,8 +2,8 @@
 made every analysis of its folder fail with an OverflowError)."""
 
 import pytest
-
 from helpers import compose_run
+
 from pbrl.config import SEED_MAX, ConfigError, validate
 
 

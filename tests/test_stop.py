@@ -9,15 +9,22 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from fault_server import reference_run, serving
 from helpers import messages
+
 from pbrl.log.reader import scan_log
 
 # 10 Copy Memory generations whose training rounds take 20 steps plus one per preference, and no
 # periodic checkpoint: the only checkpoint is the stop's.
-ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=320", "seed=5", "checkpoint.every=1000",
-        "train.steps_per_generation=20", "log.progress=false"]  # fmt: skip
+ARGS = [
+    "task=copy_memory",
+    "condition=return_model",
+    "budget.episodes=320",
+    "seed=5",
+    "checkpoint.every=1000",
+    "train.steps_per_generation=20",
+    "log.progress=false",
+]
 IN_GENERATION_1 = 40  # generation 0 takes 22..36 training steps (2..16 preferences), generation 1 at least 22
 WAIT_S = 600  # a bound on every wait, for a machine shared with other work
 
@@ -55,7 +62,9 @@ def _resumes_to(server, job: Path, reference: dict) -> None:
 
 
 def test_sigterm_inside_the_training_round_stops_before_the_round_ends(server, reference, tmp_path):
-    end, log, _ = _stopped(server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "TERM"}, 143)
+    end, log, _ = _stopped(
+        server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "TERM"}, 143
+    )
     assert (end["status"], end["reason"], end["generations"]) == ("interrupted", "SIGTERM", "1")
     # generation 1 asked its preferences (logged before its training round) but never logged the
     # round: the stop came from inside it, not at the generation's end
@@ -65,7 +74,9 @@ def test_sigterm_inside_the_training_round_stops_before_the_round_ends(server, r
 
 
 def test_sigterm_inside_the_feedback_loop_stops_before_the_next_query(server, reference, tmp_path):
-    end, log, _ = _stopped(server, tmp_path / "job", {"at": "answer", "nth": 20, "signal": "TERM"}, 143)  # generation 1 or later
+    end, log, _ = _stopped(
+        server, tmp_path / "job", {"at": "answer", "nth": 20, "signal": "TERM"}, 143
+    )  # generation 1 or later
     assert (end["status"], end["reason"]) == ("interrupted", "SIGTERM")
     last = max(_generations(log, "/preference"))
     assert last not in _generations(log, "/model") and last not in _generations(log, "/generation")
@@ -78,7 +89,9 @@ def test_a_second_ctrl_c_during_the_stop_changes_nothing(server, reference, tmp_
     """The first Ctrl-C lands in a training round, the second in the middle of the stop's checkpoint
     write: no traceback, status interrupted, and the run resumes to the uninterrupted log."""
     second = {"at": "checkpoint", "nth": 1, "when": "mid", "signal": "INT"}
-    end, _, text = _stopped(server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "INT", "also": [second]}, 130)
+    end, _, text = _stopped(
+        server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "INT", "also": [second]}, 130
+    )
     assert (end["status"], end["reason"]) == ("interrupted", "SIGINT")
     assert "SIGINT again: already stopping" in text
     _resumes_to(server, tmp_path / "job", reference)
@@ -88,7 +101,12 @@ def test_sigusr2_with_a_handler_stops_then_hands_over(server, reference, tmp_pat
     """submitit installs a SIGUSR2 handler that requeues the task and exits: the run stops first,
     with its log closed, and then the handler runs (here it records the log's status and exits 7)."""
     marker = tmp_path / "handler.txt"
-    end, _, _ = _stopped(server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "USR2", "usr2_marker": str(marker)}, 7)
+    end, _, _ = _stopped(
+        server,
+        tmp_path / "job",
+        {"at": "train_step", "nth": IN_GENERATION_1, "signal": "USR2", "usr2_marker": str(marker)},
+        7,
+    )
     assert (end["status"], end["reason"]) == ("interrupted", "SIGUSR2")
     assert marker.read_text() == "interrupted"  # the handler ran after the log was closed
     _resumes_to(server, tmp_path / "job", reference)
@@ -97,5 +115,10 @@ def test_sigusr2_with_a_handler_stops_then_hands_over(server, reference, tmp_pat
 def test_without_a_handler_sigusr2_is_not_caught(server, tmp_path):
     """pbrl leaves SIGUSR2 to its default (the process ends) unless something installed a handler."""
     out = tmp_path / "out.txt"
-    assert server.wait(server.start(tmp_path / "job", out, {"at": "train_step", "nth": IN_GENERATION_1, "signal": "USR2"}), WAIT_S) == -12
+    assert (
+        server.wait(
+            server.start(tmp_path / "job", out, {"at": "train_step", "nth": IN_GENERATION_1, "signal": "USR2"}), WAIT_S
+        )
+        == -12
+    )
     assert "pbrl_end" not in scan_log(tmp_path / "job" / "log.mcap").metadata

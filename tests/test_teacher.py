@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-
 from helpers import compose_run
-from pbrl.feedback import teacher as teachers
+
 from pbrl.config import TeacherConfig
+from pbrl.feedback import teacher as teachers
 
 
 def _teacher(seed=0, scale=1.0, **knobs):
@@ -35,7 +35,12 @@ def test_myopic_return_by_hand():
 def test_skip_equal_and_order_of_the_knobs():
     t = _teacher(scale=2.0, skip_below=-1.0, eps_equal=0.5)
     # max(G) < -1: skip (before anything else); |diff| < 0.5 * 2 = 1: tie; else the oracle
-    assert t.labels(np.array([-3.0, 0.0, 0.0, 5.0]), np.array([-2.0, 0.9, -1.0, -5.0])) == ["skip", "tie", "first", "first"]
+    assert t.labels(np.array([-3.0, 0.0, 0.0, 5.0]), np.array([-2.0, 0.9, -1.0, -5.0])) == [
+        "skip",
+        "tie",
+        "first",
+        "first",
+    ]
     # a mistake is applied before equal: a flipped near pair is still a tie; a tie is never flipped
     t = _teacher(eps_mistake=1.0, eps_equal=0.1)
     assert t.labels(np.array([0.0, 1.0, 2.0]), np.array([0.05, 0.0, 2.0])) == ["tie", "second", "tie"]
@@ -44,8 +49,21 @@ def test_skip_equal_and_order_of_the_knobs():
 def test_answer_is_synthetic_and_a_context_manager():
     cfg = compose_run([])
     with teachers.make(cfg, np.random.default_rng(0)) as t:
-        q = teachers.Query("copy_memory", 3, 7, 10, 11, np.zeros((7, 1)), np.zeros((7, 1)), np.zeros((7, 1)), np.zeros((7, 1)),
-                           np.zeros(7, np.float32), np.ones(7, np.float32), 0.0, 7.0)  # fmt: skip
+        q = teachers.Query(
+            "copy_memory",
+            3,
+            7,
+            10,
+            11,
+            np.zeros((7, 1)),
+            np.zeros((7, 1)),
+            np.zeros((7, 1)),
+            np.zeros((7, 1)),
+            np.zeros(7, np.float32),
+            np.ones(7, np.float32),
+            0.0,
+            7.0,
+        )
         a = t.answer(q)
     assert t.source == "synthetic" and a.label == "second" and math.isnan(a.response_s) and a.labeler == ""
 
@@ -80,9 +98,13 @@ def test_same_stream_same_labels():
 
 
 def test_human_teacher_is_the_hooked_module(monkeypatch):
-    import types, sys
+    import sys
+    import types
 
     fake = types.ModuleType("pbrl.feedback.human")
     fake.make = lambda cfg: ("human teacher for", cfg.task.name)
     monkeypatch.setitem(sys.modules, "pbrl.feedback.human", fake)
-    assert teachers.make(compose_run(["teacher=human"]), np.random.default_rng(0)) == ("human teacher for", "copy_memory")
+    assert teachers.make(compose_run(["teacher=human"]), np.random.default_rng(0)) == (
+        "human teacher for",
+        "copy_memory",
+    )

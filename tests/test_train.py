@@ -8,8 +8,8 @@ from collections import Counter
 
 import numpy as np
 import pytest
-
 from helpers import compose_run, messages
+
 from pbrl.config import ConfigError
 from pbrl.job.directory import AlreadyComplete
 from pbrl.log.reader import is_complete
@@ -54,10 +54,15 @@ def test_run_logs_every_episode_and_preference(tmp_path, task, condition):
     if condition in ("return_model", "reward_model"):
         assert summary.preferences >= 2 * generations  # patience 2: at least two per generation
         assert len(log["/model"]) == generations
-        assert meta["model_params"] == {
-            ("copy_memory", "return_model"): "441", ("copy_memory", "reward_model"): "441",
-            ("pendulum_xy", "return_model"): "5497", ("pendulum_xy", "reward_model"): "5761",
-        }[task, condition]  # fmt: skip
+        assert (
+            meta["model_params"]
+            == {
+                ("copy_memory", "return_model"): "441",
+                ("copy_memory", "reward_model"): "441",
+                ("pendulum_xy", "return_model"): "5497",
+                ("pendulum_xy", "reward_model"): "5761",
+            }[task, condition]
+        )
         train_ids = {e["episode"] for e in episodes if e["role"] != "eval"}
         assert all(p["episode_a"] in train_ids and p["episode_b"] in train_ids for p in prefs)
     else:

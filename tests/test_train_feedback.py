@@ -6,13 +6,20 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from helpers import Killed, compose_run, die_at_generation, messages
+
 from pbrl.loop import run
 
 NOISY = [  # 10 Copy Memory generations each
     ["teacher=stochastic", "model.ensemble=3", "query=disagreement", "train.label_noise=0.1", "model.dropout=0.1"],
-    ["teacher=mistake25", "model.ensemble=3", "query=entropy", "query.candidates=40", "schedule=fixed_rate", "teacher.gamma=0.9"],
+    [
+        "teacher=mistake25",
+        "model.ensemble=3",
+        "query=entropy",
+        "query.candidates=40",
+        "schedule=fixed_rate",
+        "teacher.gamma=0.9",
+    ],
 ]
 BASE = ["task=copy_memory", "budget.episodes=320", "seed=2"]
 

@@ -13,8 +13,8 @@ from collections import Counter
 
 import numpy as np
 import pytest
-
 from helpers import compose_run, messages
+
 from pbrl.config import ConfigError
 from pbrl.loop import run
 
@@ -26,12 +26,20 @@ def check_log(path, generations: int, obs_dim: int, act_dim: int, max_steps: int
     assert scan.complete
     episodes = log["/episode"]
     assert [e["episode"] for e in episodes] == list(range(generations * 10))
-    assert Counter(e["role"] for e in episodes) == {"child": 4 * generations, "parent": 4 * generations, "eval": 2 * generations}
+    assert Counter(e["role"] for e in episodes) == {
+        "child": 4 * generations,
+        "parent": 4 * generations,
+        "eval": 2 * generations,
+    }
     for e in episodes:
         steps = e["steps"]
         assert 1 <= steps <= max_steps
         assert e["obs_dim"] == obs_dim and e["act_dim"] == act_dim
-        assert len(e["observations"]) == steps * obs_dim and len(e["actions"]) == steps * act_dim and len(e["rewards"]) == steps
+        assert (
+            len(e["observations"]) == steps * obs_dim
+            and len(e["actions"]) == steps * act_dim
+            and len(e["rewards"]) == steps
+        )
         assert math.isclose(sum(e["rewards"]), e["true_return"], rel_tol=1e-6, abs_tol=1e-6)
     gens = log["/generation"]
     assert len(gens) == generations
@@ -50,7 +58,16 @@ def check_log(path, generations: int, obs_dim: int, act_dim: int, max_steps: int
 
 
 def test_cartpole_positions_discrete_early_termination(tmp_path):
-    cfg = compose_run(["task=cartpole_positions", "condition=return_model", *SMALL, "task.max_steps=60", "budget.episodes=24", "seed=2"])
+    cfg = compose_run(
+        [
+            "task=cartpole_positions",
+            "condition=return_model",
+            *SMALL,
+            "task.max_steps=60",
+            "budget.episodes=24",
+            "seed=2",
+        ]
+    )
     run(cfg, tmp_path)
     episodes = check_log(tmp_path / "log.mcap", 3, obs_dim=2, act_dim=2, max_steps=60, model=True)
     lengths = [e["steps"] for e in episodes]
@@ -65,7 +82,16 @@ def test_cartpole_positions_discrete_early_termination(tmp_path):
 
 
 def test_mountaincar_position_only(tmp_path):
-    cfg = compose_run(["task=mountaincar_position", "condition=return_model", *SMALL, "task.max_steps=40", "budget.episodes=16", "seed=3"])
+    cfg = compose_run(
+        [
+            "task=mountaincar_position",
+            "condition=return_model",
+            *SMALL,
+            "task.max_steps=40",
+            "budget.episodes=16",
+            "seed=3",
+        ]
+    )
     run(cfg, tmp_path)
     episodes = check_log(tmp_path / "log.mcap", 2, obs_dim=1, act_dim=1, max_steps=40, model=True)
     assert all(-1.0 <= a <= 1.0 for e in episodes for a in e["actions"])  # clipped to the Box
@@ -115,8 +141,15 @@ def test_interrupted_cartpole_run_resumes_to_the_same_log(tmp_path, monkeypatch)
     # again logs what an uninterrupted run logs.
     import pbrl.loop as train
 
-    overrides = ["task=cartpole_positions", "condition=return_model", *SMALL, "task.max_steps=40", "budget.episodes=32",
-                 "checkpoint.every=1", "seed=8"]  # fmt: skip
+    overrides = [
+        "task=cartpole_positions",
+        "condition=return_model",
+        *SMALL,
+        "task.max_steps=40",
+        "budget.episodes=32",
+        "checkpoint.every=1",
+        "seed=8",
+    ]
     run(compose_run(overrides), tmp_path / "whole")
     real = train._generation
 

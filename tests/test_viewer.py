@@ -33,5 +33,7 @@ def test_return_so_far_for_the_step_timeline(tmp_path):
 @pytest.mark.parametrize("timeline", ["generation", "step", "training_episodes", "episode"])
 @pytest.mark.parametrize("task", ["copy_memory", "pendulum_xy"])
 def test_blueprint_for_every_timeline(task, timeline):
-    bp = viewer.blueprint(task, [0, 5, 9], list(viewer.SERIES), timeline, 7 if task == "copy_memory" else 200, 8, last_generation=9)
+    bp = viewer.blueprint(
+        task, [0, 5, 9], list(viewer.SERIES), timeline, 7 if task == "copy_memory" else 200, 8, last_generation=9
+    )
     assert isinstance(bp, rr.blueprint.Blueprint)

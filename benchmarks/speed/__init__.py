@@ -88,12 +88,51 @@ from benchmarks.speed.report import machine, markdown, scaling_markdown, targets
 from benchmarks.speed.rollouts import STEP_LOOP, rollout_comparison, step_loop
 from benchmarks.speed.runs import NullRunLog, compose, episode_length, logging_overhead, timed_run
 from benchmarks.speed.scaling import SCALING_CONDITIONS, SCALING_POINTS, scaling
-from benchmarks.speed.targets import GOALS, MODEL_JOBS, TARGET_JOBS, fastest_model, measure_targets, projected_grid, target_rows
+from benchmarks.speed.targets import (
+    GOALS,
+    MODEL_JOBS,
+    TARGET_JOBS,
+    fastest_model,
+    measure_targets,
+    projected_grid,
+    target_rows,
+)
 
 __all__ = [
-    "CONDITIONS", "EPISODES_PER_GENERATION", "GOALS", "MODEL_JOBS", "PER_100K", "ROOT", "SCALING_CONDITIONS", "SCALING_POINTS",
-    "STEP_LOOP", "TARGET_JOBS", "TASKS", "NullRunLog", "child_run", "compose", "ensemble_costs", "ensemble_markdown",
-    "episode_length", "fastest_model", "logging_overhead", "machine", "main", "markdown", "matmul_gflops", "measure_targets",
-    "model_throughput", "peak_memory", "projected_grid", "rollout_comparison", "scaling", "scaling_markdown", "step_loop",
-    "target_rows", "targets", "targets_markdown", "tcn_flops", "timed_run",
-]  # fmt: skip
+    "CONDITIONS",
+    "EPISODES_PER_GENERATION",
+    "GOALS",
+    "MODEL_JOBS",
+    "PER_100K",
+    "ROOT",
+    "SCALING_CONDITIONS",
+    "SCALING_POINTS",
+    "STEP_LOOP",
+    "TARGET_JOBS",
+    "TASKS",
+    "NullRunLog",
+    "child_run",
+    "compose",
+    "ensemble_costs",
+    "ensemble_markdown",
+    "episode_length",
+    "fastest_model",
+    "logging_overhead",
+    "machine",
+    "main",
+    "markdown",
+    "matmul_gflops",
+    "measure_targets",
+    "model_throughput",
+    "peak_memory",
+    "projected_grid",
+    "rollout_comparison",
+    "scaling",
+    "scaling_markdown",
+    "step_loop",
+    "target_rows",
+    "targets",
+    "targets_markdown",
+    "tcn_flops",
+    "timed_run",
+]

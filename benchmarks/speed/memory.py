@@ -39,6 +39,8 @@ def peak_memory(task: str, condition: str, budgets: tuple[int, ...]) -> dict:
         if out.returncode != 0:
             raise RuntimeError(f"memory run failed:\n{out.stderr[-3000:]}")
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        runs.append({k: r[k] for k in ("train_episodes", "generations", "preferences", "max_rss_mb", "rss_end_mb", "wall_s")})
+        runs.append(
+            {k: r[k] for k in ("train_episodes", "generations", "preferences", "max_rss_mb", "rss_end_mb", "wall_s")}
+        )
     growth = runs[-1]["max_rss_mb"] - runs[0]["max_rss_mb"]
     return {"task": task, "condition": condition, "runs": runs, "growth_mb": growth}

@@ -9,8 +9,14 @@ from benchmarks.speed.common import EPISODES_PER_GENERATION
 from benchmarks.speed.runs import compose
 
 
-def model_throughput(task: str = "pendulum_xy", condition: str = "return_model", calls: int = 20, repeats: int = 3,
-                     predict_episodes: int = 40, seed: int = 0) -> dict:  # fmt: skip
+def model_throughput(
+    task: str = "pendulum_xy",
+    condition: str = "return_model",
+    calls: int = 20,
+    repeats: int = 3,
+    predict_episodes: int = 40,
+    seed: int = 0,
+) -> dict:
     """GFLOP/s of the return model's training step and prediction, beside torch.matmul's.
 
     The model is the condition's (`return_model.make`, the run's config), its buffer filled with
@@ -24,10 +30,11 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
     (M = episodes x T, K = channels x kernel size, N = channels), and one 1024^3 GEMM."""
     import numpy as np
     import torch
-    from pbrl.models import return_model
+
     from pbrl import rng as rngs
     from pbrl.evolution.policy import PolicySpec, init_population
     from pbrl.evolution.rollout import rollout
+    from pbrl.models import return_model
     from pbrl.tasks.registry import make_vec, task_env
 
     cfg = compose(task, condition, EPISODES_PER_GENERATION, seed)
@@ -38,7 +45,13 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
     spec = PolicySpec(te.obs_dim, te.act_dim, cfg.history, tuple(cfg.task.hidden))
     n = predict_episodes
     env = make_vec(cfg.task, n)
-    eps = rollout(env, spec, init_population(spec, n, streams["policy_init"]), rngs.reset_seeds(streams["train_seeds"], n), te.steps)
+    eps = rollout(
+        env,
+        spec,
+        init_population(spec, n, streams["policy_init"]),
+        rngs.reset_seeds(streams["train_seeds"], n),
+        te.steps,
+    )
     env.close()
     features, lengths = eps.features(model.input)  # (n, T', C): T' = T + 1 with the paper's input
     steps = features.shape[1]  # the steps the TCN reads
@@ -56,8 +69,19 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
 
     tcn = model.spec
     episodes = {"train": 2 * cfg.train.batch_size * model.members, "predict": n}
-    out = {"task": task, "condition": condition, "members": model.members, "steps": steps, "model_input": model.input,
-           "tcn": {"in_channels": tcn.in_channels, "channels": tcn.channels, "levels": tcn.levels, "kernel_size": tcn.kernel_size}}  # fmt: skip
+    out = {
+        "task": task,
+        "condition": condition,
+        "members": model.members,
+        "steps": steps,
+        "model_input": model.input,
+        "tcn": {
+            "in_channels": tcn.in_channels,
+            "channels": tcn.channels,
+            "levels": tcn.levels,
+            "kernel_size": tcn.kernel_size,
+        },
+    }
     for name, call in (("train", train), ("predict", predict)):
         call()  # warm-up: first-call costs (oneDNN primitives) stay out
         flops = tcn_flops(tcn, episodes[name], steps, train=name == "train")
@@ -70,10 +94,15 @@ def model_throughput(task: str = "pendulum_xy", condition: str = "return_model",
         m, k, nn = episodes[name] * steps, tcn.channels * tcn.kernel_size, tcn.channels
         gemm = matmul_gflops(m, k, nn, flops, repeats)
         out[name] = {
-            "episodes": episodes[name], "flops": flops, "ms": 1e3 * best, "gflops": flops / best / 1e9,
-            "gemm_shape": [m, k, nn], "gemm_gflops": gemm, "ms_at_gemm_rate": 1e3 * flops / (gemm * 1e9),
+            "episodes": episodes[name],
+            "flops": flops,
+            "ms": 1e3 * best,
+            "gflops": flops / best / 1e9,
+            "gemm_shape": [m, k, nn],
+            "gemm_gflops": gemm,
+            "ms_at_gemm_rate": 1e3 * flops / (gemm * 1e9),
             "gap": gemm / (flops / best / 1e9),
-        }  # fmt: skip
+        }
     out["large_gemm_gflops"] = matmul_gflops(1024, 1024, 1024, 2 * 1024**3, repeats)
     return out
 

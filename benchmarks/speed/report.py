@@ -17,16 +17,28 @@ def machine() -> dict:
 
     model = ""
     with contextlib.suppress(OSError):
-        model = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "")
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--", "pbrl"], cwd=ROOT, capture_output=True, text=True).stdout.strip())
+        model = next(
+            (line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), ""
+        )
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    dirty = bool(
+        subprocess.run(
+            ["git", "status", "--porcelain", "--", "pbrl"], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
+    )
     return {
-        "cpu": model or platform.processor(), "cpus_online": os.cpu_count(),
+        "cpu": model or platform.processor(),
+        "cpus_online": os.cpu_count(),
         "pinned_to": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "python": platform.python_version(), "numpy": numpy.__version__, "torch": torch.__version__,
-        "platform": platform.platform(), "git": commit + ("+dirty" if dirty else ""),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "torch": torch.__version__,
+        "platform": platform.platform(),
+        "git": commit + ("+dirty" if dirty else ""),
         "loadavg_start": os.getloadavg(),
-    }  # fmt: skip
+    }
 
 
 def markdown(result: dict) -> str:
@@ -76,15 +88,20 @@ def markdown(result: dict) -> str:
         desc = ", ".join(
             f"{r['max_rss_mb']:.0f} MB at {r['train_episodes']} episodes ({r['preferences']} preferences; {r['rss_end_mb']:.0f} MB at the end)"
             for r in runs
-        )  # fmt: skip
-        lines.append(f"| peak RSS (ru_maxrss), {mem['task']} {mem['condition']}, fresh process | {desc}: {mem['growth_mb']:+.1f} MB |")
+        )
+        lines.append(
+            f"| peak RSS (ru_maxrss), {mem['task']} {mem['condition']}, fresh process | {desc}: {mem['growth_mb']:+.1f} MB |"
+        )
     lines += scaling_markdown(result.get("scaling"))
     grid = result.get("projection")
     if grid:
-        lines += ["", f"PROJECTION, not a measurement: the full grid ({grid['runs']} runs = {len(grid['from'])} task x condition x "
-                      f"{grid['seeds']} seeds, {grid['episodes_per_run']} training episodes each) from the runs table's seconds per 100k: "
-                      f"{grid['cpu_s'] / 60:.1f} core-minutes, {grid['wall_s'] / 60:.1f} minutes on {grid['cores']} cores if two runs at once "
-                      "cost what one costs alone (the grid's wall time is measured separately)."]  # fmt: skip
+        lines += [
+            "",
+            f"PROJECTION, not a measurement: the full grid ({grid['runs']} runs = {len(grid['from'])} task x condition x "
+            f"{grid['seeds']} seeds, {grid['episodes_per_run']} training episodes each) from the runs table's seconds per 100k: "
+            f"{grid['cpu_s'] / 60:.1f} core-minutes, {grid['wall_s'] / 60:.1f} minutes on {grid['cores']} cores if two runs at once "
+            "cost what one costs alone (the grid's wall time is measured separately).",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -98,35 +115,56 @@ def targets_markdown(result: dict) -> list[str]:
     rows = result.get("targets")
     if not rows:
         return []
-    lines = ["Targets (issue 14), measured in this call:", "",
-             "| target | measured | goal | met | detail |", "| --- | ---: | --- | --- | --- |"]  # fmt: skip
+    lines = [
+        "Targets (issue 14), measured in this call:",
+        "",
+        "| target | measured | goal | met | detail |",
+        "| --- | ---: | --- | --- | --- |",
+    ]
     for r in rows:
         met = "–" if r["met"] is None else "yes" if r["met"] else "**no**"
-        lines.append(f"| {r['target']} | {_fmt(r['value'], r['unit'])} | {r['goal'] or 'report'} | {met} | {r['detail']} |")
+        lines.append(
+            f"| {r['target']} | {_fmt(r['value'], r['unit'])} | {r['goal'] or 'report'} | {met} | {r['detail']} |"
+        )
     t = result.get("targets_setup", {})
     gens = ", ".join(f"{task} {g}" for task, g in t.get("generations", {}).items())
-    lines += ["", f"Generation timings: the fastest of {t.get('rounds', '?')} round(s), runs of {gens} generations "
-                  "(32 training + 8 eval episodes each, logging on); the step loop is one Pendulum-v1 gymnasium generation of 32 episodes "
-                  f"(one env.step and one torch MLP forward per step), the fastest of {t.get('step_loop_per_round', 1)} per round. Logging: time inside RunLog's methods over the "
-                  "rest of the return-model run. Memory: peak RSS growth between the two budgets. GFLOP/s: the net's useful FLOPs (forward + backward, `tcn_flops`) "
-                  "over wall time, against torch.matmul on GEMMs of the same FLOPs in the convolutions' im2col shape (M = episodes x T, "
-                  "K = channels x kernel, N = channels) on this core.", ""]  # fmt: skip
+    lines += [
+        "",
+        f"Generation timings: the fastest of {t.get('rounds', '?')} round(s), runs of {gens} generations "
+        "(32 training + 8 eval episodes each, logging on); the step loop is one Pendulum-v1 gymnasium generation of 32 episodes "
+        f"(one env.step and one torch MLP forward per step), the fastest of {t.get('step_loop_per_round', 1)} per round. Logging: time inside RunLog's methods over the "
+        "rest of the return-model run. Memory: peak RSS growth between the two budgets. GFLOP/s: the net's useful FLOPs (forward + backward, `tcn_flops`) "
+        "over wall time, against torch.matmul on GEMMs of the same FLOPs in the convolutions' im2col shape (M = episodes x T, "
+        "K = channels x kernel, N = channels) on this core.",
+        "",
+    ]
     return lines
 
 
 def scaling_markdown(scale: dict | None) -> list[str]:
     if not scale:
         return []
-    lines = ["", f"How cost grows ({scale['task']}, this checkout): marginal ms per generation (a (1 + {scale['generations']})-generation run minus a "
-                 "1-generation run, over " + str(scale["generations"]) + "), P parents + P children training episodes and 8 eval episodes per "
-                 "generation, every episode T steps. Episode length is patched in the benchmark only (pbrl's Pendulum-xy has 200 steps).", "",
-             "| condition | parents P | children | steps T | training episode-steps per generation | ms per generation | CPU ms per generation | µs per training episode-step | fixed ms per run | preferences per generation |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+    lines = [
+        "",
+        f"How cost grows ({scale['task']}, this checkout): marginal ms per generation (a (1 + {scale['generations']})-generation run minus a "
+        "1-generation run, over "
+        + str(scale["generations"])
+        + "), P parents + P children training episodes and 8 eval episodes per "
+        "generation, every episode T steps. Episode length is patched in the benchmark only (pbrl's Pendulum-xy has 200 steps).",
+        "",
+        "| condition | parents P | children | steps T | training episode-steps per generation | ms per generation | CPU ms per generation | µs per training episode-step | fixed ms per run | preferences per generation |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
     for r in scale["rows"]:
-        lines.append(f"| {r['condition']} | {r['population']} | {r['children']} | {r['steps']} | {2 * r['population'] * r['steps']} | "
-                     f"{r['ms_per_generation']:.1f} | {r['cpu_ms_per_generation']:.1f} | {r['us_per_train_episode_step']:.3f} | {r['fixed_ms']:.0f} | {r['preferences_per_generation']:.1f} |")  # fmt: skip
-    lines += ["", "ms per generation ≈ µs per training episode-step x 2P x T / 1000 (the eval episodes and the model's training are inside it; "
-                  "the training grows with T and the preferences asked, not with P)."]  # fmt: skip
+        lines.append(
+            f"| {r['condition']} | {r['population']} | {r['children']} | {r['steps']} | {2 * r['population'] * r['steps']} | "
+            f"{r['ms_per_generation']:.1f} | {r['cpu_ms_per_generation']:.1f} | {r['us_per_train_episode_step']:.3f} | {r['fixed_ms']:.0f} | {r['preferences_per_generation']:.1f} |"
+        )
+    lines += [
+        "",
+        "ms per generation ≈ µs per training episode-step x 2P x T / 1000 (the eval episodes and the model's training are inside it; "
+        "the training grows with T and the preferences asked, not with P).",
+    ]
     return lines
 
 

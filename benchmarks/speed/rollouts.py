@@ -6,7 +6,12 @@ import statistics
 import time
 from collections import deque
 
-STEP_LOOP = {"episodes": 32, "steps": 200, "history": 8, "hidden": (32, 64)}  # one Pendulum-xy generation's training episodes
+STEP_LOOP = {
+    "episodes": 32,
+    "steps": 200,
+    "history": 8,
+    "hidden": (32, 64),
+}  # one Pendulum-xy generation's training episodes
 
 
 def _pendulum_population(seed: int):
@@ -83,13 +88,16 @@ def step_loop(repeats: int, seed: int = 0) -> dict:
         returns = generation()
         times.append(time.perf_counter() - t0)
     base_env.close()
-    return {"s": times, "returns": returns.tolist(), **{k: list(v) if isinstance(v, tuple) else v for k, v in STEP_LOOP.items()}}
+    return {
+        "s": times,
+        "returns": returns.tolist(),
+        **{k: list(v) if isinstance(v, tuple) else v for k, v in STEP_LOOP.items()},
+    }
 
 
 def rollout_comparison(ours_repeats: int, baseline_repeats: int, seed: int = 0) -> dict:
     import gymnasium as gym
     import numpy as np
-
     import torch
 
     import pbrl.tasks  # noqa: F401  (registers the envs)
@@ -111,10 +119,15 @@ def rollout_comparison(ours_repeats: int, baseline_repeats: int, seed: int = 0) 
     base_returns = np.array(base["returns"])
     ours_s, base_s = statistics.median(ours), statistics.median(base["s"])
     return {
-        "episodes": n, "steps": steps, "policy": "H 8, hidden 32-64 (2721 weights)",
-        "ours_s": ours, "baseline_s": base["s"], "ours_median_s": ours_s, "baseline_median_s": base_s,
+        "episodes": n,
+        "steps": steps,
+        "policy": "H 8, hidden 32-64 (2721 weights)",
+        "ours_s": ours,
+        "baseline_s": base["s"],
+        "ours_median_s": ours_s,
+        "baseline_median_s": base_s,
         "speedup": base_s / ours_s,
         # The baseline computes the same episodes (torch's float32 MLP instead of pbrl's compiled one):
         "max_abs_return_difference": float(np.max(np.abs(ours_returns - base_returns))),
         "mean_abs_return": float(np.mean(np.abs(ours_returns))),
-    }  # fmt: skip
+    }

@@ -21,7 +21,14 @@ def compose(task: str, condition: str, episodes: int, seed: int = 0, extra: tupl
     from pipelines.train import to_run_config
 
     register()
-    overrides = [f"task={task}", f"condition={condition}", f"budget.episodes={episodes}", f"seed={seed}", "log.progress=false", *extra]
+    overrides = [
+        f"task={task}",
+        f"condition={condition}",
+        f"budget.episodes={episodes}",
+        f"seed={seed}",
+        "log.progress=false",
+        *extra,
+    ]
     with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
         return to_run_config(hydra_compose(config_name="train", overrides=overrides))
 
@@ -86,8 +93,16 @@ def _timed_run_log():
     return TimedRunLog
 
 
-def timed_run(task: str, condition: str, generations: int, logging: bool = True, seed: int = 0, extra: tuple[str, ...] = (),
-              population: int | None = None, steps: int | None = None) -> dict:  # fmt: skip
+def timed_run(
+    task: str,
+    condition: str,
+    generations: int,
+    logging: bool = True,
+    seed: int = 0,
+    extra: tuple[str, ...] = (),
+    population: int | None = None,
+    steps: int | None = None,
+) -> dict:
     """One run of `generations` generations in a fresh job directory; wall and CPU seconds, and the
     wall seconds spent inside the log's methods. population P: P parents and P children
     (`task.population=P task.children=P`) instead of the task's; steps: every episode this long
@@ -111,20 +126,31 @@ def timed_run(task: str, condition: str, generations: int, logging: bool = True,
         log_bytes = (job / "log.mcap").stat().st_size if logging else 0
     logged = summary.episodes + summary.eval_episodes
     return {
-        "task": task, "condition": condition, "logging": logging, "generations": summary.generations,
-        "train_episodes": summary.episodes, "eval_episodes": summary.eval_episodes, "preferences": summary.preferences,
-        "wall_s": wall, "cpu_s": cpu, "generations_per_s": summary.generations / wall,
-        "ms_per_generation": 1e3 * wall / summary.generations, "cpu_ms_per_generation": 1e3 * cpu / summary.generations,
+        "task": task,
+        "condition": condition,
+        "logging": logging,
+        "generations": summary.generations,
+        "train_episodes": summary.episodes,
+        "eval_episodes": summary.eval_episodes,
+        "preferences": summary.preferences,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "generations_per_s": summary.generations / wall,
+        "ms_per_generation": 1e3 * wall / summary.generations,
+        "cpu_ms_per_generation": 1e3 * cpu / summary.generations,
         "s_per_100k_train_episodes": wall * PER_100K / summary.episodes,
         "cpu_s_per_100k_train_episodes": cpu * PER_100K / summary.episodes,
-        "log_bytes": log_bytes, "log_bytes_per_episode": log_bytes / logged if logging else None,
+        "log_bytes": log_bytes,
+        "log_bytes_per_episode": log_bytes / logged if logging else None,
         "log_s": log_class.seconds if logging else 0.0,
         "log_share_pct": 100 * log_class.seconds / wall if logging else 0.0,
         "preferences_per_generation": summary.preferences / summary.generations,
-        "population": cfg.task.population, "children": cfg.task.children, "steps": steps,
+        "population": cfg.task.population,
+        "children": cfg.task.children,
+        "steps": steps,
         # the training schedule decides how many TCN steps a generation costs
         "train": {k: v for k, v in vars(cfg.train).items()},
-    }  # fmt: skip
+    }
 
 
 @contextlib.contextmanager
@@ -138,8 +164,8 @@ def episode_length(task: str, steps: int | None):
         return
     if task != "pendulum_xy":
         raise ValueError(f"episode length is patched for pendulum_xy only, not {task!r}")
-    import pbrl.tasks.registry
     import pbrl.loop
+    import pbrl.tasks.registry
     from pbrl.tasks.pendulum_xy import PendulumXYVecEnv
 
     patched = dataclasses.replace(pbrl.tasks.registry.BUILTIN[task], steps=steps)
@@ -149,7 +175,11 @@ def episode_length(task: str, steps: int | None):
         return task_cfg.name == task and not getattr(task_cfg, "env_id", "")
 
     def make_vec(task_cfg, num_envs: int):
-        return PendulumXYVecEnv(num_envs, max_episode_steps=steps) if ours(task_cfg) else original_make_vec(task_cfg, num_envs)
+        return (
+            PendulumXYVecEnv(num_envs, max_episode_steps=steps)
+            if ours(task_cfg)
+            else original_make_vec(task_cfg, num_envs)
+        )
 
     def task_env(task_cfg):
         return patched if ours(task_cfg) else original_task_env(task_cfg)
@@ -173,12 +203,17 @@ def logging_overhead(task: str, generations: int, pairs: int) -> dict:
     cpu_on, cpu_off = min(r["cpu_s"] for r in on), min(r["cpu_s"] for r in off)
     inside = min(r["log_s"] / (r["wall_s"] - r["log_s"]) for r in on)
     return {
-        "task": task, "generations": generations, "pairs": pairs,
+        "task": task,
+        "generations": generations,
+        "pairs": pairs,
         # time inside RunLog's methods over the time outside them, in the logging-on runs: the
         # direct measure, immune to the machine's speed drifting between the on and off runs
         "overhead_inside_log_pct": 100 * inside,
-        "wall_s_on": [r["wall_s"] for r in on], "wall_s_off": [r["wall_s"] for r in off],
-        "cpu_s_on": [r["cpu_s"] for r in on], "cpu_s_off": [r["cpu_s"] for r in off],
-        "overhead_pct": 100 * (best_on - best_off) / best_off, "cpu_overhead_pct": 100 * (cpu_on - cpu_off) / cpu_off,
+        "wall_s_on": [r["wall_s"] for r in on],
+        "wall_s_off": [r["wall_s"] for r in off],
+        "cpu_s_on": [r["cpu_s"] for r in on],
+        "cpu_s_off": [r["cpu_s"] for r in off],
+        "overhead_pct": 100 * (best_on - best_off) / best_off,
+        "cpu_overhead_pct": 100 * (cpu_on - cpu_off) / cpu_off,
         "log_bytes_per_episode": on[0]["log_bytes_per_episode"],
-    }  # fmt: skip
+    }

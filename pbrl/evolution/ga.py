@@ -10,7 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def reproduce(parents: np.ndarray, n_children: int, sigma: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def reproduce(
+    parents: np.ndarray, n_children: int, sigma: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """parents (P, D) -> children (C, D) float32 and the index of each child's parent (C,)."""
     idx = rng.integers(0, parents.shape[0], size=n_children)
     noise = rng.standard_normal(size=(n_children, parents.shape[1]), dtype=np.float32)

@@ -71,7 +71,9 @@ class BatchForward:
         self.out = np.empty((params.shape[0], 1, spec.act_dim), dtype=np.float32)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        _forward_rows(self.params, self.layout, np.ascontiguousarray(x[:, 0], dtype=np.float32), self.hidden, self.out[:, 0])
+        _forward_rows(
+            self.params, self.layout, np.ascontiguousarray(x[:, 0], dtype=np.float32), self.hidden, self.out[:, 0]
+        )
         return self.out
 
 

@@ -23,9 +23,9 @@ import gymnasium as gym
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
+from pbrl.evolution.policy import BatchForward, PolicySpec
 from pbrl.models import model_input
 from pbrl.tasks.whole_episodes import WholeEpisodes
-from pbrl.evolution.policy import BatchForward, PolicySpec
 
 
 @dataclass
@@ -33,11 +33,15 @@ class Episodes:
     """N episodes of T steps."""
 
     obs: np.ndarray  # (N, T, obs_dim) float32: O_t, the observation A_t was chosen on
-    actions: np.ndarray  # (N, T, act_dim) float32, clipped to the action space as the env applies them (Discrete: one-hot)
+    actions: (
+        np.ndarray
+    )  # (N, T, act_dim) float32, clipped to the action space as the env applies them (Discrete: one-hot)
     rewards: np.ndarray  # (N, T) float32: R_{t+1}
     seeds: np.ndarray  # (N,) int64 reset seeds
     lengths: np.ndarray | None = None  # (N,) int64 steps of each episode (None: all T); rows past it are zeros
-    final_obs: np.ndarray | None = None  # (N, obs_dim) float32: O_L, the observation episode i's last action led to (terminal or truncated)
+    final_obs: np.ndarray | None = (
+        None  # (N, obs_dim) float32: O_L, the observation episode i's last action led to (terminal or truncated)
+    )
 
     def __post_init__(self):
         if self.lengths is None:
@@ -105,7 +109,9 @@ def _step_loop(env, padded, actions, rewards, seeds, steps: int, h: int, act) ->
     n = padded.shape[0]
     mode = env.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
     if mode != gym.vector.AutoresetMode.NEXT_STEP:  # the final observation is read off the step that ends an episode
-        raise ValueError(f"vector env with autoreset mode {mode}: pbrl's rollout needs next-step autoreset (gymnasium's default)")
+        raise ValueError(
+            f"vector env with autoreset mode {mode}: pbrl's rollout needs next-step autoreset (gymnasium's default)"
+        )
     active = np.ones(n, dtype=bool)
     lengths = np.full(n, steps, dtype=np.int64)
     final = np.zeros((n, padded.shape[2]), dtype=np.float32)

@@ -20,8 +20,15 @@ class EpisodeBuffer:
     each; rankings and graded pairs (pbrl/shapes) use other labels.
     """
 
-    def __init__(self, steps: int, channels: int, items: int = 2, label_shape: tuple[int, ...] = (),
-                 label_dtype: torch.dtype = torch.float32, capacity: int = 256):  # fmt: skip
+    def __init__(
+        self,
+        steps: int,
+        channels: int,
+        items: int = 2,
+        label_shape: tuple[int, ...] = (),
+        label_dtype: torch.dtype = torch.float32,
+        capacity: int = 256,
+    ):
         self._x = torch.empty((capacity, items, steps, channels))
         self._y = torch.empty((capacity, *label_shape), dtype=label_dtype)
         self._len = torch.empty((capacity, items), dtype=torch.int64)
@@ -41,12 +48,18 @@ class EpisodeBuffer:
             self._len = torch.cat([self._len, torch.empty_like(self._len)])
         self._x[self.size : self.size + n] = torch.from_numpy(np.asarray(x, dtype=np.float32))
         self._y[self.size : self.size + n] = torch.from_numpy(np.asarray(labels)).to(self._y.dtype)
-        lengths = np.full((n, self._x.shape[1]), steps, dtype=np.int64) if lengths is None else np.asarray(lengths, dtype=np.int64)
+        lengths = (
+            np.full((n, self._x.shape[1]), steps, dtype=np.int64)
+            if lengths is None
+            else np.asarray(lengths, dtype=np.int64)
+        )
         self._len[self.size : self.size + n] = torch.from_numpy(lengths)
         self.variable = self.variable or bool((lengths < steps).any())
         self.size += n
 
-    def sample_with_lengths(self, rng: np.random.Generator, batch: int | tuple[int, ...]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def sample_with_lengths(
+        self, rng: np.random.Generator, batch: int | tuple[int, ...]
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Uniform with replacement: episodes (*batch, Q, T, C), labels (*batch, *label_shape) and
         lengths (*batch, Q); batch (K, B) draws one minibatch per ensemble member (row-major, so
         K = 1 draws what batch B draws)."""
@@ -54,7 +67,11 @@ class EpisodeBuffer:
         return self._x[idx], self._y[idx], self._len[idx]
 
     def state_dict(self) -> dict:
-        return {"x": self._x[: self.size].clone(), "y": self._y[: self.size].clone(), "lengths": self._len[: self.size].clone()}
+        return {
+            "x": self._x[: self.size].clone(),
+            "y": self._y[: self.size].clone(),
+            "lengths": self._len[: self.size].clone(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.size = 0
@@ -69,11 +86,20 @@ class PreferenceBuffer(EpisodeBuffer):
     def __init__(self, steps: int, channels: int, capacity: int = 256):
         super().__init__(steps, channels, 2, (), torch.float32, capacity)
 
-    def add(self, x_a: np.ndarray, x_b: np.ndarray, targets: np.ndarray,
-            len_a: np.ndarray | None = None, len_b: np.ndarray | None = None) -> None:  # fmt: skip
+    def add(
+        self,
+        x_a: np.ndarray,
+        x_b: np.ndarray,
+        targets: np.ndarray,
+        len_a: np.ndarray | None = None,
+        len_b: np.ndarray | None = None,
+    ) -> None:
         """x_a, x_b (n, T, C); targets (n,) in {0, 0.5, 1}; len_a, len_b (n,) real steps (None: T)."""
         n, steps = len(targets), self.steps
-        lengths = np.stack([np.full(n, steps, dtype=np.int64) if v is None else np.asarray(v, dtype=np.int64) for v in (len_a, len_b)], axis=1)
+        lengths = np.stack(
+            [np.full(n, steps, dtype=np.int64) if v is None else np.asarray(v, dtype=np.int64) for v in (len_a, len_b)],
+            axis=1,
+        )
         self.add_items(np.stack([x_a, x_b], axis=1).reshape(n, 2, *self._x.shape[2:]), targets, lengths)
 
     def sample(self, rng: np.random.Generator, batch: int | tuple[int, ...]) -> tuple[torch.Tensor, torch.Tensor]:

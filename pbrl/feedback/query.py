@@ -56,7 +56,11 @@ class Selector:
             return
         iu, ju = np.triu_indices(n, k=1)
         total = iu.shape[0]
-        pick = np.arange(total) if candidates is None or candidates >= total else np.sort(rng.choice(total, candidates, replace=False))
+        pick = (
+            np.arange(total)
+            if candidates is None or candidates >= total
+            else np.sort(rng.choice(total, candidates, replace=False))
+        )
         a, b = iu[pick], ju[pick]
         flip = rng.random(pick.shape[0]) < 0.5
         a, b = np.where(flip, b, a), np.where(flip, a, b)

@@ -17,10 +17,10 @@ import math
 
 import numpy as np
 
-from pbrl.feedback import schedule
-from pbrl.models.return_model import nanmean
 from pbrl.feedback import rank_query as query
+from pbrl.feedback import schedule
 from pbrl.feedback.ranking import RankQuery, equivalents, oracle, pair_hits
+from pbrl.models.return_model import nanmean
 
 
 def feedback(parts, g: int, eps, pred, first_train: int, preferences: int, train_episodes: int) -> int:
@@ -37,10 +37,16 @@ def feedback(parts, g: int, eps, pred, first_train: int, preferences: int, train
         idx, score = (query.uniform_set(rng["query"], n, k), math.nan) if probe else selector.next()
         steps = [int(eps.lengths[i]) for i in idx]  # each episode's real steps, without the padding
         ask = RankQuery(
-            cfg.task.name, g, preferences, [first_train + int(i) for i in idx], [eps.obs[i, :t] for i, t in zip(idx, steps)],
-            [eps.actions[i, :t] for i, t in zip(idx, steps)], [eps.rewards[i, :t] for i, t in zip(idx, steps)],
-            eps.returns[idx].astype(np.float64), cfg.query.top,
-        )  # fmt: skip
+            cfg.task.name,
+            g,
+            preferences,
+            [first_train + int(i) for i in idx],
+            [eps.obs[i, :t] for i, t in zip(idx, steps)],
+            [eps.actions[i, :t] for i, t in zip(idx, steps)],
+            [eps.rewards[i, :t] for i, t in zip(idx, steps)],
+            eps.returns[idx].astype(np.float64),
+            cfg.query.top,
+        )
         answer = parts.teacher.rank(ask)
         predicted = pred.predicted[idx]
         accuracy, hit = math.nan, math.nan
@@ -51,11 +57,22 @@ def feedback(parts, g: int, eps, pred, first_train: int, preferences: int, train
         plan.record(hit, probe)
         oracle_order, oracle_groups = oracle(ask.returns)
         log.ranking(
-            preference=preferences, generation=g, episodes=ask.episodes, label=answer.label, order=answer.order,
-            groups=answer.groups, returns=ask.returns.tolist(), oracle_order=oracle_order.tolist(),
-            oracle_groups=oracle_groups.tolist(), predicted=predicted.tolist(), top=cfg.query.top or 0,
-            source=parts.teacher.source, query_score=score, response_s=answer.response_s, labeler=answer.labeler,
-        )  # fmt: skip
+            preference=preferences,
+            generation=g,
+            episodes=ask.episodes,
+            label=answer.label,
+            order=answer.order,
+            groups=answer.groups,
+            returns=ask.returns.tolist(),
+            oracle_order=oracle_order.tolist(),
+            oracle_groups=oracle_groups.tolist(),
+            predicted=predicted.tolist(),
+            top=cfg.query.top or 0,
+            source=parts.teacher.source,
+            query_score=score,
+            response_s=answer.response_s,
+            labeler=answer.labeler,
+        )
         if parts.teacher.source == "human":
             log.flush()  # a person's answer is on disk the moment it arrives
         preferences += 1
@@ -66,5 +83,7 @@ def feedback(parts, g: int, eps, pred, first_train: int, preferences: int, train
     model.add_rankings(pred.features[sets], np.array(ranks, dtype=np.int64).reshape(-1, k), pred.lengths[sets])
     from pbrl.loop import train_round  # pbrl.loop imports this module
 
-    train_round(parts, g, train_episodes, preferences, first, equivalents(k, cfg.query.top) * len(ranks), accuracies, plan)
+    train_round(
+        parts, g, train_episodes, preferences, first, equivalents(k, cfg.query.top) * len(ranks), accuracies, plan
+    )
     return preferences

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from pbrl.models.plackett_luce import log_prob_orders, orders, pair_index
 from pbrl.feedback.query import pair_probabilities
+from pbrl.models.plackett_luce import log_prob_orders, orders, pair_index
 
 
 def uniform_set(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
@@ -56,7 +56,11 @@ def _candidates(rng: np.random.Generator, n: int, k: int, candidates: int | None
     total = math.comb(n, k)
     if total <= ENUMERATE:
         sets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
-        return sets if candidates is None or candidates >= total else sets[np.sort(rng.choice(total, candidates, replace=False))]
+        return (
+            sets
+            if candidates is None or candidates >= total
+            else sets[np.sort(rng.choice(total, candidates, replace=False))]
+        )
     seen: dict[tuple, None] = {}  # insertion-ordered; a repeat is drawn again
     while len(seen) < candidates:
         seen.setdefault(tuple(sorted(rng.choice(n, k, replace=False).tolist())), None)
@@ -66,12 +70,16 @@ def _candidates(rng: np.random.Generator, n: int, k: int, candidates: int | None
 class SetSelector:
     """The query method for one generation: `next()` gives (positions (K,), score) one at a time."""
 
-    def __init__(self, name: str, candidates: int | None, k: int, rng: np.random.Generator, members: np.ndarray | None, n: int):
+    def __init__(
+        self, name: str, candidates: int | None, k: int, rng: np.random.Generator, members: np.ndarray | None, n: int
+    ):
         self.name, self.rng, self.n, self.k = name, rng, n, k
         if name == "uniform":
             return
         sets = _candidates(rng, n, k, candidates)
-        sets = np.take_along_axis(sets, np.argsort(rng.random(sets.shape), axis=1), axis=1)  # each shown in a random order
+        sets = np.take_along_axis(
+            sets, np.argsort(rng.random(sets.shape), axis=1), axis=1
+        )  # each shown in a random order
         score = SCORES[name](members, sets)
         best = np.argsort(-score, kind="stable")  # best first; ties keep candidate order
         self._sets, self._score, self._next = sets[best], score[best], 0

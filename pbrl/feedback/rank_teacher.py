@@ -25,7 +25,9 @@ from pbrl.feedback.ranking import RankAnswer, RankQuery, cut_top, sort_desc, tie
 from pbrl.feedback.teacher import judged_returns
 
 
-def order_and_groups(cfg: TeacherConfig, scale: float, g: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def order_and_groups(
+    cfg: TeacherConfig, scale: float, g: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Steps 3 to 5 for judged returns g (K,): (order, groups) of all K positions."""
     if math.isinf(cfg.beta):
         order = sort_desc(g)
@@ -52,7 +54,12 @@ def _swap_neighbours(order: np.ndarray, groups: np.ndarray, first: int) -> tuple
 
 def rank(cfg: TeacherConfig, scale: float, rng: np.random.Generator, query: RankQuery) -> RankAnswer:
     """The synthetic teacher's answer to one ranking query (module docstring)."""
-    g = np.array([judged_returns(np.asarray(r)[None], np.array([ret]), cfg.gamma)[0] for r, ret in zip(query.rewards, query.returns)])
+    g = np.array(
+        [
+            judged_returns(np.asarray(r)[None], np.array([ret]), cfg.gamma)[0]
+            for r, ret in zip(query.rewards, query.returns)
+        ]
+    )
     if cfg.skip_below is not None and g.max() < cfg.skip_below:
         return RankAnswer("skip")
     order, groups = cut_top(*order_and_groups(cfg, scale, g, rng), query.top)

@@ -70,7 +70,9 @@ class Answer:
     label: str  # first | second | tie | skip
     response_s: float = math.nan  # seconds a person took; NaN for synthetic
     labeler: str = ""  # who answered; "" for synthetic
-    grade: int = 0  # teacher.grades: the strength of a first/second answer, 1 .. G (pbrl/feedback/grades.py); 0 for none
+    grade: int = (
+        0  # teacher.grades: the strength of a first/second answer, 1 .. G (pbrl/feedback/grades.py); 0 for none
+    )
 
 
 def oracle_labels(return_a: np.ndarray, return_b: np.ndarray) -> list[str]:
@@ -119,8 +121,10 @@ class SyntheticTeacher:
 
     def answer(self, query: Query) -> Answer:
         # Each episode on its own: a gymnasium task's episodes may differ in length (gamma^(T-t) with its own T).
-        g = [judged_returns(np.asarray(r)[None], np.array([ret]), self.cfg.gamma)[0]
-             for r, ret in ((query.rewards_a, query.return_a), (query.rewards_b, query.return_b))]  # fmt: skip
+        g = [
+            judged_returns(np.asarray(r)[None], np.array([ret]), self.cfg.gamma)[0]
+            for r, ret in ((query.rewards_a, query.return_a), (query.rewards_b, query.return_b))
+        ]
         label = self.labels(np.array(g[:1]), np.array(g[1:]))[0]
         if not self.cfg.grades:
             return Answer(label)
@@ -150,6 +154,8 @@ def make(cfg: RunConfig, rng: np.random.Generator):
         try:
             human = importlib.import_module("pbrl.feedback.human")
         except ModuleNotFoundError as err:
-            raise RuntimeError("teacher=human needs pbrl.feedback.human (issue 10), which is not installed in this pbrl") from err
+            raise RuntimeError(
+                "teacher=human needs pbrl.feedback.human (issue 10), which is not installed in this pbrl"
+            ) from err
         return human.make(cfg)
     return SyntheticTeacher(cfg.teacher, cfg.return_scale, rng)

@@ -28,14 +28,15 @@ from __future__ import annotations
 
 import json
 import struct
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Footer
 from mcap.stream_reader import StreamReader
+
 from pbrl.evolution.policy import BatchForward, PolicySpec
 
 FORMAT = "pbrl-artifacts/1"
@@ -118,8 +119,13 @@ def _read_safetensors(data: bytes) -> tuple[dict[str, np.ndarray], dict[str, str
     out = {}
     for name, h in header.items():
         begin, end = h["data_offsets"]
-        out[name] = np.frombuffer(data, dtype=_NUMPY[h["dtype"]], count=(end - begin) // _NUMPY[h["dtype"]].itemsize,
-                                  offset=base + begin).reshape(h["shape"]).copy()  # fmt: skip
+        out[name] = (
+            np.frombuffer(
+                data, dtype=_NUMPY[h["dtype"]], count=(end - begin) // _NUMPY[h["dtype"]].itemsize, offset=base + begin
+            )
+            .reshape(h["shape"])
+            .copy()
+        )
     return out, meta
 
 
@@ -146,7 +152,9 @@ def decode(data: bytes) -> Artifacts:
     if meta.get("format") != FORMAT:
         raise ArtifactError(f"artifacts of format {meta.get('format')!r}; this pbrl reads {FORMAT!r}")
     model = {k[len("model.") :]: v for k, v in t.items() if k.startswith("model.")}
-    return Artifacts(int(meta["generation"]), meta["final"] == "true", meta, t["population"], t["policy_ids"], t["signals"], model)
+    return Artifacts(
+        int(meta["generation"]), meta["final"] == "true", meta, t["population"], t["policy_ids"], t["signals"], model
+    )
 
 
 def iter_attachments(path: Path) -> Iterator[tuple[str, bytes]]:
@@ -176,7 +184,9 @@ def load(path: Path, generation: int | None = None) -> Artifacts:
     for name, data in iter_attachments(path):
         found[name] = data
     if not found:
-        raise ArtifactError(f"{path}: no saved artifacts (a log from before they were kept, or killed before its first checkpoint)")
+        raise ArtifactError(
+            f"{path}: no saved artifacts (a log from before they were kept, or killed before its first checkpoint)"
+        )
     if generation is None:
         name = max(found)  # zero-padded: the last generation
     else:
@@ -234,7 +244,7 @@ class Policy:
             return make_vec(TaskConfig(**d), n)
         return gym.make_vec(self.env_id, num_envs=n, vectorization_mode="vector_entry_point")
 
-    def play(self, seeds) -> "Episodes":  # noqa: F821
+    def play(self, seeds) -> Episodes:  # noqa: F821
         """One episode per reset seed (N,), all in one batched rollout; returns pbrl.evolution.rollout.Episodes."""
         from pbrl.evolution.rollout import rollout
 
@@ -257,8 +267,16 @@ def policy_from(art: Artifacts, policy: str | int = "best") -> Policy:
             )
         row = int(rows[0])
     m = art.meta
-    return Policy(art.policy_spec, art.population[row].copy(), int(art.policy_ids[row]), art.generation, m["task"], m["env_id"],
-                  int(m["steps"]), m.get("task_config", ""))  # fmt: skip
+    return Policy(
+        art.policy_spec,
+        art.population[row].copy(),
+        int(art.policy_ids[row]),
+        art.generation,
+        m["task"],
+        m["env_id"],
+        int(m["steps"]),
+        m.get("task_config", ""),
+    )
 
 
 def load_policy(log: str | Path, policy: str | int = "best", generation: int | None = None) -> Policy:
@@ -276,8 +294,11 @@ def model_from(art: Artifacts):
 
     if not art.meta.get("tcn_spec"):
         raise ArtifactError(f"condition {art.meta.get('condition')!r} has no return model")
-    net = TCN(TCNSpec(**json.loads(art.meta["tcn_spec"])), init=art.meta.get("model_init") or "normal_0.01",
-              members=int(art.meta.get("ensemble") or 1))  # fmt: skip
+    net = TCN(
+        TCNSpec(**json.loads(art.meta["tcn_spec"])),
+        init=art.meta.get("model_init") or "normal_0.01",
+        members=int(art.meta.get("ensemble") or 1),
+    )
     net.load_state_dict({key: torch.from_numpy(v.copy()) for key, v in art.model_state.items()})
     net.eval()
     return net
@@ -302,15 +323,27 @@ def predict_returns(model, features: np.ndarray, lengths: np.ndarray | None = No
     import torch
 
     x = torch.from_numpy(np.ascontiguousarray(features, dtype=np.float32))
-    full = lengths is None or bool((np.asarray(lengths) == x.shape[1]).all())  # as the run's selection: no mask for full lengths
+    full = lengths is None or bool(
+        (np.asarray(lengths) == x.shape[1]).all()
+    )  # as the run's selection: no mask for full lengths
     lens = None if full else torch.from_numpy(np.asarray(lengths, dtype=np.int64))
     with torch.no_grad():
         members = model.predict_member_returns(x.expand(model.members, *x.shape), lens).double().numpy()
     return members[0] if model.members == 1 else members.mean(axis=0)
 
 
-def save(log, generation: int, final: bool, population: np.ndarray, policy_ids: np.ndarray, signals: np.ndarray,
-         cfg, spec: PolicySpec, task, signal) -> None:  # fmt: skip
+def save(
+    log,
+    generation: int,
+    final: bool,
+    population: np.ndarray,
+    policy_ids: np.ndarray,
+    signals: np.ndarray,
+    cfg,
+    spec: PolicySpec,
+    task,
+    signal,
+) -> None:
     """Attach one checkpoint's artifacts to a RunLog. cfg: RunConfig; task: pbrl.tasks.registry.TaskEnv;
     signal: the run's ReturnModel or TrueReturn (its `.net` is the TCN, None without a model)."""
     net = getattr(signal, "net", None)
@@ -327,4 +360,6 @@ def save(log, generation: int, final: bool, population: np.ndarray, policy_ids: 
         "model_input": cfg.model.input if net is not None else "",
         "ensemble": str(net.members) if net is not None else "0",
     }
-    log.attach(attachment_name(generation), encode(generation, final, population, policy_ids, signals, info, state), MEDIA_TYPE)
+    log.attach(
+        attachment_name(generation), encode(generation, final, population, policy_ids, signals, info, state), MEDIA_TYPE
+    )

@@ -35,15 +35,15 @@ from __future__ import annotations
 import json
 import logging
 import os
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 from pbrl.job import checkpoint
 from pbrl.job.lock import JobLock, JobLocked, LockInfo, lock_holder
-from pbrl.log.reader import LogError, is_complete, read_metadata, scan_log
 from pbrl.job.signals import StopRequest
+from pbrl.log.reader import LogError, is_complete, read_metadata, scan_log
 
 __all__ = ["AlreadyComplete", "Job", "JobLocked", "LockInfo", "lock_holder", "open", "prepare"]
 
@@ -92,7 +92,7 @@ class Job:
 
 
 @contextmanager
-def open(out_dir: Path, config: dict) -> Iterator[Job]:  # noqa: A001 (jobdir.open reads well)
+def open(out_dir: Path, config: dict) -> Iterator[Job]:
     """Stop handlers, then the lock, then the resolved state: `with jobdir.open(dir, cfg) as job:`.
 
     Raises JobLocked (another live process holds the directory; nothing touched), AlreadyComplete,
@@ -146,7 +146,9 @@ def prepare(out_dir: Path, config: dict) -> Job:
             resume.unlink()  # a copy killed before its first checkpoint: all its records are in the source
             notes.append(f"removed {resume}, a partial copy of {source}")
         previous = [source] + [p for p in (log,) if p != source and held[p] >= 0]
-        return Job(out_dir, resume, ckpt, resume_from=source, payload=payload, previous_logs=previous, notes=_say(notes))
+        return Job(
+            out_dir, resume, ckpt, resume_from=source, payload=payload, previous_logs=previous, notes=_say(notes)
+        )
     for stale in (log, resume, prev):
         if stale.exists():
             _aside(stale, notes)
@@ -190,4 +192,3 @@ def _aside(path: Path, notes: list[str], pattern: str = "") -> Path:
     path.rename(target)
     notes.append(f"{path} -> {target}")
     return target
-

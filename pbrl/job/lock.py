@@ -143,7 +143,7 @@ class JobLock:
         self._fd: int | None = None
         self.info: LockInfo | None = None
 
-    def acquire(self) -> "JobLock":
+    def acquire(self) -> JobLock:
         fd, _ = _open_lock_file(self.path, os.O_RDWR)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -154,7 +154,9 @@ class JobLock:
             holder = _read_info(fd)
             os.close(fd)
             raise JobLocked(self.directory, holder) from None
-        self.info = LockInfo(os.getpid(), socket.gethostname(), datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        self.info = LockInfo(
+            os.getpid(), socket.gethostname(), datetime.now(timezone.utc).isoformat(timespec="seconds")
+        )
         data = json.dumps({"pid": self.info.pid, "host": self.info.host, "started": self.info.started}).encode()
         try:
             os.ftruncate(fd, 0)
@@ -169,7 +171,7 @@ class JobLock:
             os.close(self._fd)  # closing the descriptor releases the flock
             self._fd = None
 
-    def __enter__(self) -> "JobLock":
+    def __enter__(self) -> JobLock:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:

@@ -15,8 +15,8 @@ from __future__ import annotations
 import os
 import signal
 import threading
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Iterator
 
 
 class Stopped(RuntimeError):
@@ -34,7 +34,7 @@ class StopRequest:
         self._previous: dict = {}
         self._armed = False
 
-    def __enter__(self) -> "StopRequest":
+    def __enter__(self) -> StopRequest:
         if threading.current_thread() is threading.main_thread():
             signals = [signal.SIGTERM, signal.SIGINT]
             usr2 = signal.getsignal(signal.SIGUSR2)
@@ -48,7 +48,10 @@ class StopRequest:
         name = signal.Signals(signum).name
         if self.signal is not None:
             self.again.append(name)  # os.write: a print could re-enter a stderr write in progress
-            os.write(2, f"pbrl: {name} again: already stopping after {self.signal} (checkpoint, then the log is closed)\n".encode())
+            os.write(
+                2,
+                f"pbrl: {name} again: already stopping after {self.signal} (checkpoint, then the log is closed)\n".encode(),
+            )
             return
         self.signal = name
         if self._armed:

@@ -23,19 +23,31 @@ import io
 import json
 import struct
 import zlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
-from mcap.exceptions import McapError
-from mcap.records import (
-    AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, MessageIndex, Metadata, MetadataIndex, Schema,
-    Statistics, SummaryOffset,
-)  # fmt: skip
-from mcap.data_stream import ReadDataStream
-from mcap.opcode import Opcode
-from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from google.protobuf import descriptor_pb2
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import (
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Message,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap_protobuf.decoder import DecoderFactory
 
 from pbrl.log import schema as pbrl_schema
@@ -91,7 +103,7 @@ def _field_type(kind: int, repeated: bool) -> str:
 
 
 def schema_mismatch(topic: str, record: Schema | None) -> str:
-    """"" when a stored schema declares each of pbrl's fields of `topic` it holds with pbrl's type,
+    """ "" when a stored schema declares each of pbrl's fields of `topic` it holds with pbrl's type,
     label and number (`pbrl.log.schema.TOPICS`; fields it lacks are the log version's business);
     otherwise the first difference, naming the field and both types. Topics pbrl does not define: ""."""
     if topic not in pbrl_schema.TOPICS or record is None or record.encoding != "protobuf":
@@ -159,7 +171,9 @@ class _Records(StreamReader):
             raise _Damage(f"unknown record opcode 0x{opcode:02x} at byte {self.offset}")
         used = self._stream.count - self.offset - 9
         if used != length and self.record_whole:  # the writer pads nothing: a field's length was damaged
-            raise _Damage(f"{type(record).__name__} record at byte {self.offset}: its fields take {used} bytes, its length says {length}")
+            raise _Damage(
+                f"{type(record).__name__} record at byte {self.offset}: its fields take {used} bytes, its length says {length}"
+            )
         return record
 
     @property
@@ -201,12 +215,16 @@ def _chunk_records(chunk: Chunk, require_crc: bool = False) -> list:
             raise ValueError(f"record of {length} bytes runs past the chunk's end")
         if opcode == Opcode.MESSAGE:
             channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, at)
-            records.append(Message(channel_id, log_time, data[at + _MESSAGE.size : at + length], publish_time, sequence))
+            records.append(
+                Message(channel_id, log_time, data[at + _MESSAGE.size : at + length], publish_time, sequence)
+            )
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             content = ReadDataStream(io.BytesIO(data[at : at + length]))
             records.append((Schema if opcode == Opcode.SCHEMA else Channel).read(content))
             if content.count != length:
-                raise ValueError(f"{'schema' if opcode == Opcode.SCHEMA else 'channel'} record's fields take {content.count} bytes, its length says {length}")
+                raise ValueError(
+                    f"{'schema' if opcode == Opcode.SCHEMA else 'channel'} record's fields take {content.count} bytes, its length says {length}"
+                )
         else:
             raise ValueError(f"unknown record opcode 0x{opcode:02x} inside a chunk")
         at += length
@@ -317,7 +335,9 @@ def iter_log(
                 if isinstance(record, DataEnd):
                     data_end = True
                 elif isinstance(record, MetadataIndex) and record.name not in scan.metadata:
-                    raise _Damage(f"the summary indexes a metadata record {record.name!r} at byte {record.offset} that was not read")
+                    raise _Damage(
+                        f"the summary indexes a metadata record {record.name!r} at byte {record.offset} that was not read"
+                    )
                 if isinstance(record, Chunk):
                     chunk_at, whole = reader.offset, reader.record_whole
                     try:
@@ -330,14 +350,18 @@ def iter_log(
                         raise _Damage(f"chunk at byte {chunk_at}: {type(err).__name__}: {err}") from None
                     chunk_counts, index_counts = {}, {}
                     yield from take(inner, chunk_counts, in_chunk=True)
-                elif isinstance(record, (Message, Schema, Channel)):  # pbrl writes no messages outside chunks; other writers may
+                elif isinstance(
+                    record, (Message, Schema, Channel)
+                ):  # pbrl writes no messages outside chunks; other writers may
                     yield from take((record,), {}, in_chunk=False)
                 elif isinstance(record, Metadata):
                     scan.metadata.setdefault(record.name, _unsealed(record, reader.offset))
                     (sealed if SEAL in record.metadata else unsealed).append((record.name, reader.offset))
                     if sealed and unsealed:
                         name, at = unsealed[0]
-                        raise _Damage(f"metadata record {name!r} at byte {at} has no digest in a log whose records are sealed")
+                        raise _Damage(
+                            f"metadata record {name!r} at byte {at} has no digest in a log whose records are sealed"
+                        )
                 elif isinstance(record, Statistics) and record.message_count != total:
                     raise _Damage(
                         f"the summary counts {record.message_count} messages but the chunks hold {total}: "
@@ -474,7 +498,9 @@ def summary_problems(path: Path) -> str:
                 if crc == 0:
                     f.seek(index.chunk_start_offset + 1 + 8)
                     try:
-                        _chunk_records(Chunk.read(ReadDataStream(io.BytesIO(f.read(index.chunk_length - 9)))), require_crc=True)
+                        _chunk_records(
+                            Chunk.read(ReadDataStream(io.BytesIO(f.read(index.chunk_length - 9)))), require_crc=True
+                        )
                     except _Altered as err:
                         return f"chunk at byte {index.chunk_start_offset}: {err}"
                     except Exception:

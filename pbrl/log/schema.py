@@ -13,7 +13,13 @@ PACKAGE = "pbrl.log"
 SCHEMA_VERSION = "4"  # 2: /preference gained oracle_label, source, query_score, response_s, labeler; 3: /episode.final_observation, metadata model_input; 4: /ranking, /preference.grade
 # What a version-1 log lacks, and the value analysis reads for it (analysis/load.py).
 V1_DEFAULTS: dict[str, dict[str, object]] = {
-    "/preference": {"oracle_label": None, "source": "synthetic", "query_score": float("nan"), "response_s": float("nan"), "labeler": ""},
+    "/preference": {
+        "oracle_label": None,
+        "source": "synthetic",
+        "query_score": float("nan"),
+        "response_s": float("nan"),
+        "labeler": "",
+    },
 }  # oracle_label None: the same as label (version 1 had only the perfect teacher)
 V4_ADDED: dict[str, dict[str, object]] = {"/preference": {"grade": 0}}  # what logs before version 4 lack (0: no grade)
 
@@ -60,9 +66,15 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("actions", "float[]"),  # steps * act_dim, as applied (clipped to the action space)
             ("rewards", "float[]"),  # steps: R_1 .. R_T
             ("true_return", "double"),  # sum of rewards, accumulated in float64
-            ("predicted_return", "double"),  # the model that selected this generation (eval episodes too); NaN without a model
+            (
+                "predicted_return",
+                "double",
+            ),  # the model that selected this generation (eval episodes too); NaN without a model
             ("selection_signal", "double"),  # what the GA ranked this episode by; NaN for eval
-            ("final_observation", "float[]"),  # obs_dim: O_T, what the last action led to (terminal for an early end); empty before version 3
+            (
+                "final_observation",
+                "float[]",
+            ),  # obs_dim: O_T, what the last action led to (terminal for an early end); empty before version 3
         ],
     ),
     "/preference": (
@@ -81,7 +93,10 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("query_score", "double"),  # the query method's score for the pair; NaN for a uniform draw
             ("response_s", "double"),  # seconds a person took to answer; NaN for synthetic
             ("labeler", "string"),  # who answered (human teacher); "" for synthetic
-            ("grade", "uint32"),  # teacher.grades: the answer's strength, 1 (weakest) .. G; 0 for none (ungraded, tie, skip)
+            (
+                "grade",
+                "uint32",
+            ),  # teacher.grades: the answer's strength, 1 (weakest) .. G; 0 for none (ungraded, tie, skip)
         ],
     ),
     "/model": (
@@ -92,11 +107,20 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
             ("episodes", "uint64"),  # training episodes so far
             ("preferences", "uint64"),  # preferences asked so far (= buffer size + skipped)
             ("queries", "uint32"),  # preferences asked this round (skips included)
-            ("fresh_accuracy", "double"),  # accuracy on this round's queries (against the given labels) before training on them
-            ("loss", "double"),  # mean loss over this round's minibatches and the ensemble's members (Bradley-Terry; Plackett-Luce / implied pairs / ordinal for rankings and grades)
+            (
+                "fresh_accuracy",
+                "double",
+            ),  # accuracy on this round's queries (against the given labels) before training on them
+            (
+                "loss",
+                "double",
+            ),  # mean loss over this round's minibatches and the ensemble's members (Bradley-Terry; Plackett-Luce / implied pairs / ordinal for rankings and grades)
             ("train_accuracy", "double"),  # accuracy on this round's minibatches from the buffer
             ("steps", "uint32"),  # gradient steps this round
-            ("decision", "string"),  # why asking stopped: patience | max_per_generation (early_stopping), fixed_rate | anneal
+            (
+                "decision",
+                "string",
+            ),  # why asking stopped: patience | max_per_generation (early_stopping), fixed_rate | anneal
             ("streak", "uint32"),  # consecutive correct fresh predictions when it stopped
         ],
     ),
@@ -184,4 +208,6 @@ def _build() -> dict[str, type]:
 
 
 MESSAGES: dict[str, type] = _build()
-Episode, Preference, ModelRound, Generation, Ranking = (MESSAGES[t] for t in ("/episode", "/preference", "/model", "/generation", "/ranking"))
+Episode, Preference, ModelRound, Generation, Ranking = (
+    MESSAGES[t] for t in ("/episode", "/preference", "/model", "/generation", "/ranking")
+)

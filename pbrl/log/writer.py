@@ -41,10 +41,16 @@ def _field_numbers() -> dict[str, int]:
 
 
 _NUMBERS = _field_numbers()
-_OBSERVATIONS, _ACTIONS, _REWARDS, _FINAL = (_NUMBERS[f] for f in ("observations", "actions", "rewards", "final_observation"))
+_OBSERVATIONS, _ACTIONS, _REWARDS, _FINAL = (
+    _NUMBERS[f] for f in ("observations", "actions", "rewards", "final_observation")
+)
 # Serialization splices the arrays between the fields before and after them, in field order.
 assert list(_NUMBERS.values()) == list(range(1, len(_NUMBERS) + 1))
-assert (_OBSERVATIONS, _ACTIONS, _REWARDS) == (_NUMBERS["act_dim"] + 1, _NUMBERS["act_dim"] + 2, _NUMBERS["act_dim"] + 3)
+assert (_OBSERVATIONS, _ACTIONS, _REWARDS) == (
+    _NUMBERS["act_dim"] + 1,
+    _NUMBERS["act_dim"] + 2,
+    _NUMBERS["act_dim"] + 3,
+)
 assert _NUMBERS["true_return"] == _REWARDS + 1 and _FINAL == _REWARDS + 4 and len(_NUMBERS) == _FINAL
 
 
@@ -84,7 +90,9 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none"
 def protobuf_channel(writer: Writer, topic: str, message_class: type) -> int:
     """Register `message_class`'s protobuf schema (`schema_data`) and a channel for `topic` with
     mcap's Writer; the channel id."""
-    schema_id = writer.register_schema(name=message_class.DESCRIPTOR.full_name, encoding="protobuf", data=schema_data(message_class))
+    schema_id = writer.register_schema(
+        name=message_class.DESCRIPTOR.full_name, encoding="protobuf", data=schema_data(message_class)
+    )
     return writer.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema_id)
 
 
@@ -111,7 +119,9 @@ class RunLog:
 
     def _write(self, topic: str, message, log_time: int | None = None) -> None:
         if type(message) is not schema.MESSAGES[topic]:
-            raise TypeError(f"topic {topic!r} holds {schema.MESSAGES[topic].DESCRIPTOR.full_name}, not {type(message).__name__}")
+            raise TypeError(
+                f"topic {topic!r} holds {schema.MESSAGES[topic].DESCRIPTOR.full_name}, not {type(message).__name__}"
+            )
         now = time.time_ns() if log_time is None else log_time  # a copied message keeps its time
         self._mcap.add_message(self._channel(topic), now, message.SerializeToString(), now, self.counts[topic])
         self.counts[topic] += 1
@@ -153,26 +163,45 @@ class RunLog:
         floats = [np.asarray(a, dtype=np.float64)[:n].tolist() for a in (returns, predicted, signal)]
         full = lengths is None or bool((np.asarray(lengths)[:n] == steps).all())
         channel, sequence, add = self._channel("/episode"), self.counts["/episode"], self._mcap.add_message
-        for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(zip(*ints, *floats)):
+        for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(
+            zip(*ints, *floats)
+        ):
             head.episode, head.policy_id, head.parent_id, head.reset_seed = first_index + i, policy_id, parent_id, seed
-            tail.true_return, tail.predicted_return, tail.selection_signal = true_return, predicted_return, selection_signal
+            tail.true_return, tail.predicted_return, tail.selection_signal = (
+                true_return,
+                predicted_return,
+                selection_signal,
+            )
             if full:
                 o, a, r = obs[i], actions[i], rewards[i]
             else:
                 t = head.steps = int(lengths[i])
                 o, a, r = obs[i, : t * obs_dim], actions[i, : t * act_dim], rewards[i, :t]
-            data = b"".join((
-                head.SerializeToString(), _packed_floats(_OBSERVATIONS, o), _packed_floats(_ACTIONS, a),
-                _packed_floats(_REWARDS, r), tail.SerializeToString(), _packed_floats(_FINAL, final_obs[i]),
-            ))  # fmt: skip
+            data = b"".join(
+                (
+                    head.SerializeToString(),
+                    _packed_floats(_OBSERVATIONS, o),
+                    _packed_floats(_ACTIONS, a),
+                    _packed_floats(_REWARDS, r),
+                    tail.SerializeToString(),
+                    _packed_floats(_FINAL, final_obs[i]),
+                )
+            )
             now = time.time_ns()
             add(channel, now, data, now, sequence + i)
         self.counts["/episode"] = sequence + n
         if self.listeners and role == "eval":  # the first eval episode: the top policy's
             t = steps if full else int(lengths[0])
             for listener in self.listeners:
-                listener.on_eval(generation, first_index, n, obs[0, : t * obs_dim].reshape(t, obs_dim),
-                                 actions[0, : t * act_dim].reshape(t, act_dim), floats[0][0], rewards[0, :t])  # fmt: skip
+                listener.on_eval(
+                    generation,
+                    first_index,
+                    n,
+                    obs[0, : t * obs_dim].reshape(t, obs_dim),
+                    actions[0, : t * act_dim].reshape(t, act_dim),
+                    floats[0][0],
+                    rewards[0, :t],
+                )
 
     def copy_prefix(self, source: Path, before_generation: int) -> None:
         """Copy the messages of generations < before_generation from another log (a resume).
@@ -184,7 +213,9 @@ class RunLog:
                 break
             self._write(topic, message, log_time)
         if self.counts["/generation"] != before_generation:
-            raise LogError(f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy")
+            raise LogError(
+                f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy"
+            )
         from pbrl.job import artifacts  # the saved policies and models of the checkpoints before it
 
         for name, data in artifacts.iter_attachments(source):
@@ -225,6 +256,8 @@ class RunLog:
     def close(self, status: str, **info: str) -> None:
         """Finish the file with a `pbrl_end` metadata record: status is `complete` only when the
         run did its whole budget (`interrupted` or `failed` otherwise, with a reason)."""
-        self._mcap.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}}))
+        self._mcap.add_metadata(
+            "pbrl_end", seal("pbrl_end", {"status": status, **{k: str(v) for k, v in info.items()}})
+        )
         self._mcap.finish()
         self._file.close()

@@ -27,7 +27,9 @@ def loss(return_a: torch.Tensor, return_b: torch.Tensor, target: torch.Tensor) -
     return torch.nn.functional.binary_cross_entropy_with_logits(return_a - return_b, target)
 
 
-def member_losses(return_a: torch.Tensor, return_b: torch.Tensor, target: torch.Tensor, label_noise: float = 0.0) -> torch.Tensor:
+def member_losses(
+    return_a: torch.Tensor, return_b: torch.Tensor, target: torch.Tensor, label_noise: float = 0.0
+) -> torch.Tensor:
     """Each member's mean cross-entropy (K,) from returns and labels (K, B).
 
     label_noise eps_n > 0 is the noise-aware model of imitation's preference model: the teacher

@@ -35,8 +35,9 @@ def steps(mode: str, episode_steps: int) -> int:
     return episode_steps + 1 if mode == "paper" else episode_steps
 
 
-def features(mode: str, obs: np.ndarray, actions: np.ndarray, final_obs: np.ndarray | None,
-             lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def features(
+    mode: str, obs: np.ndarray, actions: np.ndarray, final_obs: np.ndarray | None, lengths: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """obs (N, T, obs_dim) O_0..O_{T-1}, actions (N, T, act_dim) A_0..A_{T-1}, final_obs (N, obs_dim)
     O_L of each episode (L = lengths[i] <= T; unused by obs_action), lengths (N,) int64 ->
     (features (N, T', obs_dim + act_dim) float32, their lengths (N,) int64), T' = steps(mode, T).
@@ -46,7 +47,9 @@ def features(mode: str, obs: np.ndarray, actions: np.ndarray, final_obs: np.ndar
     if mode == "obs_action":
         return np.concatenate([obs, actions], axis=2), lengths
     if final_obs is None:
-        raise ValueError("model.input=paper needs each episode's final observation (logs of schema version 3 and later)")
+        raise ValueError(
+            "model.input=paper needs each episode's final observation (logs of schema version 3 and later)"
+        )
     n, t, d = obs.shape
     x = np.zeros((n, t + 1, d + actions.shape[2]), dtype=np.float32)
     x[:, :t, :d] = obs  # O_0..O_{T-1} at rows 0..T-1

@@ -53,7 +53,9 @@ def log_prob(d: torch.Tensor, signed: torch.Tensor, tau: torch.Tensor) -> torch.
     """log P(y) (..., B) for differences d (..., B), signed grades y (..., B) int and cutpoints tau (..., G)
     (the same leading dims, or none)."""
     g = tau.shape[-1]
-    edges = torch.cat([-_BIG * torch.ones_like(tau[..., :1]), -tau.flip(-1), tau, _BIG * torch.ones_like(tau[..., :1])], dim=-1)  # (..., 2G + 2)
+    edges = torch.cat(
+        [-_BIG * torch.ones_like(tau[..., :1]), -tau.flip(-1), tau, _BIG * torch.ones_like(tau[..., :1])], dim=-1
+    )  # (..., 2G + 2)
     pos = (signed + g).long()  # category 0 .. 2G, lowest first
     low = torch.gather(edges, -1, pos)
     high = torch.gather(edges, -1, pos + 1)

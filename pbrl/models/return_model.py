@@ -23,13 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from pbrl.models import model_input
 from pbrl import rng as rngs
 from pbrl.config import RunConfig
-from pbrl.models import bradley_terry as bt
-from pbrl.models.tcn import TCN, TCNSpec, parameter_count
-from pbrl.feedback.buffer import PreferenceBuffer
 from pbrl.evolution.rollout import Episodes
+from pbrl.feedback.buffer import PreferenceBuffer
+from pbrl.models import bradley_terry as bt
+from pbrl.models import model_input
+from pbrl.models.tcn import TCN, TCNSpec, parameter_count
 
 
 class NonFiniteError(RuntimeError):
@@ -43,8 +43,12 @@ class Prediction:
     signal: np.ndarray  # (N,) float64: the mean predicted return, or the true return
     predicted: np.ndarray  # (N,) float64: the mean predicted return; NaN without a model
     members: np.ndarray | None  # (K, N) float64: each member's predicted return; None without a model
-    features: np.ndarray | None  # (N, T', C) float32: the model's input (`pbrl.models.model_input`); None without a model
-    lengths: np.ndarray | None = None  # (N,) int64: each episode's input length (T' for full episodes); None without a model
+    features: (
+        np.ndarray | None
+    )  # (N, T', C) float32: the model's input (`pbrl.models.model_input`); None without a model
+    lengths: np.ndarray | None = (
+        None  # (N,) int64: each episode's input length (T' for full episodes); None without a model
+    )
 
 
 class TrueReturn:
@@ -70,7 +74,13 @@ class TrueReturn:
         pass
 
     def metadata(self) -> dict[str, str]:
-        return {"model_params": "", "receptive_field": "", "receptive_field_table1": "", "ensemble": "", "model_input": ""}
+        return {
+            "model_params": "",
+            "receptive_field": "",
+            "receptive_field_table1": "",
+            "ensemble": "",
+            "model_input": "",
+        }
 
 
 class ReturnModel:
@@ -87,9 +97,13 @@ class ReturnModel:
         self.dropout = cfg.model.dropout  # the train/eval mode matters to dropout only
         self.input = cfg.model.input  # which observation each action is paired with (pbrl.models.model_input)
         self.net = TCN(
-            self.spec, generator=rngs.torch_generator(rng["model_init"]), init=cfg.model.init, dropout=cfg.model.dropout,
-            dropout_generator=rngs.torch_generator(rng["dropout"]), members=self.members,
-        )  # fmt: skip
+            self.spec,
+            generator=rngs.torch_generator(rng["model_init"]),
+            init=cfg.model.init,
+            dropout=cfg.model.dropout,
+            dropout_generator=rngs.torch_generator(rng["dropout"]),
+            members=self.members,
+        )
         self.net.eval()  # dropout (if any) only inside training rounds
         self._params, self._shapes = _flatten_parameters(self.net)
         self.optimizer = torch.optim.Adam([self._params], lr=cfg.train.lr, foreach=False)  # one tensor: nothing to fuse
@@ -109,8 +123,14 @@ class ReturnModel:
         return Prediction(mean, mean, members, features, lengths)
 
     # -- learning ----------------------------------------------------------------------------
-    def add(self, x_a: np.ndarray, x_b: np.ndarray, targets: np.ndarray,
-            len_a: np.ndarray | None = None, len_b: np.ndarray | None = None) -> None:  # fmt: skip
+    def add(
+        self,
+        x_a: np.ndarray,
+        x_b: np.ndarray,
+        targets: np.ndarray,
+        len_a: np.ndarray | None = None,
+        len_b: np.ndarray | None = None,
+    ) -> None:
         """x_a, x_b (n, T', C) model inputs; targets (n,) in {0, 0.5, 1}; len_a, len_b (n,) the inputs' real lengths (None: T')."""
         self.buffer.add(x_a, x_b, targets, len_a, len_b)
 
@@ -122,10 +142,14 @@ class ReturnModel:
         if self.dropout:
             self.net.train()
         for _ in range(steps):
-            items, labels, lengths = self.buffer.sample_with_lengths(rng, (k, batch))  # (K, B, Q, T, C), (K, B, ...), (K, B, Q)
+            items, labels, lengths = self.buffer.sample_with_lengths(
+                rng, (k, batch)
+            )  # (K, B, Q, T, C), (K, B, ...), (K, B, Q)
             q = items.shape[2]
             lengths = lengths.flatten(1, 2) if self.buffer.variable else None  # padded steps masked
-            returns = self.net.predict_member_returns(items.flatten(1, 2), lengths).view(k, batch, q)  # all episodes in one forward
+            returns = self.net.predict_member_returns(items.flatten(1, 2), lengths).view(
+                k, batch, q
+            )  # all episodes in one forward
             loss = self._loss(returns, labels)
             if not torch.isfinite(loss):
                 raise NonFiniteError(f"non-finite training loss in generation {generation}, round {generation}")
@@ -198,7 +222,9 @@ class ReturnModel:
         }
 
 
-def make(cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]) -> ReturnModel | TrueReturn:
+def make(
+    cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]
+) -> ReturnModel | TrueReturn:
     """The condition's signal: a ReturnModel when it selects on a model (one that learns from
     rankings or graded pairs with query.k > 2 or teacher.grades: pbrl/models/shaped.py), else TrueReturn."""
     if cfg.model_spec is None:
@@ -255,13 +281,18 @@ def _join_optimizer_state(state: dict, current_group: dict) -> dict:
     if not per:
         return {"state": {}, "param_groups": [group]}
     keys = per[0].keys()
-    joined = {k: per[0][k].clone() if k == "step" else torch.cat([per[i][k].reshape(-1) for i in range(len(per))]) for k in keys}
+    joined = {
+        k: per[0][k].clone() if k == "step" else torch.cat([per[i][k].reshape(-1) for i in range(len(per))])
+        for k in keys
+    }
     return {"state": {0: joined}, "param_groups": [group]}
 
 
 def _clone_optimizer_state(state: dict) -> dict:
     return {
-        "state": {i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()},
+        "state": {
+            i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()
+        },
         "param_groups": copy.deepcopy(state["param_groups"]),
     }
 

@@ -18,13 +18,13 @@ import numpy as np
 import torch
 
 from pbrl.config import RunConfig
+from pbrl.feedback import grades as grading
+from pbrl.feedback.buffer import EpisodeBuffer
+from pbrl.feedback.ranking import pair_hits
 from pbrl.models import bradley_terry as bt
 from pbrl.models import ordinal
 from pbrl.models import plackett_luce as pl
-from pbrl.feedback.buffer import EpisodeBuffer
 from pbrl.models.return_model import ReturnModel, _clone_optimizer_state
-from pbrl.feedback import grades as grading
-from pbrl.feedback.ranking import pair_hits
 
 
 class RankingModel(ReturnModel):
@@ -53,12 +53,24 @@ class GradedModel(ReturnModel):
         self.raw_cutpoints = torch.nn.Parameter(ordinal.initial_raw(self.members, len(cfg.teacher.grades)))
         self.cut_optimizer = torch.optim.Adam([self.raw_cutpoints], lr=cfg.train.lr, foreach=False)
 
-    def add(self, x_a: np.ndarray, x_b: np.ndarray, targets: np.ndarray,
-            len_a: np.ndarray | None = None, len_b: np.ndarray | None = None, grades: np.ndarray | None = None) -> None:  # fmt: skip
+    def add(
+        self,
+        x_a: np.ndarray,
+        x_b: np.ndarray,
+        targets: np.ndarray,
+        len_a: np.ndarray | None = None,
+        len_b: np.ndarray | None = None,
+        grades: np.ndarray | None = None,
+    ) -> None:
         """As ReturnModel.add, with each pair's grade (n,) (0 for a tie)."""
         n, steps = len(targets), self.buffer.steps
-        lengths = np.stack([np.full(n, steps, dtype=np.int64) if v is None else np.asarray(v, dtype=np.int64) for v in (len_a, len_b)], axis=1)
-        self.buffer.add_items(np.stack([x_a, x_b], axis=1).reshape(n, 2, *x_a.shape[1:]), grading.signed(targets, grades), lengths)
+        lengths = np.stack(
+            [np.full(n, steps, dtype=np.int64) if v is None else np.asarray(v, dtype=np.int64) for v in (len_a, len_b)],
+            axis=1,
+        )
+        self.buffer.add_items(
+            np.stack([x_a, x_b], axis=1).reshape(n, 2, *x_a.shape[1:]), grading.signed(targets, grades), lengths
+        )
 
     def _loss(self, returns: torch.Tensor, signed: torch.Tensor) -> torch.Tensor:
         g_a, g_b = returns.unbind(2)
@@ -82,7 +94,10 @@ class GradedModel(ReturnModel):
 
     # The cutpoints and their Adam join the model's snapshots (generation boundaries) and checkpoints.
     def _cut_state(self) -> dict:
-        return {"cutpoints": self.raw_cutpoints.detach().clone(), "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict())}
+        return {
+            "cutpoints": self.raw_cutpoints.detach().clone(),
+            "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict()),
+        }
 
     def _load_cut_state(self, state: dict) -> None:
         with torch.no_grad():

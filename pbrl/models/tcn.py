@@ -72,8 +72,16 @@ class TemporalBlock(nn.Module):
     run's own stream, never from torch's global generator.
     """
 
-    def __init__(self, c_in: int, c_out: int, kernel_size: int, dilation: int, dropout: float = 0.0,
-                 generator: torch.Generator | None = None, groups: int = 1):  # fmt: skip
+    def __init__(
+        self,
+        c_in: int,
+        c_out: int,
+        kernel_size: int,
+        dilation: int,
+        dropout: float = 0.0,
+        generator: torch.Generator | None = None,
+        groups: int = 1,
+    ):
         super().__init__()
         self.conv1 = CausalConv1d(c_in, c_out, kernel_size, dilation, groups)
         self.conv2 = CausalConv1d(c_out, c_out, kernel_size, dilation, groups)
@@ -115,7 +123,9 @@ class TCN(nn.Module):
         self.dropout_generator = dropout_generator
         blocks, c_in = [], spec.in_channels
         for i in range(spec.levels):
-            blocks.append(TemporalBlock(c_in, spec.channels, spec.kernel_size, 2**i, dropout, dropout_generator, members))
+            blocks.append(
+                TemporalBlock(c_in, spec.channels, spec.kernel_size, 2**i, dropout, dropout_generator, members)
+            )
             c_in = spec.channels
         self.blocks = nn.Sequential(*blocks)
         self.head = nn.Linear(spec.channels, members)  # row k: member k's head C -> 1
@@ -170,7 +180,9 @@ class TCN(nn.Module):
         scales = None
         if self._dropout and self.training:
             shape = (x.shape[0], self.spec.channels, x.shape[1], x.shape[2])
-            scales = tuple(block.dropout_scale(shape) for block in self.blocks for _ in range(2))  # conv1's, then conv2's
+            scales = tuple(
+                block.dropout_scale(shape) for block in self.blocks for _ in range(2)
+            )  # conv1's, then conv2's
         return _ConvStack.apply(x, self._levels, scales, *params)
 
     def predict_returns(self, x: torch.Tensor, lengths: torch.Tensor | None = None) -> torch.Tensor:
@@ -287,7 +299,9 @@ class _Taps:
             grad_x = x.new_empty(members, c_in, r)
         for m, (gm, xm) in enumerate(zip(g.unbind(0), x.unbind(0))):
             gm = gm[:, pad:]
-            taps = xm.as_strided((kernel, n, c_in), (dilation, 1, r), xm.storage_offset())  # tap j: xm[:, j*d : j*d + n].t()
+            taps = xm.as_strided(
+                (kernel, n, c_in), (dilation, 1, r), xm.storage_offset()
+            )  # tap j: xm[:, j*d : j*d + n].t()
             torch.bmm(gm.expand(kernel, c_out, n), taps, out=grad_w[m])
             if grad_x is not None:
                 gx, ws = grad_x[m], w[m].transpose(1, 2).unbind(0)
@@ -314,10 +328,17 @@ class _Im2col:
         n = r - pad
         cols = x  # (K, C_in*kernel, n), row c*kernel + j = x[:, c, j*d : j*d + n]: conv1d's weight order
         if kernel > 1:
-            cols = x.as_strided((members, c_in, kernel, n), (c_in * r, r, dilation, 1), x.storage_offset()).reshape(members, -1, n)
+            cols = x.as_strided((members, c_in, kernel, n), (c_in * r, r, dilation, 1), x.storage_offset()).reshape(
+                members, -1, n
+            )
         w = weight.view(members, c_out, c_in * kernel)
         z = torch.baddbmm(bias.view(members, c_out, 1), w, cols)
-        return _relu_into(z, x.new_empty(members, c_out, r) if pad else None, b, pad, scale), (cols, weight, dilation, pad)
+        return _relu_into(z, x.new_empty(members, c_out, r) if pad else None, b, pad, scale), (
+            cols,
+            weight,
+            dilation,
+            pad,
+        )
 
     @staticmethod
     def backward(g, saved, grad_x, need_x):
@@ -366,7 +387,9 @@ class _ConvStack(torch.autograd.Function):
         for level, (kernel, dilation, downsample) in enumerate(levels):
             w1, b1, w2, b2 = params[i : i + 4]
             c = b1.shape[0] // members
-            wd, bd = (params[i + 4].view(members, c, -1), params[i + 5].view(members, c, 1)) if downsample else (None, None)
+            wd, bd = (
+                (params[i + 4].view(members, c, -1), params[i + 5].view(members, c, 1)) if downsample else (None, None)
+            )
             i += 6 if downsample else 4
             s1, s2 = (None, None) if scales is None else scales[2 * level : 2 * level + 2]
             n = h.shape[2] - pad

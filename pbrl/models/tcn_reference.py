@@ -47,7 +47,14 @@ def forward(params: dict[str, torch.Tensor], x: torch.Tensor, scales: list[torch
                 g = params[f"{stem}.{conv}.conv.parametrizations.weight.original0"][rows]
                 v = params[f"{stem}.{conv}.conv.parametrizations.weight.original1"][rows]
                 pad = (v.shape[2] - 1) * dilation
-                h = torch.relu(F.conv1d(F.pad(h, (pad, 0)), weight_normed(g, v), params[f"{stem}.{conv}.conv.bias"][rows], dilation=dilation))
+                h = torch.relu(
+                    F.conv1d(
+                        F.pad(h, (pad, 0)),
+                        weight_normed(g, v),
+                        params[f"{stem}.{conv}.conv.bias"][rows],
+                        dilation=dilation,
+                    )
+                )
                 if scales is not None:
                     h = h * scales[2 * i + j][m].transpose(0, 1)  # (C, B, T) -> (B, C, T)
             if f"{stem}.downsample.weight" in params:

@@ -6,9 +6,9 @@ vectorization_mode="vector_entry_point")`` the batched numpy implementation.
 
 import gymnasium
 
-from pbrl.tasks.registry import BUILTIN
 from pbrl.tasks.copy_memory import CopyMemoryEnv, CopyMemoryVecEnv
 from pbrl.tasks.pendulum_xy import PendulumXYEnv, PendulumXYVecEnv
+from pbrl.tasks.registry import BUILTIN
 
 __all__ = ["ENV_IDS", "CopyMemoryEnv", "CopyMemoryVecEnv", "PendulumXYEnv", "PendulumXYVecEnv"]
 

@@ -15,8 +15,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
-from pbrl.tasks.whole_episodes import WholeEpisodes, check_play, padded_history
 from pbrl.evolution.policy import forward_row
+from pbrl.tasks.whole_episodes import WholeEpisodes, check_play, padded_history
 
 N_RANDOM = 4  # observations O_0..O_3 are random
 EPISODE_LENGTH = 7  # steps per episode
@@ -142,9 +142,7 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         reseed(self._rngs, seed)
         return self._reset_all(), {}
 
-    def step(
-        self, actions: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Take actions (num_envs, 1); returns obs (num_envs, 1) float32, rewards (num_envs,) float64,
         terminated and truncated (num_envs,) bool, info {}."""
         if self._needs_reset:  # next-step autoreset

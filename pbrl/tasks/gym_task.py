@@ -67,7 +67,9 @@ def _import_extra(env_id: str) -> None:
             try:
                 importlib.import_module(module)  # registers its envs with gymnasium
             except ImportError as err:
-                raise ConfigError(f"invalid config: task.env_id={env_id!r} needs the {module} package ({err}); install it: {install}") from None
+                raise ConfigError(
+                    f"invalid config: task.env_id={env_id!r} needs the {module} package ({err}); install it: {install}"
+                ) from None
 
 
 def _time_limit(env: gym.Env, max_steps: int | None) -> int | None:
@@ -106,7 +108,9 @@ def inspect(task: TaskConfig) -> TaskEnv:
     except (gym.error.Error, ModuleNotFoundError) as err:
         close = difflib.get_close_matches(env_id, list(gym.registry), n=3)
         hint = f"; did you mean {', '.join(close)}?" if close else ""
-        raise ConfigError(f"invalid config: task.env_id={env_id!r} is not a registered gymnasium environment ({err}){hint}") from None
+        raise ConfigError(
+            f"invalid config: task.env_id={env_id!r} is not a registered gymnasium environment ({err}){hint}"
+        ) from None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -121,23 +125,31 @@ def inspect(task: TaskConfig) -> TaskEnv:
         elif isinstance(obs_space, spaces.Box):
             full = int(np.prod(obs_space.shape))
         else:
-            raise ConfigError(f"invalid config: task.env_id={env_id!r} has observation space {obs_space}; allowed: Box, Discrete")
+            raise ConfigError(
+                f"invalid config: task.env_id={env_id!r} has observation space {obs_space}; allowed: Box, Discrete"
+            )
         if isinstance(act_space, spaces.Discrete):
             act_dim, discrete = int(act_space.n), True
         elif isinstance(act_space, spaces.Box) and len(act_space.shape) == 1:
             act_dim, discrete = int(act_space.shape[0]), False
         else:
-            raise ConfigError(f"invalid config: task.env_id={env_id!r} has action space {act_space}; allowed: Box (1-D), Discrete")
+            raise ConfigError(
+                f"invalid config: task.env_id={env_id!r} has action space {act_space}; allowed: Box (1-D), Discrete"
+            )
         bad = [i for i in (task.observe or []) if i >= full]
         if bad:
-            raise ConfigError(f"invalid config: task.observe={task.observe!r}; allowed: indices in [0, {full}) of {env_id}'s observation ({full} values)")
+            raise ConfigError(
+                f"invalid config: task.observe={task.observe!r}; allowed: indices in [0, {full}) of {env_id}'s observation ({full} values)"
+            )
         steps = _time_limit(raw, task.max_steps)
         if steps is None:
             raise ConfigError(f"invalid config: task.max_steps=None; {env_id!r} has no time limit: set task.max_steps")
     finally:
         raw.close()
     obs_dim = full if task.observe is None else len(task.observe)
-    return TaskEnv(env_id, steps=steps, obs_dim=obs_dim, act_dim=act_dim, title=task.name, discrete=discrete, native=False)
+    return TaskEnv(
+        env_id, steps=steps, obs_dim=obs_dim, act_dim=act_dim, title=task.name, discrete=discrete, native=False
+    )
 
 
 def make_vec(task: TaskConfig, num_envs: int) -> gym.vector.VectorEnv:

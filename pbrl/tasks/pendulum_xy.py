@@ -18,9 +18,9 @@ from gymnasium import spaces
 from gymnasium.envs.classic_control import utils
 from gymnasium.vector.utils import batch_space
 
+from pbrl.evolution.policy import forward_row
 from pbrl.tasks.copy_memory import reseed
 from pbrl.tasks.whole_episodes import WholeEpisodes, check_play, padded_history
-from pbrl.evolution.policy import forward_row
 
 try:  # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping
     from numpy._core.umath import clip as _clip
@@ -101,9 +101,7 @@ def pendulum_dynamics(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> tuple
     return newth, newthdot
 
 
-def pendulum_step(
-    th: np.ndarray, thdot: np.ndarray, u: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def pendulum_step(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One Pendulum-v1 step for a batch: `clip_torque`, `pendulum_reward` of the state before the
     update, `pendulum_dynamics`.
 
@@ -274,9 +272,7 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         self._high = _reset_high(options)
         return self._reset_all(), {}
 
-    def step(
-        self, actions: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Apply torques (num_envs, 1); returns obs (num_envs, 2) float32, rewards (num_envs,) float64,
         terminated and truncated (num_envs,) bool, info {}."""
         if self._needs_reset:  # next-step autoreset
@@ -299,7 +295,10 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         history = policy.spec.history
         padded = padded_history(_observe(self._th), history, steps)
         u = np.empty((steps, self.num_envs), dtype=np.float32)  # the torques as applied
-        th, thdot = np.empty((steps + 1, self.num_envs)), np.empty((steps + 1, self.num_envs))  # row k: the state before step k
+        th, thdot = (
+            np.empty((steps + 1, self.num_envs)),
+            np.empty((steps + 1, self.num_envs)),
+        )  # row k: the state before step k
         th[0], thdot[0] = self._th, self._thdot
         _play_kernel(policy.params, policy.layout, policy.hidden, padded.reshape(self.num_envs, -1), u, th, thdot)
         obs_out[...] = padded[:, history - 1 :]

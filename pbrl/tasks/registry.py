@@ -50,7 +50,7 @@ def title(task: str) -> str:
     return BUILTIN[task].title if task in BUILTIN else task
 
 
-def task_env(task: "TaskConfig") -> TaskEnv:
+def task_env(task: TaskConfig) -> TaskEnv:
     """The TaskEnv of a task config: the registry's entry, or the inspected gymnasium env
     (raises pbrl.config.ConfigError naming the key for an env that cannot run)."""
     if not task.env_id:
@@ -60,7 +60,7 @@ def task_env(task: "TaskConfig") -> TaskEnv:
     return inspect(task)
 
 
-def make_vec(task: "TaskConfig", num_envs: int):
+def make_vec(task: TaskConfig, num_envs: int):
     """num_envs envs of the task as one gymnasium vector env: a built-in task's natively batched
     numpy env (its whole-episode fast path), else gymnasium's Sync/AsyncVectorEnv (`task.vector`)."""
     import gymnasium as gym

@@ -28,7 +28,9 @@ import numpy as np
 
 class WholeEpisodes(ABC):
     @abstractmethod
-    def play(self, policy, steps: int, obs_out: np.ndarray, actions_out: np.ndarray, rewards_out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def play(
+        self, policy, steps: int, obs_out: np.ndarray, actions_out: np.ndarray, rewards_out: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Play one episode of `steps` steps in every sub-env, policy p in sub-env p; return the
         terminated and truncated flags (N,) bool of the last step."""
 

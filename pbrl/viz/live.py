@@ -47,8 +47,17 @@ class LiveView:
     """Streams one run. A listener of its `RunLog` (`log.listeners`): it sees each generation's eval
     episodes, model round and generation record as they are written, nothing else. `close()` at the end."""
 
-    def __init__(self, addr: str, task: str, condition: str, seed: int, generations: int, steps: int, n_eval: int,
-                 has_model: bool):  # fmt: skip
+    def __init__(
+        self,
+        addr: str,
+        task: str,
+        condition: str,
+        seed: int,
+        generations: int,
+        steps: int,
+        n_eval: int,
+        has_model: bool,
+    ):
         import rerun as rr
 
         self.rr = rr
@@ -77,8 +86,16 @@ class LiveView:
         self.round = {}  # this generation's model round
 
     # -- RunLog listener ------------------------------------------------------------------------
-    def on_eval(self, generation: int, first_index: int, n: int, obs: np.ndarray, actions: np.ndarray, true_return: float,
-                rewards: np.ndarray | None = None) -> None:  # fmt: skip
+    def on_eval(
+        self,
+        generation: int,
+        first_index: int,
+        n: int,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        true_return: float,
+        rewards: np.ndarray | None = None,
+    ) -> None:
         self.best = (first_index, n, obs, actions, true_return, rewards)
 
     def on_model_round(self, fields: dict) -> None:
@@ -87,25 +104,52 @@ class LiveView:
     def on_generation(self, fields: dict) -> None:
         first, n, obs, actions, ret, rewards = self.best
         self.generation(
-            fields["generation"], fields["episodes"], fields["preferences"], first + n - 1, fields["mean_best8"],
-            self.round.get("loss", math.nan), self.round.get("fresh_accuracy", math.nan), obs, actions, first, ret, rewards,
-        )  # fmt: skip
+            fields["generation"],
+            fields["episodes"],
+            fields["preferences"],
+            first + n - 1,
+            fields["mean_best8"],
+            self.round.get("loss", math.nan),
+            self.round.get("fresh_accuracy", math.nan),
+            obs,
+            actions,
+            first,
+            ret,
+            rewards,
+        )
         self.best, self.round = None, {}
 
     def _blueprint(self, active):
         task, tabs, series, timeline, steps, n_eval = self.args
         return viewer.blueprint(task, tabs, series, timeline, steps, n_eval, last_generation=self.last, active=active)
 
-    def generation(self, g: int, episodes: int, preferences: int, last_episode: int, mean_best8: float, loss: float,
-                   accuracy: float, obs: np.ndarray, actions: np.ndarray, eval_episode: int, eval_return: float,
-                   rewards: np.ndarray | None = None) -> None:  # fmt: skip
+    def generation(
+        self,
+        g: int,
+        episodes: int,
+        preferences: int,
+        last_episode: int,
+        mean_best8: float,
+        loss: float,
+        accuracy: float,
+        obs: np.ndarray,
+        actions: np.ndarray,
+        eval_episode: int,
+        eval_return: float,
+        rewards: np.ndarray | None = None,
+    ) -> None:
         """Generation g's metrics and its best eval episode (obs (T, obs_dim), actions (T, act_dim))."""
         begin, cpu = time.perf_counter(), time.process_time()
         self.history.append((episodes, preferences))
         first_ep, first_pref = self.history[0] if len(self.history) > viewer.WINDOW else (0, 0)
         d_pref = preferences - first_pref
         rate = (episodes - first_ep) / d_pref if d_pref > 0 else math.nan
-        values = {"metrics/mean_best8": mean_best8, "metrics/loss": loss, "metrics/accuracy": accuracy, "metrics/preference_rate": rate}
+        values = {
+            "metrics/mean_best8": mean_best8,
+            "metrics/loss": loss,
+            "metrics/accuracy": accuracy,
+            "metrics/preference_rate": rate,
+        }
         for entity in self.series:
             if math.isfinite(values[entity]):
                 self.pending[entity].append((g, episodes, last_episode, values[entity]))
@@ -115,7 +159,9 @@ class LiveView:
             viewer.send_episode(self.rec, self.task, g, 0, obs, actions, eval_episode, eval_return, rewards)
             self.drawn += 1
         if tab and g != self.tabs[0] and (within or g == self.tabs[-1]):
-            self.rec.send_blueprint(self._blueprint(active=g), make_active=True, make_default=True)  # the newest drawn tab in front
+            self.rec.send_blueprint(
+                self._blueprint(active=g), make_active=True, make_default=True
+            )  # the newest drawn tab in front
         if tab or begin - self.last_flush >= FLUSH_S:
             self._flush()
         self.spent += time.process_time() - cpu

@@ -23,8 +23,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from pbrl.viz import viewer_gym
 from pbrl.tasks.registry import BUILTIN
+from pbrl.viz import viewer_gym
 
 APP_ID = "pbrl"
 WINDOW = 50  # generations over which `preference_rate` counts episodes and preferences
@@ -32,7 +32,11 @@ SERIES = {  # entity -> (analysis.metrics column, name, colour)
     "metrics/mean_best8": ("mean_best8", "mean-of-best-8 return", (230, 120, 20)),
     "metrics/loss": ("loss", "training loss", (200, 40, 40)),
     "metrics/accuracy": ("accuracy", "fresh preference accuracy", (40, 120, 200)),
-    "metrics/preference_rate": ("rate_window", f"training episodes per preference (last {WINDOW} generations)", (60, 160, 60)),
+    "metrics/preference_rate": (
+        "rate_window",
+        f"training episodes per preference (last {WINDOW} generations)",
+        (60, 160, 60),
+    ),
 }
 PENDULUM_SPACING = 2.5
 PER_ROW = 4  # pendulums per row, so that eight fill a panel instead of shrinking into one line
@@ -68,8 +72,17 @@ def send_scalars(rec: rr.RecordingStream, entity: str, generation, training_epis
     )
 
 
-def send_episode(rec: rr.RecordingStream, task: str, generation: int, slot: int, obs: np.ndarray, act: np.ndarray,
-                 episode: int, true_return: float, rewards: np.ndarray | None = None) -> None:  # fmt: skip
+def send_episode(
+    rec: rr.RecordingStream,
+    task: str,
+    generation: int,
+    slot: int,
+    obs: np.ndarray,
+    act: np.ndarray,
+    episode: int,
+    true_return: float,
+    rewards: np.ndarray | None = None,
+) -> None:
     """One eval episode, a row per step. obs (T, obs_dim), act (T, act_dim); rewards (T,) (drawn for
     generic gymnasium tasks, `pbrl.viz.viewer_gym`)."""
     steps = obs.shape[0]
@@ -85,7 +98,11 @@ def send_episode(rec: rr.RecordingStream, task: str, generation: int, slot: int,
         return
     if rewards is not None:  # the return so far along the episode: what a plot shows on the `step` timeline
         rec.log(f"{entity}/return", rr.SeriesLines(names=[f"gen {generation} ep {slot}"]), static=True)
-        rec.send_columns(f"{entity}/return", indexes=indexes, columns=rr.Scalars.columns(scalars=np.cumsum(rewards, dtype=np.float64)))
+        rec.send_columns(
+            f"{entity}/return",
+            indexes=indexes,
+            columns=rr.Scalars.columns(scalars=np.cumsum(rewards, dtype=np.float64)),
+        )
     if task == "pendulum_xy":
         x0, y0 = (slot % PER_ROW) * PENDULUM_SPACING, (slot // PER_ROW) * PENDULUM_SPACING
         cos, sin = obs[:, 0].astype(np.float64), obs[:, 1].astype(np.float64)
@@ -93,7 +110,11 @@ def send_episode(rec: rr.RecordingStream, task: str, generation: int, slot: int,
         strips[:, 0] = (x0, y0)
         strips[:, 1, 0] = x0 - sin
         strips[:, 1, 1] = y0 - cos
-        rec.log(entity, rr.LineStrips2D.from_fields(radii=[0.04], colors=[(90, 140, 220)], labels=[label], show_labels=False), static=True)
+        rec.log(
+            entity,
+            rr.LineStrips2D.from_fields(radii=[0.04], colors=[(90, 140, 220)], labels=[label], show_labels=False),
+            static=True,
+        )
         rec.send_columns(entity, indexes=indexes, columns=rr.LineStrips2D.columns(strips=list(strips)))
         rec.log(f"{entity}/bob", rr.Points2D.from_fields(radii=[0.12], colors=[(230, 120, 20)]), static=True)
         rec.send_columns(f"{entity}/bob", indexes=indexes, columns=rr.Points2D.columns(positions=strips[:, 1, :]))
@@ -103,13 +124,29 @@ def send_episode(rec: rr.RecordingStream, task: str, generation: int, slot: int,
         for name, values, colour in (("observation", obs[:, 0], (90, 140, 220)), ("action", act[:, 0], (230, 120, 20))):
             trace = np.stack([t, y0 - values.astype(np.float64)], axis=1)  # (T, 2); y points down
             text = f"{name}, {label}" if name == "observation" else name
-            rec.log(f"{entity}/{name}", rr.LineStrips2D.from_fields(radii=[0.03], colors=[colour], labels=[text], show_labels=False), static=True)
+            rec.log(
+                f"{entity}/{name}",
+                rr.LineStrips2D.from_fields(radii=[0.03], colors=[colour], labels=[text], show_labels=False),
+                static=True,
+            )
             # The strip at step t holds the trace up to t, so the `step` timeline draws it growing.
-            rec.send_columns(f"{entity}/{name}", indexes=indexes, columns=rr.LineStrips2D.columns(strips=[trace[: k + 1] for k in range(steps)]))
+            rec.send_columns(
+                f"{entity}/{name}",
+                indexes=indexes,
+                columns=rr.LineStrips2D.columns(strips=[trace[: k + 1] for k in range(steps)]),
+            )
 
 
-def blueprint(task: str, generations: list[int], series: list[str], timeline: str, steps: int = 200, n_eval: int = 8,
-              last_generation: int | None = None, active: int | None = None) -> rrb.Blueprint:  # fmt: skip
+def blueprint(
+    task: str,
+    generations: list[int],
+    series: list[str],
+    timeline: str,
+    steps: int = 200,
+    n_eval: int = 8,
+    last_generation: int | None = None,
+    active: int | None = None,
+) -> rrb.Blueprint:
     """Metric plots on the left, opened on the whole run (generations 0..last_generation); one tab per
     drawn generation (n_eval episodes of `steps` steps; the tab of generation `active`, default the
     newest, is shown) and the preference log on the right."""
@@ -117,14 +154,26 @@ def blueprint(task: str, generations: list[int], series: list[str], timeline: st
     kwargs = {}
     if timeline == "generation":
         # The x axis spans the whole run (0..last), not the viewer's default window around the cursor.
-        kwargs["axis_x"] = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seq=0),
-                                                                 end=rrb.TimeRangeBoundary.absolute(seq=last)))  # fmt: skip
-    plots = [rrb.TimeSeriesView(origin=e, name=SERIES[e][1], plot_legend=rrb.PlotLegend(visible=False), **kwargs) for e in series]
+        kwargs["axis_x"] = rrb.TimeAxis(
+            view_range=rrb.TimeRange(
+                start=rrb.TimeRangeBoundary.absolute(seq=0), end=rrb.TimeRangeBoundary.absolute(seq=last)
+            )
+        )
+    plots = [
+        rrb.TimeSeriesView(origin=e, name=SERIES[e][1], plot_legend=rrb.PlotLegend(visible=False), **kwargs)
+        for e in series
+    ]
     if timeline == "step" and task in BUILTIN:
         # The metrics live on the generation timelines; on `step` the plot that means something is the
         # return so far along the drawn eval episodes (the top policy's of each drawn generation).
-        plots.insert(0, rrb.TimeSeriesView(origin="eval", contents=[f"+ eval/gen{g:05d}/ep0/return" for g in generations],
-                                           name="return so far, eval episode 0 of each drawn generation"))  # fmt: skip
+        plots.insert(
+            0,
+            rrb.TimeSeriesView(
+                origin="eval",
+                contents=[f"+ eval/gen{g:05d}/ep0/return" for g in generations],
+                name="return so far, eval episode 0 of each drawn generation",
+            ),
+        )
     tabs = []
     for g in generations:
         origin = f"eval/gen{g:05d}"
@@ -133,8 +182,10 @@ def blueprint(task: str, generations: list[int], series: list[str], timeline: st
             continue
         if task == "pendulum_xy":
             rows = -(-n_eval // PER_ROW)
-            bounds = rrb.VisualBounds2D(x_range=[-1.3, (min(n_eval, PER_ROW) - 1) * PENDULUM_SPACING + 1.3],
-                                        y_range=[-1.3, (rows - 1) * PENDULUM_SPACING + 1.3])  # fmt: skip
+            bounds = rrb.VisualBounds2D(
+                x_range=[-1.3, (min(n_eval, PER_ROW) - 1) * PENDULUM_SPACING + 1.3],
+                y_range=[-1.3, (rows - 1) * PENDULUM_SPACING + 1.3],
+            )
         else:
             bounds = rrb.VisualBounds2D(x_range=[-0.5, steps - 0.5], y_range=[-1.5, n_eval * TRACE_SPACING])
         tabs.append(rrb.Spatial2DView(origin=origin, name=f"generation {g}", visual_bounds=bounds))

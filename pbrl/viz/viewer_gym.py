@@ -23,14 +23,23 @@ FRAME_HEIGHT = 200  # frames are shrunk by an integer stride to at most this man
 JPEG_QUALITY = 75
 
 
-def send_episode(rec: rr.RecordingStream, entity: str, indexes: list, obs: np.ndarray, act: np.ndarray,
-                 rewards: np.ndarray | None) -> None:  # fmt: skip
+def send_episode(
+    rec: rr.RecordingStream, entity: str, indexes: list, obs: np.ndarray, act: np.ndarray, rewards: np.ndarray | None
+) -> None:
     """obs (T, obs_dim), act (T, act_dim), rewards (T,) or None, as scalar traces under entity."""
     for name, values in (("observation", obs), ("action", act)):
         for j in range(values.shape[1]):
-            rec.send_columns(f"{entity}/{name}/{j}", indexes=indexes, columns=rr.Scalars.columns(scalars=values[:, j].astype(np.float64)))
+            rec.send_columns(
+                f"{entity}/{name}/{j}",
+                indexes=indexes,
+                columns=rr.Scalars.columns(scalars=values[:, j].astype(np.float64)),
+            )
     if rewards is not None:
-        rec.send_columns(f"{entity}/reward", indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(rewards, dtype=np.float64)))
+        rec.send_columns(
+            f"{entity}/reward",
+            indexes=indexes,
+            columns=rr.Scalars.columns(scalars=np.asarray(rewards, dtype=np.float64)),
+        )
 
 
 def tab(origin: str, name: str) -> rrb.Container:

@@ -13,8 +13,21 @@ from pathlib import Path
 RUNS = {
     "cm": ["task=copy_memory", "budget.episodes=640", "seed=1", "checkpoint.every=7"],
     "pxy": ["task=pendulum_xy", "budget.episodes=320", "seed=2"],
-    "cm_ens": ["task=copy_memory", "budget.episodes=320", "model.ensemble=3", "query=entropy", "teacher=stochastic", "schedule=fixed_rate"],
-    "pxy_reward": ["task=pendulum_xy", "condition=reward_model", "budget.episodes=160", "teacher=equal", "train.label_noise=0.1"],
+    "cm_ens": [
+        "task=copy_memory",
+        "budget.episodes=320",
+        "model.ensemble=3",
+        "query=entropy",
+        "teacher=stochastic",
+        "schedule=fixed_rate",
+    ],
+    "pxy_reward": [
+        "task=pendulum_xy",
+        "condition=reward_model",
+        "budget.episodes=160",
+        "teacher=equal",
+        "train.label_noise=0.1",
+    ],
     "cm_true": ["task=copy_memory", "condition=true_return", "budget.episodes=320"],
 }
 
@@ -24,6 +37,7 @@ def run(out: Path) -> None:
 
     sys.path.insert(0, str(Path(pbrl.__file__).resolve().parents[1] / "tests"))
     from helpers import compose_run
+
     from pbrl.loop import run as train
 
     for name, overrides in RUNS.items():
@@ -44,7 +58,9 @@ def compare(a: Path, b: Path) -> bool:
         ra, rb = raw(a / name / "log.mcap"), raw(b / name / "log.mcap")
         ma, mb = read_metadata(a / name / "log.mcap"), read_metadata(b / name / "log.mcap")
         differ = sorted(k for k in ma.keys() | mb.keys() if ma.get(k) != mb.get(k))
-        print(f"{name}: {len(ra)} messages, identical bytes: {ra == rb}; metadata keys that differ: {', '.join(differ) or 'none'}")
+        print(
+            f"{name}: {len(ra)} messages, identical bytes: {ra == rb}; metadata keys that differ: {', '.join(differ) or 'none'}"
+        )
         same = same and ra == rb
     return same
 

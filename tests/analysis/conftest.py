@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from helpers import compose_run
+
 from pbrl.loop import run
 
 # (task, condition, seed, training episodes): every condition of both tasks, two seeds where the

@@ -12,12 +12,12 @@ import struct
 import numpy as np
 import pandas as pd
 import pytest
-from google.protobuf import descriptor_pb2
-
 from alter import patch_chunks, retype, rewrite, set_field, zero_crc
-from analysis import export, report, runs
-from analysis.load import RETURN_TOLERANCE, load_dir, load_run
+from google.protobuf import descriptor_pb2
 from helpers import compose_run, messages
+
+from analysis import export, report, runs
+from analysis.load import RETURN_TOLERANCE, load_run
 from pbrl.log.reader import LogError
 from pbrl.loop import run
 
@@ -48,10 +48,16 @@ def folder(tmp_path_factory):
     for p in alt.values():
         p.parent.mkdir(parents=True)
     rewrite(src, alt["retyped"], schema_edit=retype("Episode", "true_return", F.TYPE_FLOAT))
-    rewrite(src, alt["resummed_mcap"], message_edit=set_field("/episode", "true_return", 100.0, where=lambda m: m.role == "eval"))
+    rewrite(
+        src,
+        alt["resummed_mcap"],
+        message_edit=set_field("/episode", "true_return", 100.0, where=lambda m: m.role == "eval"),
+    )
     shutil.copy(src, alt["resummed_bytes"])
     value = _eval_return(src)
-    assert patch_chunks(alt["resummed_bytes"], b"\x69" + struct.pack("<d", value), b"\x69" + struct.pack("<d", 100.0)) == 1
+    assert (
+        patch_chunks(alt["resummed_bytes"], b"\x69" + struct.pack("<d", value), b"\x69" + struct.pack("<d", 100.0)) == 1
+    )
     for name, what in (("zero_chunk_crc", "chunk"), ("zero_summary_crc", "summary")):
         shutil.copy(src, alt[name])
         zero_crc(alt[name], what, index=1)
@@ -69,7 +75,10 @@ def test_each_altered_log_is_refused_with_its_reason(folder):
         assert str(alt / name / "log.mcap") in reasons[name]
     assert "/episode.true_return is float in the file, double in pbrl's schema" in reasons["retyped"]
     for name in ("resummed_mcap", "resummed_bytes"):
-        assert "stores true_return 100.0 but its rewards sum to" in reasons[name] and "1 episode(s) disagree" in reasons[name]
+        assert (
+            "stores true_return 100.0 but its rewards sum to" in reasons[name]
+            and "1 episode(s) disagree" in reasons[name]
+        )
     assert "altered log" in reasons["zero_chunk_crc"] and "CRC field is 0" in reasons["zero_chunk_crc"]
     assert "summary's CRC field is 0" in reasons["zero_summary_crc"]
     assert f"seed {2**64} is outside int64" in reasons["huge_seed"]
@@ -80,7 +89,10 @@ def test_a_return_within_rounding_is_not_an_alteration(folder, tmp_path):
     value = _eval_return(src)
     nudged = float(np.nextafter(value, 0.0))  # the last bit: what another summation order could give
     shutil.copy(src, tmp_path / "log.mcap")
-    assert patch_chunks(tmp_path / "log.mcap", b"\x69" + struct.pack("<d", value), b"\x69" + struct.pack("<d", nudged)) == 1
+    assert (
+        patch_chunks(tmp_path / "log.mcap", b"\x69" + struct.pack("<d", value), b"\x69" + struct.pack("<d", nudged))
+        == 1
+    )
     assert load_run(tmp_path / "log.mcap").status == "complete"
     assert abs(nudged - value) < RETURN_TOLERANCE * abs(value)
 

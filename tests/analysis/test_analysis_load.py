@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from helpers import messages
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.writer import Writer as ProtobufWriter
@@ -25,7 +26,6 @@ from analysis.load import (
     load_run,
     scalar_fields,
 )
-from helpers import messages
 from pbrl.log.reader import LogError, read_metadata
 
 
@@ -155,7 +155,10 @@ def test_bad_logs_are_named_and_the_rest_analysed(runs_dir, tmp_path):
         dst = root / task / condition / f"seed{seed}"
         dst.mkdir(parents=True)
         shutil.copy(_log(runs_dir, task, condition, seed), dst / "log.mcap")
-    bad = {name: root / "bad" / name / "log.mcap" for name in ("empty", "foreign", "nometa", "version", "fields", "corrupt")}
+    bad = {
+        name: root / "bad" / name / "log.mcap"
+        for name in ("empty", "foreign", "nometa", "version", "fields", "corrupt")
+    }
     for p in bad.values():
         p.parent.mkdir(parents=True)
     bad["empty"].write_bytes(b"")
@@ -177,7 +180,12 @@ def test_bad_logs_are_named_and_the_rest_analysed(runs_dir, tmp_path):
         warnings.simplefilter("always")
         ds = load_dir(root, progress=False)
     # A chunk that fails its CRC: the run is read up to it and marked damaged (issue 11), not complete.
-    assert {r.run for r in ds.runs} == {"copy_memory/return_model/seed1", "copy_memory/true_return/seed1", "bad/killed", "bad/corrupt"}
+    assert {r.run for r in ds.runs} == {
+        "copy_memory/return_model/seed1",
+        "copy_memory/true_return/seed1",
+        "bad/killed",
+        "bad/corrupt",
+    }
     assert sorted(r.run for r in ds.truncated) == ["bad/corrupt", "bad/killed"]
     corrupt = next(r for r in ds.runs if r.run == "bad/corrupt")
     assert corrupt.status == "damaged" and not corrupt.complete and "chunk at byte" in corrupt.damage

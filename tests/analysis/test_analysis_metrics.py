@@ -50,8 +50,13 @@ def test_accuracy_and_loss_equal_the_logged_model_rounds(ds, gens):
 
 
 def test_outcomes_follow_the_bradley_terry_rule():
-    prefs = pd.DataFrame({"run": "r", "label": ["first", "second", "first", "tie", "second", "first"],
-                          "prob_first": [0.9, 0.9, 0.5, 0.7, 0.2, 0.3]})  # fmt: skip
+    prefs = pd.DataFrame(
+        {
+            "run": "r",
+            "label": ["first", "second", "first", "tie", "second", "first"],
+            "prob_first": [0.9, 0.9, 0.5, 0.7, 0.2, 0.3],
+        }
+    )
     out = metrics.outcomes(prefs)
     assert out["target"].tolist() == [1.0, 0.0, 1.0, 0.5, 0.0, 1.0]
     assert np.array_equal(out["correct"].to_numpy(), [1.0, 0.0, 0.5, np.nan, 1.0, 0.0], equal_nan=True)
@@ -86,18 +91,40 @@ def test_calibration_accumulates_all_runs_of_a_group(ds):
         assert np.isclose((group["accuracy"] * group["n"]).sum() / counted, mine["correct"].mean())
     # copy_memory's two return-model runs differ in budget.episodes: two groups of one run each, never pooled
     rm = cal[cal["condition"] == "return_model"].groupby(["task", "group"])["runs"].first()
-    assert rm.to_dict() == {("copy_memory", "return_model · budget.episodes=480"): 1, ("copy_memory", "return_model · budget.episodes=640"): 1,
-                            ("pendulum_xy", "return_model"): 1}  # fmt: skip
+    assert rm.to_dict() == {
+        ("copy_memory", "return_model · budget.episodes=480"): 1,
+        ("copy_memory", "return_model · budget.episodes=640"): 1,
+        ("pendulum_xy", "return_model"): 1,
+    }
     rw = cal[cal["condition"] == "reward_model"].groupby(["task", "group"])["runs"].first()
-    assert rw.to_dict() == {("copy_memory", "reward_model"): 2, ("pendulum_xy", "reward_model"): 1}  # two seeds of one setting
+    assert rw.to_dict() == {
+        ("copy_memory", "reward_model"): 2,
+        ("pendulum_xy", "reward_model"): 1,
+    }  # two seeds of one setting
 
 
 def test_model_metrics_pool_records_and_take_iqr_between_runs():
-    prefs = pd.DataFrame({
-        "task": "t", "condition": "c", "group": "c", "run": ["a"] * 4 + ["b"] * 2 + ["c"] * 2, "seed": [0] * 4 + [1] * 2 + [2] * 2,
-        "label": ["first"] * 8, "prob_first": [0.9, 0.9, 0.9, 0.1, 0.1, 0.1, 0.9, 0.1],
-    })  # fmt: skip
-    models = pd.DataFrame({"task": "t", "condition": "c", "group": "c", "run": ["a", "a", "b", "c"], "seed": [0, 0, 1, 2], "loss": [1.0, 3.0, 4.0, 6.0]})
+    prefs = pd.DataFrame(
+        {
+            "task": "t",
+            "condition": "c",
+            "group": "c",
+            "run": ["a"] * 4 + ["b"] * 2 + ["c"] * 2,
+            "seed": [0] * 4 + [1] * 2 + [2] * 2,
+            "label": ["first"] * 8,
+            "prob_first": [0.9, 0.9, 0.9, 0.1, 0.1, 0.1, 0.9, 0.1],
+        }
+    )
+    models = pd.DataFrame(
+        {
+            "task": "t",
+            "condition": "c",
+            "group": "c",
+            "run": ["a", "a", "b", "c"],
+            "seed": [0, 0, 1, 2],
+            "loss": [1.0, 3.0, 4.0, 6.0],
+        }
+    )
     m = metrics.model_metrics(prefs, models).set_index("metric")
     # error rate pooled: 4 wrong of 8; per run 0.25, 1.0, 0.5 -> quartiles of those three
     assert m.loc["error_rate", "mean"] == 0.5 and m.loc["error_rate", "records"] == 8
@@ -109,12 +136,17 @@ def test_model_metrics_pool_records_and_take_iqr_between_runs():
 
 
 def test_curves_align_runs_of_different_lengths_and_grids():
-    gens = pd.DataFrame({
-        "task": "t", "condition": "c", "group": "c",
-        "run": ["a"] * 3 + ["b"] * 5, "seed": [0] * 3 + [1] * 5,
-        "episodes": [32, 64, 96, 16, 32, 48, 64, 80],
-        "mean_best8": [1.0, 2.0, 3.0, 10.0, 20.0, 30.0, 40.0, 50.0],
-    })  # fmt: skip
+    gens = pd.DataFrame(
+        {
+            "task": "t",
+            "condition": "c",
+            "group": "c",
+            "run": ["a"] * 3 + ["b"] * 5,
+            "seed": [0] * 3 + [1] * 5,
+            "episodes": [32, 64, 96, 16, 32, 48, 64, 80],
+            "mean_best8": [1.0, 2.0, 3.0, 10.0, 20.0, 30.0, 40.0, 50.0],
+        }
+    )
     c = metrics.curves(gens).set_index("episodes")
     assert c.index.tolist() == [16, 32, 48, 64, 80, 96]
     assert c["runs"].tolist() == [1, 2, 2, 2, 2, 1]  # a starts at 32, b ends at 80
@@ -125,10 +157,17 @@ def test_curves_align_runs_of_different_lengths_and_grids():
 
 def test_spread_is_between_seeds_only():
     """Two runs of one seed (a copied log) are one seed: averaged first, so they make no band."""
-    gens = pd.DataFrame({
-        "task": "t", "condition": "c", "group": "c", "run": ["a", "a", "copy", "copy", "b", "b"], "seed": [0, 0, 0, 0, 1, 1],
-        "episodes": [32, 64] * 3, "mean_best8": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0],
-    })  # fmt: skip
+    gens = pd.DataFrame(
+        {
+            "task": "t",
+            "condition": "c",
+            "group": "c",
+            "run": ["a", "a", "copy", "copy", "b", "b"],
+            "seed": [0, 0, 0, 0, 1, 1],
+            "episodes": [32, 64] * 3,
+            "mean_best8": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0],
+        }
+    )
     c = metrics.curves(gens).set_index("episodes")
     assert c["runs"].tolist() == [2, 2]  # seeds, not runs
     assert c.loc[32, "mean"] == pytest.approx((2.0 + 10.0) / 2)  # seed 0 = mean(1, 3)

@@ -53,8 +53,13 @@ def _read(path: Path) -> tuple[str, dict[str, int], dict[str, set[str]], int]:
 
 
 def _verify(path: Path) -> None:
-    res = subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "RERUN_ANALYTICS": "false"})  # fmt: skip
+    res = subprocess.run(
+        [RERUN, "rrd", "verify", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "RERUN_ANALYTICS": "false"},
+    )
     assert res.returncode == 0, res.stdout + res.stderr
 
 
@@ -86,8 +91,11 @@ def test_pendulum_strips_follow_the_observations(runs_dir, tmp_path):
     run, gens = replay.read_run(log, None, "0", 20, progress=False)
     out = replay.write_recording(run, gens, tmp_path / "p.rrd")
     reader = rerun.chunk.RrdReader(out)
-    chunk = next(c for c in reader.stream(store=reader.recordings()[0]).collect().stream().to_chunks()
-                 if c.entity_path == "/eval/gen00000/ep0/bob" and not c.is_static)  # fmt: skip
+    chunk = next(
+        c
+        for c in reader.stream(store=reader.recordings()[0]).collect().stream().to_chunks()
+        if c.entity_path == "/eval/gen00000/ep0/bob" and not c.is_static
+    )
     batch = chunk.to_record_batch()
     positions = np.array(batch.column("Points2D:positions").to_pylist()).reshape(-1, 2)
     eps = run.tables["episodes"]
@@ -102,9 +110,16 @@ def test_folder_replay_writes_one_file_per_run(runs_dir, tmp_path):
     assert replay.main([str(runs_dir / "copy_memory"), "-o", str(out), "--generations", "::5", "--no-progress"]) == 0
     files = sorted(p.name for p in out.glob("*.rrd"))
     assert files == sorted(
-        f"copy_memory-{c}-seed{s}.rrd" for c, s in [("return_model", 1), ("return_model", 2), ("reward_model", 1),
-                                                     ("reward_model", 2), ("true_return", 1), ("no_memory", 1)]
-    )  # fmt: skip
+        f"copy_memory-{c}-seed{s}.rrd"
+        for c, s in [
+            ("return_model", 1),
+            ("return_model", 2),
+            ("reward_model", 1),
+            ("reward_model", 2),
+            ("true_return", 1),
+            ("no_memory", 1),
+        ]
+    )
     path = out / "copy_memory-true_return-seed1.rrd"
     _verify(path)
     rec_id, rows, _, _ = _read(path)
@@ -120,7 +135,9 @@ def test_folder_replay_writes_one_file_per_run(runs_dir, tmp_path):
 
 @pytest.mark.slow
 def test_help_documents_every_option():
-    res = subprocess.run([sys.executable, "-m", "analysis.replay", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "analysis.replay", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
     assert res.returncode == 0
     text = " ".join(res.stdout.split())
     for action in replay.parser()._actions:

@@ -53,7 +53,17 @@ def test_writes_figures_tables_and_report(produced):
         img = matplotlib.image.imread(out / f"{name}.png")
         assert img.shape[0] > 300 and img.shape[1] > 600
         assert img[..., :3].std() > 0.05  # drawn on, not a blank canvas
-    for name in ("figure2", "figure3", "figure4", "preference_rate", "generations", "runs", "seeds", "bad_logs", "table1"):
+    for name in (
+        "figure2",
+        "figure3",
+        "figure4",
+        "preference_rate",
+        "generations",
+        "runs",
+        "seeds",
+        "bad_logs",
+        "table1",
+    ):
         assert (out / f"{name}.csv").stat().st_size > 0
 
 
@@ -68,7 +78,10 @@ def test_figure_data_aligns_runs_and_bins_predictions(produced):
     rm = fig2[(fig2["task"] == "copy_memory") & (fig2["condition"] == "return_model")]
     assert set(rm["group"]) == {"return_model · budget.episodes=640", "return_model · budget.episodes=480"}
     assert (rm["runs"] == 1).all() and np.allclose(rm["q25"], rm["mean"]) and np.allclose(rm["q75"], rm["mean"])
-    assert rm.groupby("group")["episodes"].max().to_dict() == {"return_model · budget.episodes=640": 640, "return_model · budget.episodes=480": 480}
+    assert rm.groupby("group")["episodes"].max().to_dict() == {
+        "return_model · budget.episodes=640": 640,
+        "return_model · budget.episodes=480": 480,
+    }
     # Two seeds of one setting are one group, with a band between them; the killed copy of seed 2 is seed 2 again.
     rw = fig2[(fig2["task"] == "copy_memory") & (fig2["condition"] == "reward_model")]
     assert set(rw["group"]) == {"reward_model"} and (rw["runs"] == 2).all() and (rw["q25"] <= rw["q75"]).all()
@@ -88,13 +101,20 @@ def test_table1_is_read_from_the_metadata(produced):
         for variant in ("return_model", "reward_model"):
             meta = read_metadata(runs / task / variant / "seed1" / "log.mcap")
             assert str(t1.loc[("Return (reward) model", "Parameters"), (task, variant)]) == meta["model_params"]
-            assert str(t1.loc[("Return (reward) model", "Receptive field (K-1)(2^L-1)+1"), (task, variant)]) == meta["receptive_field_table1"]
+            assert (
+                str(t1.loc[("Return (reward) model", "Receptive field (K-1)(2^L-1)+1"), (task, variant)])
+                == meta["receptive_field_table1"]
+            )
             assert str(t1.loc[("Policy", "History length"), (task, variant)]) == meta["history"]
     # the paper's Table 1 counts, as the logs report them
     assert t1.loc[("Return (reward) model", "Parameters")].astype(int).tolist() == [441, 441, 5497, 5761]
     assert t1.loc[("Return (reward) model", "Kernel size K")].astype(int).tolist() == [7, 1, 7, 1]
     md = tables.table1_markdown(tables.table1(load_dir(runs / "copy_memory", progress=False).runs))
-    assert "| Neurons per layer | 4 (10) |" in md and "| Number of layers L | 2 (2) |" in md and "| Parameters | 441 (441) |" in md
+    assert (
+        "| Neurons per layer | 4 (10) |" in md
+        and "| Number of layers L | 2 (2) |" in md
+        and "| Parameters | 441 (441) |" in md
+    )
 
 
 def test_report_lists_runs_seeds_and_bad_logs(produced):
@@ -116,7 +136,9 @@ def test_report_lists_runs_seeds_and_bad_logs(produced):
     assert "missing: pendulum_xy / no_memory" not in text  # a condition never run is not a missing seed
     runs_csv = pd.read_csv(out / "runs.csv")
     assert len(runs_csv) == 10  # the 9 good runs and the truncated one
-    assert not runs_csv["path"].str.startswith("/").any() and runs_csv["path"].str.endswith("/log.mcap").all()  # relative to the folder analysed
+    assert (
+        not runs_csv["path"].str.startswith("/").any() and runs_csv["path"].str.endswith("/log.mcap").all()
+    )  # relative to the folder analysed
     assert runs_csv.set_index("run").loc["broken/killed", "status"] == "truncated"
     assert (runs_csv.drop(runs_csv.index[runs_csv["run"] == "broken/killed"])["status"] == "complete").all()
     bad = pd.read_csv(out / "bad_logs.csv")
@@ -126,7 +148,9 @@ def test_report_lists_runs_seeds_and_bad_logs(produced):
 
 
 def test_help_documents_every_option():
-    res = subprocess.run([sys.executable, "-m", "analysis.report", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "analysis.report", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
     assert res.returncode == 0
     for action in report.parser()._actions:
         for opt in action.option_strings:

@@ -6,11 +6,11 @@ from __future__ import annotations
 import warnings
 
 import pytest
+from helpers import compose_run
 from mcap.reader import make_reader
 
 from analysis import report
 from analysis.load import load_dir
-from helpers import compose_run
 from pbrl.job.lock import JobLock
 from pbrl.loop import run
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import compose_run
 from mcap.reader import make_reader
 
 import analysis.load as load
@@ -26,7 +27,6 @@ from analysis.export import main as export_main
 from analysis.load import TABLES, find_logs, load_dir, load_run
 from analysis.report import main as report_main
 from analysis.variants import finals
-from helpers import compose_run
 from pbrl.job.lock import JobLock
 from pbrl.log import schema
 from pbrl.log.reader import iter_log
@@ -155,7 +155,9 @@ def test_a_log_edited_behind_valid_crcs_is_read_again(tmp_path):
     key = log_key(log)
     value = _edit_behind_valid_crcs(log)
     direct = load_run(log, cache=None)
-    assert direct.status == "complete" and direct.tables["generations"]["mean_best8"].iloc[0] == value != before  # valid
+    assert (
+        direct.status == "complete" and direct.tables["generations"]["mean_best8"].iloc[0] == value != before
+    )  # valid
     assert log_key(log) != key
     assert load_run(log).tables["generations"]["mean_best8"].iloc[0] == value
     pf = Cache().files(log, ["generations"])["generations"]
@@ -182,9 +184,20 @@ def test_a_log_appended_by_a_resume_is_read_again(tmp_path):
     """SIGTERM closes the log as `interrupted` (a finished file, so it is cached); the resume replaces
     it by the whole run's log, whose tables the next analysis must show."""
     job = tmp_path / "job"
-    args = ["task=copy_memory", "condition=return_model", "budget.episodes=19200", "seed=3", "checkpoint.every=40", "log.progress=false"]
-    proc = subprocess.Popen([sys.executable, "-m", "pipelines.train", *args, f"hydra.run.dir={job}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    args = [
+        "task=copy_memory",
+        "condition=return_model",
+        "budget.episodes=19200",
+        "seed=3",
+        "checkpoint.every=40",
+        "log.progress=false",
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pipelines.train", *args, f"hydra.run.dir={job}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 60
     while not (job / "checkpoint.pt").exists():
         assert proc.poll() is None and time.time() < deadline
@@ -196,7 +209,12 @@ def test_a_log_appended_by_a_resume_is_read_again(tmp_path):
     first = load_run(log)
     assert first.status == "interrupted" and _cache_files(job)
     assert 0 < len(first.tables["generations"]) < 600
-    out = subprocess.run([sys.executable, "-m", "pipelines.train", *args, f"hydra.run.dir={job}"], cwd=ROOT, capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "pipelines.train", *args, f"hydra.run.dir={job}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 0, out.stderr
     direct = load_run(log, cache=None)
     assert direct.status == "complete" and len(direct.tables["generations"]) == 600
@@ -219,7 +237,11 @@ def test_damaged_cut_and_running_logs_are_never_cached(runs, tmp_path):
         with pytest.warns(load.TruncatedLogWarning):
             ds = load_dir(runs, progress=False)
         by_path = {r.path: r for r in ds.runs}
-        assert by_path[damaged].status == "damaged" and by_path[cut].status == "truncated" and by_path[running].status == "running"
+        assert (
+            by_path[damaged].status == "damaged"
+            and by_path[cut].status == "truncated"
+            and by_path[running].status == "running"
+        )
         for log in (damaged, cut, running):
             assert not (log.parent / FOLDER).exists(), log
     assert (logs[3].parent / FOLDER).is_dir()  # the others were cached
@@ -235,7 +257,9 @@ def test_an_entry_for_a_changed_or_unreadable_cache_file_is_a_miss(runs):
     again = load_run(log)  # read from the log, the entry rewritten
     pd.testing.assert_frame_equal(again.tables["episodes"], first.tables["episodes"], check_exact=True)
     assert Cache().lookup(log, log_key(log), TABLES) is not None
-    assert not Cache().store(log, "a key from before a change", first.metadata, first.end, first.tables)  # the log moved on
+    assert not Cache().store(
+        log, "a key from before a change", first.metadata, first.end, first.tables
+    )  # the log moved on
 
 
 def _analyse(root: str, start, out) -> None:

@@ -10,9 +10,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import mounted_tmpfs
 
 from analysis import export, label, replay, report, runs, variants
-from helpers import mounted_tmpfs
 from pipelines import evaluate, reproduce
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,15 +77,29 @@ def test_a_file_that_is_not_mcap(name, tmp_path, capsys):
     assert str(notes) in line and "not an MCAP file" in line
 
 
-@pytest.mark.parametrize("name,extra,word", [
-    ("report", ["--bins", "0"], "--bins"), ("report", ["--dpi", "0"], "--dpi"), ("report", ["--formats", "xyz"], "xyz"),
-    ("report", ["--level", "foo"], "--level"), ("report", ["--smooth", "0"], "--smooth"), ("report", ["--final-generations", "x"], "--final-generations"),
-    ("replay", ["--count", "0"], "--count"), ("replay", ["--timeline", "nope"], "--timeline"), ("runs", ["--bogus"], "--bogus"),
-    ("export", ["--format", "xml"], "--format"), ("variants", ["--episodes", "-1"], "--episodes"), ("label", ["--n", "0"], "--n"),
-    ("evaluate", ["--episodes", "0"], "--episodes"), ("reproduce", ["--launcher", "nope"], "--launcher"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "name,extra,word",
+    [
+        ("report", ["--bins", "0"], "--bins"),
+        ("report", ["--dpi", "0"], "--dpi"),
+        ("report", ["--formats", "xyz"], "xyz"),
+        ("report", ["--level", "foo"], "--level"),
+        ("report", ["--smooth", "0"], "--smooth"),
+        ("report", ["--final-generations", "x"], "--final-generations"),
+        ("replay", ["--count", "0"], "--count"),
+        ("replay", ["--timeline", "nope"], "--timeline"),
+        ("runs", ["--bogus"], "--bogus"),
+        ("export", ["--format", "xml"], "--format"),
+        ("variants", ["--episodes", "-1"], "--episodes"),
+        ("label", ["--n", "0"], "--n"),
+        ("evaluate", ["--episodes", "0"], "--episodes"),
+        ("reproduce", ["--launcher", "nope"], "--launcher"),
+    ],
+)
 def test_invalid_arguments(name, extra, word, runs_dir, tmp_path, capsys):
-    main, argv = _argv(name, runs_dir / "copy_memory" / "true_return" / "seed1" / ("log.mcap" if name == "evaluate" else ""), tmp_path)
+    main, argv = _argv(
+        name, runs_dir / "copy_memory" / "true_return" / "seed1" / ("log.mcap" if name == "evaluate" else ""), tmp_path
+    )
     assert word in one_line(main, [*argv, *extra], capsys)
     assert not (tmp_path / "report").exists() and not (tmp_path / "tables").exists()  # refused before any output
 
@@ -102,7 +116,9 @@ def full_disk(tmp_path):
         yield mnt
 
 
-@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")  # a writer failing again when collected prints a traceback
+@pytest.mark.filterwarnings(
+    "error::pytest.PytestUnraisableExceptionWarning"
+)  # a writer failing again when collected prints a traceback
 @pytest.mark.parametrize("name", ["report", "replay", "export", "variants", "evaluate"])
 def test_a_full_disk(name, runs_dir, full_disk, capsys):
     src = runs_dir / "copy_memory" / "return_model" / "seed1"
@@ -117,7 +133,10 @@ def test_a_full_disk(name, runs_dir, full_disk, capsys):
 
 def test_no_traceback_from_a_real_process(tmp_path):
     """The same through `python -m`, for two commands, as a user sees them."""
-    for cmd in (["analysis.report", str(tmp_path / "nope"), "-o", str(tmp_path / "o")], ["pipelines.evaluate", str(ROOT / "README.md")]):
+    for cmd in (
+        ["analysis.report", str(tmp_path / "nope"), "-o", str(tmp_path / "o")],
+        ["pipelines.evaluate", str(ROOT / "README.md")],
+    ):
         res = subprocess.run([sys.executable, "-m", *cmd], cwd=ROOT, capture_output=True, text=True, timeout=300)
         lines = [line for line in res.stderr.splitlines() if line.strip()]
         assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import messages
 
 from analysis import export
-from helpers import messages
 from pbrl.log.reader import scan_log
 
 
@@ -23,21 +23,36 @@ def test_parquet_round_trips_every_record_exactly(runs_dir, run_specs, tmp_path)
     tables = {name: pd.read_parquet(path) for name, path in files.items()}
     for task, condition, seed, _ in run_specs:  # every record of every run, counted from the file
         counts = scan_log(runs_dir / task / condition / f"seed{seed}" / "log.mcap").counts
-        for table, topic in (("episodes", "/episode"), ("preferences", "/preference"), ("models", "/model"), ("generations", "/generation")):
+        for table, topic in (
+            ("episodes", "/episode"),
+            ("preferences", "/preference"),
+            ("models", "/model"),
+            ("generations", "/generation"),
+        ):
             t = tables[table]
             mine = t[(t["task"] == task) & (t["condition"] == condition) & (t["seed"] == seed)]
             assert len(mine) == counts.get(topic, 0), (task, condition, table)
-    for task, condition, seed in (("copy_memory", "return_model", 2), ("pendulum_xy", "reward_model", 1)):  # arrays, exactly
+    for task, condition, seed in (
+        ("copy_memory", "return_model", 2),
+        ("pendulum_xy", "reward_model", 1),
+    ):  # arrays, exactly
         log = _logged(runs_dir, task, condition, seed)
         eps = tables["episodes"]
-        eps = eps[(eps["task"] == task) & (eps["condition"] == condition) & (eps["seed"] == seed)].sort_values("episode")
+        eps = eps[(eps["task"] == task) & (eps["condition"] == condition) & (eps["seed"] == seed)].sort_values(
+            "episode"
+        )
         for row, msg in zip(eps.itertuples(), log["/episode"]):
             assert row.episode == msg["episode"] and row.role == msg["role"] and row.policy_id == msg["policy_id"]
             for name in ("observations", "actions", "rewards"):
                 got = np.asarray(getattr(row, name), dtype=np.float32)
                 np.testing.assert_array_equal(got, np.asarray(msg[name], dtype=np.float32))
             assert row.true_return == msg["true_return"]
-    assert tables["episodes"]["observations"].map(len).eq(tables["episodes"]["steps"] * tables["episodes"]["obs_dim"]).all()
+    assert (
+        tables["episodes"]["observations"]
+        .map(len)
+        .eq(tables["episodes"]["steps"] * tables["episodes"]["obs_dim"])
+        .all()
+    )
 
 
 def test_csv_arrays_parse_back_to_the_same_float32(runs_dir, tmp_path):
@@ -46,7 +61,10 @@ def test_csv_arrays_parse_back_to_the_same_float32(runs_dir, tmp_path):
     eps = pd.read_csv(files["episodes"])
     log = messages(one)[1]
     for row, msg in zip(eps.itertuples(), log["/episode"]):
-        np.testing.assert_array_equal(np.asarray(json.loads(row.observations), dtype=np.float32), np.asarray(msg["observations"], dtype=np.float32))
+        np.testing.assert_array_equal(
+            np.asarray(json.loads(row.observations), dtype=np.float32),
+            np.asarray(msg["observations"], dtype=np.float32),
+        )
     prefs = pd.read_csv(files["preferences"])
     assert len(prefs) == len(log["/preference"]) and set(prefs["condition"]) == {"reward_model"}
 

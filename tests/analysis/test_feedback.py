@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import compose_run, messages
 
 from analysis import feedback
 from analysis.load import group_runs, load_dir
-from helpers import compose_run, messages
 from pbrl.loop import run
 
 RUNS = [("oracle", 0), ("oracle", 1), ("mistake25", 0), ("mistake25", 1)]
@@ -19,7 +19,10 @@ RUNS = [("oracle", 0), ("oracle", 1), ("mistake25", 0), ("mistake25", 1)]
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("feedback_sweep")
     for teacher, seed in RUNS:
-        run(compose_run(["task=copy_memory", "budget.episodes=320", f"seed={seed}", f"teacher={teacher}"]), root / teacher / f"seed{seed}")
+        run(
+            compose_run(["task=copy_memory", "budget.episodes=320", f"seed={seed}", f"teacher={teacher}"]),
+            root / teacher / f"seed{seed}",
+        )
     return root
 
 
@@ -30,7 +33,12 @@ MISTAKE = "return_model · teacher.eps_mistake=0.25, teacher.name=mistake"
 def test_variants_name_what_differs(sweep):
     ds = load_dir(sweep, progress=False)
     var = feedback.variants(ds.identity).set_index("run")["variant"].to_dict()
-    assert var == {"oracle/seed0": ORACLE, "oracle/seed1": ORACLE, "mistake25/seed0": MISTAKE, "mistake25/seed1": MISTAKE}
+    assert var == {
+        "oracle/seed0": ORACLE,
+        "oracle/seed1": ORACLE,
+        "mistake25/seed0": MISTAKE,
+        "mistake25/seed1": MISTAKE,
+    }
     # runs that differ only in the seed are one group, the condition's, and get no section
     same = [r for r in ds.runs if r.run.startswith("oracle")]
     group_runs(same)
@@ -48,7 +56,7 @@ def test_final_and_accuracies_by_hand(sweep):
             gens = [g["mean_best8"] for g in log["/generation"]]  # 10 generations, all within the final's last 100
             finals.append(np.mean(gens))
             prefs = log["/preference"]
-            hit = lambda p, label: (p["prob_first"] > 0.5) == (label == "first")  # noqa: E731 (no ties, no p = 0.5 here)
+            hit = lambda p, label: (p["prob_first"] > 0.5) == (label == "first")
             acc_given.append(np.mean([hit(p, p["label"]) for p in prefs]))
             acc_oracle.append(np.mean([hit(p, p["oracle_label"]) for p in prefs]))
             agree.append(np.mean([p["label"] == p["oracle_label"] for p in prefs]))

@@ -13,12 +13,13 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-import analysis.label as label_cli  # noqa: E402
-from analysis import human  # noqa: E402
-from analysis.report import main as report_main  # noqa: E402
-from helpers import compose_run, messages  # noqa: E402
-from pbrl.log.reader import iter_log  # noqa: E402
-from pbrl.loop import run  # noqa: E402
+from helpers import compose_run, messages
+
+import analysis.label as label_cli
+from analysis import human
+from analysis.report import main as report_main
+from pbrl.log.reader import iter_log
+from pbrl.loop import run
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,15 @@ def source(tmp_path_factory):
 def _records(path):
     from google.protobuf.json_format import MessageToDict
 
-    return [MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True, unquote_int64_if_possible=True) for _, m, _ in iter_log(path)]
+    return [
+        MessageToDict(
+            m,
+            preserving_proto_field_name=True,
+            always_print_fields_with_no_presence=True,
+            unquote_int64_if_possible=True,
+        )
+        for _, m, _ in iter_log(path)
+    ]
 
 
 @pytest.mark.slow
@@ -40,7 +49,10 @@ def test_label_a_saved_log_then_report(source, page, tmp_path, monkeypatch):
     urls: list[str] = []
     monkeypatch.setattr(label_cli, "announce", urls.append)
     codes: list[int] = []
-    thread = threading.Thread(target=lambda: codes.append(label_cli.main([str(source), "-o", str(out), "--n", "3", "--labeler", "ann"])), daemon=True)
+    thread = threading.Thread(
+        target=lambda: codes.append(label_cli.main([str(source), "-o", str(out), "--n", "3", "--labeler", "ann"])),
+        daemon=True,
+    )
     thread.start()
     for _ in range(400):
         if urls:
@@ -60,7 +72,9 @@ def test_label_a_saved_log_then_report(source, page, tmp_path, monkeypatch):
     assert codes == [0]
 
     labels = _records(out)
-    assert [r["label"] for r in labels] == given and all(r["labeler"] == "ann" and r["pairs"] == "queries" for r in labels)
+    assert [r["label"] for r in labels] == given and all(
+        r["labeler"] == "ann" and r["pairs"] == "queries" for r in labels
+    )
     _, src = messages(source / "run" / "log.mcap")
     episodes = {e["episode"]: e for e in src["/episode"]}
     queries = {p["preference"]: p for p in src["/preference"]}
@@ -93,9 +107,13 @@ def test_label_a_saved_log_then_report(source, page, tmp_path, monkeypatch):
 def test_agreement_by_hand():
     frame = pd.DataFrame(
         [  # label, oracle, P(first)
-            ("first", "first", 0.9), ("first", "second", 0.7), ("second", "second", 0.5),
-            ("tie", "tie", 0.2), ("skip", "first", 0.9), ("second", "first", float("nan")),
-        ],  # fmt: skip
+            ("first", "first", 0.9),
+            ("first", "second", 0.7),
+            ("second", "second", 0.5),
+            ("tie", "tie", 0.2),
+            ("skip", "first", 0.9),
+            ("second", "first", float("nan")),
+        ],
         columns=["label", "oracle_label", "prob_first"],
     ).assign(task="copy_memory", origin="live", labeler="bo", response_s=[1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     row = human.agreement(frame).iloc[0]

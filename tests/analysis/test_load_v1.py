@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import pandas as pd
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from helpers import compose_run
 from mcap_protobuf.writer import Writer
 
 from analysis.load import load_run
 from analysis.report import main as report_main
-from helpers import compose_run
 from pbrl.log import schema
 from pbrl.log.reader import LogScan, iter_log, seal
 from pbrl.loop import run
@@ -40,7 +40,10 @@ def _old_classes(lacks: dict[str, set[str]]) -> dict[str, type]:
             msg.field.add(name=field, number=number, type=schema._TYPES[kind], label=label)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
-    return {t: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"{schema.PACKAGE}.{schema.TOPICS[t][0]}")) for t in OLD_TOPICS}
+    return {
+        t: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"{schema.PACKAGE}.{schema.TOPICS[t][0]}"))
+        for t in OLD_TOPICS
+    }
 
 
 def _rewrite(source, dest, version: str, drop_metadata: tuple[str, ...] = ()):
@@ -56,7 +59,9 @@ def _rewrite(source, dest, version: str, drop_metadata: tuple[str, ...] = ()):
         for topic, msg, t in records:
             cls = classes[topic]
             kept = {d.name for d in cls.DESCRIPTOR.fields}
-            w.write_message(topic, cls(**{k.name: v for k, v in msg.ListFields() if k.name in kept}), log_time=t, publish_time=t)
+            w.write_message(
+                topic, cls(**{k.name: v for k, v in msg.ListFields() if k.name in kept}), log_time=t, publish_time=t
+            )
         w.add_metadata("pbrl_end", seal("pbrl_end", meta["pbrl_end"]))
         w.finish()
     return classes
@@ -67,7 +72,9 @@ def test_version_1_log_reads_with_the_defaults(tmp_path):
     new_log, v1 = tmp_path / "new" / "log.mcap", tmp_path / "v1" / "log.mcap"
     classes = _rewrite(new_log, v1, "1", drop_metadata=("model_input",))
     old, new = load_run(v1), load_run(new_log)
-    assert old.metadata["schema_version"] == "1" and "oracle_label" not in {d.name for d in classes["/preference"].DESCRIPTOR.fields}
+    assert old.metadata["schema_version"] == "1" and "oracle_label" not in {
+        d.name for d in classes["/preference"].DESCRIPTOR.fields
+    }
     p = old.tables["preferences"]
     assert (p["oracle_label"] == p["label"]).all() and (p["source"] == "synthetic").all() and (p["labeler"] == "").all()
     assert p["query_score"].isna().all() and p["response_s"].isna().all()
@@ -85,12 +92,18 @@ def test_version_2_log_is_analysed_as_obs_action_without_final_observations(tmp_
     assert old.metadata["schema_version"] == "2" and "model_input" not in old.metadata
     assert old.model_input == "obs_action" == new.model_input
     assert old.tables["episodes"]["final_observation"].isna().all()
-    assert (old.tables["preferences"]["grade"] == 0).all() and len(old.tables["preferences"])  # no grades before version 4
+    assert (old.tables["preferences"]["grade"] == 0).all() and len(
+        old.tables["preferences"]
+    )  # no grades before version 4
     assert new.tables["episodes"]["final_observation"].map(len).eq(1).all()  # version 3: O_7 of every episode
-    assert (new.tables["episodes"]["final_observation"].map(lambda o: float(o[0])) == 0.0).all()  # Copy Memory's O_7 = 0
+    assert (
+        new.tables["episodes"]["final_observation"].map(lambda o: float(o[0])) == 0.0
+    ).all()  # Copy Memory's O_7 = 0
     for name in ("preferences", "models", "generations"):
         pd.testing.assert_frame_equal(old.tables[name], new.tables[name])
-    scalars = [c for c in new.tables["episodes"] if c not in ("observations", "actions", "rewards", "final_observation")]
+    scalars = [
+        c for c in new.tables["episodes"] if c not in ("observations", "actions", "rewards", "final_observation")
+    ]
     pd.testing.assert_frame_equal(old.tables["episodes"][scalars], new.tables["episodes"][scalars])
     assert report_main([str(tmp_path / "runs"), "-o", str(tmp_path / "report")]) == 0
     assert "v2" in (tmp_path / "report" / "report.md").read_text()

@@ -54,7 +54,9 @@ def test_an_error_leaves_the_previous_result_and_no_staging(tmp_path):
 
 def test_a_killed_runs_staging_is_removed_by_the_next(tmp_path):
     out = tmp_path / "out"
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True).stdout.strip()
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    ).stdout.strip()
     (out / f".partial-t-{dead}").mkdir(parents=True)
     (out / f".partial-t-{dead}" / "report.md").write_text("half")
     alive = out / f".partial-t-{os.getppid()}"  # a live process's (another report running now)
@@ -74,7 +76,16 @@ def _command(tool: str, src: Path, out: Path) -> list[str]:
         "report": [*base, "analysis.report", str(src), "-o", str(out), "--no-progress", "--formats", "png"],
         "export": [*base, "analysis.export", str(src), "-o", str(out), "--format", "csv", "--no-progress"],
         "replay": [*base, "analysis.replay", str(src), "-o", str(out), "--no-progress", "--generations", "all"],
-        "replay_file": [*base, "analysis.replay", str(src / "return_model" / "seed1"), "-o", str(out / "x.rrd"), "--no-progress", "--generations", "all"],
+        "replay_file": [
+            *base,
+            "analysis.replay",
+            str(src / "return_model" / "seed1"),
+            "-o",
+            str(out / "x.rrd"),
+            "--no-progress",
+            "--generations",
+            "all",
+        ],
     }[tool]
 
 
@@ -113,7 +124,9 @@ def test_a_kill_at_a_random_moment_leaves_a_complete_result_or_none(runs_dir, tm
         out = tmp_path / f"killed{k}"
         if k == 3:  # over a previous complete result: it goes only once the new one is whole
             shutil.copytree(tmp_path / "whole", out)
-        proc = subprocess.Popen(_command(tool, src, out), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            _command(tool, src, out), cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         time.sleep(at)
         proc.send_signal(signal.SIGKILL)
         proc.wait()

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import compose_run, messages
 
 from analysis import feedback, figures, report
 from analysis.conditions import styles
 from analysis.final import describe
 from analysis.load import load_dir
-from helpers import compose_run, messages
 from pbrl.loop import run
 
 
@@ -42,12 +42,20 @@ def grid(tmp_path_factory):
     root = tmp_path_factory.mktemp("grid")
     for task in ("copy_memory", "pendulum_xy"):
         for condition in ("return_model", "reward_model", "true_return", "no_memory"):
-            run(compose_run([f"task={task}", f"condition={condition}", "budget.episodes=96"]), root / task / condition / "seed0")
+            run(
+                compose_run([f"task={task}", f"condition={condition}", "budget.episodes=96"]),
+                root / task / condition / "seed0",
+            )
     return root
 
 
 def test_the_claims_appear_when_the_grid_has_the_runs_they_need(grid, tmp_path):
-    assert report.main([str(grid), "-o", str(tmp_path / "out"), "--no-progress", "--formats", "png", "--final-generations", "2"]) == 0
+    assert (
+        report.main(
+            [str(grid), "-o", str(tmp_path / "out"), "--no-progress", "--formats", "png", "--final-generations", "2"]
+        )
+        == 0
+    )
     text = (tmp_path / "out" / "report.md").read_text()
     assert "| section | claim | paper | pbrl | holds | note |" in text and "Not shown" not in text
     claims = pd.read_csv(tmp_path / "out" / "claims.csv")
@@ -55,14 +63,20 @@ def test_the_claims_appear_when_the_grid_has_the_runs_they_need(grid, tmp_path):
     # the flag changed every final: the achieved table's is the mean of the last 2 generations
     _, msgs = messages(grid / "copy_memory" / "true_return" / "seed0" / "log.mcap")
     achieved = pd.read_csv(tmp_path / "out" / "achieved.csv").set_index(["task", "group"])
-    assert achieved.loc[("copy_memory", "true_return"), "final_mean"] == pytest.approx(np.mean([g["mean_best8"] for g in msgs["/generation"]][-2:]))
+    assert achieved.loc[("copy_memory", "true_return"), "final_mean"] == pytest.approx(
+        np.mean([g["mean_best8"] for g in msgs["/generation"]][-2:])
+    )
 
 
 def test_long_runs_are_smoothed_by_default():
     def gens(n):
         return pd.DataFrame({"run": "r", "generation": np.arange(n)})
 
-    assert report.auto_smooth(gens(300)) == 1 and report.auto_smooth(gens(301)) == 4 and report.auto_smooth(gens(3125)) == 32
+    assert (
+        report.auto_smooth(gens(300)) == 1
+        and report.auto_smooth(gens(301)) == 4
+        and report.auto_smooth(gens(3125)) == 32
+    )
     assert report.parser().parse_args(["x", "-o", "y"]).smooth is None  # auto
     assert report.parser().parse_args(["x", "-o", "y", "--smooth", "1"]).smooth == 1  # the raw curves on request
 
@@ -88,7 +102,9 @@ def test_figure4_has_no_empty_space(runs_dir):
 
 
 def test_feedback_final_markers_stay_inside_the_axes():
-    final = pd.DataFrame({"task": "t", "variant": ["a", "b"], "final_mean": [1.0, 2.0], "final_q25": [0.5, 1.5], "final_q75": [1.5, 2.5]})
+    final = pd.DataFrame(
+        {"task": "t", "variant": ["a", "b"], "final_mean": [1.0, 2.0], "final_q25": [0.5, 1.5], "final_q75": [1.5, 2.5]}
+    )
     per_run = pd.DataFrame({"task": "t", "variant": ["a", "a", "b", "b"], "final": [0.0, 1.5, 2.0, 3.0]})
     fig = feedback.final_figure(final, per_run, describe(100))
     ax = fig.axes[0]

@@ -24,7 +24,9 @@ def test_finished_runs_are_listed_complete_with_their_totals(runs_dir, run_specs
         assert row["generations"] == len(gens) == episodes // 32
         assert row["training_episodes"] == 32 * (episodes // 32)
         assert row["preferences"] == scan.counts.get("/preference", 0)
-        assert row["final"] == pytest.approx(np.mean([g.mean_best8 for g in gens[-100:]]), rel=1e-12)  # analysis.final's
+        assert row["final"] == pytest.approx(
+            np.mean([g.mean_best8 for g in gens[-100:]]), rel=1e-12
+        )  # analysis.final's
         assert row["reason"] == ""
         assert row["wall_s"] >= 0
 

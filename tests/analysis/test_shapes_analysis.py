@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 import pytest
+from helpers import compose_run, messages
 
 from analysis import report, shapes
 from analysis.load import load_dir
-from helpers import compose_run, messages
 from pbrl.loop import run
 
 SHAPES = {
@@ -51,12 +51,20 @@ def test_effort_and_fresh_ranking_metrics(shaped):
     gens = res.generations
     last = gens.sort_values("generation").groupby("run").tail(1).set_index("run")
     logs = {name: messages(shaped / name / "log.mcap")[1] for name in SHAPES}
-    assert last.loc["pairs", "preferences"] == last.loc["pairs", "equivalents"] == last.loc["pairs", "implied_pairs"] == len(logs["pairs"]["/preference"])
+    assert (
+        last.loc["pairs", "preferences"]
+        == last.loc["pairs", "equivalents"]
+        == last.loc["pairs", "implied_pairs"]
+        == len(logs["pairs"]["/preference"])
+    )
     n4 = len(logs["rank4"]["/ranking"])
     assert n4 == 480 // 42 and last.loc["rank4", "preferences"] == n4  # fixed rate: one ranking per 42 episodes
     assert (last.loc["rank4", "equivalents"], last.loc["rank4", "implied_pairs"]) == (3 * n4, 6 * n4)
     n3 = len(logs["rank3top"]["/ranking"])
-    assert (last.loc["rank3top", "equivalents"], last.loc["rank3top", "implied_pairs"]) == (n3, 2 * n3)  # top 1 of 3: 2 pairs implied
+    assert (last.loc["rank3top", "equivalents"], last.loc["rank3top", "implied_pairs"]) == (
+        n3,
+        2 * n3,
+    )  # top 1 of 3: 2 pairs implied
 
     fresh = shapes.fresh(ds.tables["rankings"]).set_index(["run", "preference"])
     for name in ("rank4", "rank3top"):
@@ -103,6 +111,11 @@ def test_weighted_accuracy_and_eval_tau_and_the_report_section(shaped, tmp_path)
         taus.append(_tau([e["predicted_return"] for e in ev], [e["true_return"] for e in ev]))
     assert len(taus) < 100  # analysis.final: the mean over the last 100 generations, all of them here
     assert runs.loc["rank4", "eval_kendall"] == pytest.approx(np.mean(taus))
-    assert set(runs["shape"]) == {"pairs 1/14", "rankings of 4 (Plackett-Luce) 1/42", "rankings of 3, top 1 (implied pairs) early_stopping", "graded pairs (3 grades) 1/14"}
+    assert set(runs["shape"]) == {
+        "pairs 1/14",
+        "rankings of 4 (Plackett-Luce) 1/42",
+        "rankings of 3, top 1 (implied pairs) early_stopping",
+        "graded pairs (3 grades) 1/14",
+    }
     for name in ("summary", "reach", "runs"):
         assert (tmp_path / f"shapes_{name}.csv").stat().st_size > 0

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import compose_run
 
 from analysis import calibration_trained, stuck
 from analysis.load import load_run
-from helpers import compose_run
 from pbrl.job import artifacts
 from pbrl.loop import run
 
@@ -41,8 +41,13 @@ def test_trained_pairs_are_predicted_by_the_next_checkpoints_model(tmp_path):
         side = []
         for e in (q["episode_a"], q["episode_b"]):
             row = ep.loc[e]
-            x = np.concatenate([np.vstack([row["observations"], row["final_observation"][None]]),
-                                np.vstack([np.zeros((1, 1)), row["actions"]])], axis=1)[None].astype(np.float32)  # fmt: skip
+            x = np.concatenate(
+                [
+                    np.vstack([row["observations"], row["final_observation"][None]]),
+                    np.vstack([np.zeros((1, 1)), row["actions"]]),
+                ],
+                axis=1,
+            )[None].astype(np.float32)
             side.append(float(artifacts.predict_returns(model, x)[0]))
         assert q["prob_first"] == pytest.approx(1 / (1 + math.exp(side[1] - side[0])), rel=1e-6)
 

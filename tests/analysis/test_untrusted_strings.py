@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import compose_run
 
 from analysis import replay, report
-from helpers import compose_run
 from pbrl.log import schema
 from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
@@ -76,8 +76,15 @@ def test_replay_stays_inside_out(evil_dir):
 def _run(name: str, task: str = "copy_memory", seed: int = 0):
     from analysis.load import Run
 
-    return Run(path=Path(name) / "log.mcap", run=name, metadata={"task": task, "condition": "return_model", "seed": str(seed)},
-               end={}, complete=True, error="", tables={})  # fmt: skip
+    return Run(
+        path=Path(name) / "log.mcap",
+        run=name,
+        metadata={"task": task, "condition": "return_model", "seed": str(seed)},
+        end={},
+        complete=True,
+        error="",
+        tables={},
+    )
 
 
 def test_replay_names_never_collide(tmp_path):
@@ -95,5 +102,7 @@ def test_the_path_guard_is_a_real_check_also_under_python_O(tmp_path):
         "run = Run(Path('r/log.mcap'), 'r', {'task': 't', 'condition': 'c', 'seed': '0'}, {}, True, '', {})\n"
         "try:\n    replay.outputs([run, run], Path(sys.argv[1]))\nexcept ValueError as err:\n    print('refused:', err)\n"
     )
-    res = subprocess.run([sys.executable, "-O", "-c", code, str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-O", "-c", code, str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300
+    )
     assert "refused:" in res.stdout and "would leave -o" in res.stdout, res.stdout + res.stderr

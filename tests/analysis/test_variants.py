@@ -2,9 +2,9 @@
 
 import numpy as np
 import pandas as pd
+from helpers import messages
 
 from analysis import variants
-from helpers import messages
 
 
 def test_final_at_an_episode_budget_is_the_mean_of_the_last_generations_up_to_it(runs_dir):
@@ -21,7 +21,9 @@ def test_final_at_an_episode_budget_is_the_mean_of_the_last_generations_up_to_it
 
 
 def test_runs_that_never_reach_the_budget_are_left_out(runs_dir):
-    assert variants.finals([runs_dir / "copy_memory" / "return_model"], ["seed"], episodes=600).shape[0] == 1  # seed 2 ran 480
+    assert (
+        variants.finals([runs_dir / "copy_memory" / "return_model"], ["seed"], episodes=600).shape[0] == 1
+    )  # seed 2 ran 480
 
 
 def test_command_writes_both_csvs(runs_dir, tmp_path):

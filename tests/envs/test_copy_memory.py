@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import pbrl  # noqa: F401  (registers the envs)
-from pbrl.tasks import ENV_IDS, CopyMemoryEnv, CopyMemoryVecEnv
 from pbrl.evolution.policy import BatchForward, PolicySpec, init_population
+from pbrl.tasks import ENV_IDS, CopyMemoryEnv, CopyMemoryVecEnv
 
 ID = ENV_IDS["copy_memory"]
 SEED = 123
@@ -135,7 +135,11 @@ def test_whole_episode_matches_step(steps: int, history: int) -> None:
     fast, slow = CopyMemoryVecEnv(n), CopyMemoryVecEnv(n)
     obs_s = slow.reset(seed=seeds)[0]
     np.testing.assert_array_equal(fast.reset(seed=seeds)[0], obs_s)
-    obs, actions, rewards = np.empty((n, steps, 1), np.float32), np.empty((n, steps, 1), np.float32), np.empty((n, steps))
+    obs, actions, rewards = (
+        np.empty((n, steps, 1), np.float32),
+        np.empty((n, steps, 1), np.float32),
+        np.empty((n, steps)),
+    )
     term_f, trunc_f = fast.play(policy, steps, obs, actions, rewards)
     window = np.zeros((n, history), np.float32)
     for t in range(steps):

@@ -73,7 +73,9 @@ def test_missing_extra_names_what_to_install(monkeypatch):
 
 def test_missing_gymnasium_dependency_names_the_extra(monkeypatch):
     def missing(*args, **kwargs):
-        raise gym.error.DependencyNotInstalled('Box2D is not installed, you can install it by run `pip install swig` followed by `pip install "gymnasium[box2d]"`')
+        raise gym.error.DependencyNotInstalled(
+            'Box2D is not installed, you can install it by run `pip install swig` followed by `pip install "gymnasium[box2d]"`'
+        )
 
     monkeypatch.setattr(gym_task.gym, "make", missing)
     with pytest.raises(ConfigError) as err:
@@ -93,7 +95,9 @@ def test_observe_selects_indices_and_one_hots_discrete_observations():
     assert x.shape == (16,) and x.sum() == 1.0 and x[0] == 1.0  # FrozenLake starts in state 0
 
 
-@pytest.mark.parametrize("vector", ["sync", pytest.param("async", marks=pytest.mark.slow)])  # async: a process per sub-env
+@pytest.mark.parametrize(
+    "vector", ["sync", pytest.param("async", marks=pytest.mark.slow)]
+)  # async: a process per sub-env
 def test_make_vec_gives_the_single_envs_observations(vector):
     t = task(env_id="CartPole-v1", observe=[0, 2], vector=vector)
     env = make_vec(t, 3)

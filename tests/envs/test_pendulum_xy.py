@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import pbrl  # noqa: F401  (registers the envs)
+import pbrl
 import pbrl.tasks
-from pbrl.tasks import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
 from pbrl.evolution.policy import BatchForward, PolicySpec, init_population
+from pbrl.tasks import ENV_IDS, PendulumXYEnv, PendulumXYVecEnv
 
 ID = ENV_IDS["pendulum_xy"]
 SEEDS = [0, 1, 2, 7, 12345]
@@ -147,7 +147,11 @@ def _play_vs_step(seeds: list[int], steps: int, policy: BatchForward) -> None:
     fast, slow = PendulumXYVecEnv(n), PendulumXYVecEnv(n)
     obs_s, _ = slow.reset(seed=seeds)
     np.testing.assert_array_equal(fast.reset(seed=seeds)[0], obs_s)
-    obs, actions, rewards = np.empty((n, steps, 2), np.float32), np.empty((n, steps, 1), np.float32), np.empty((n, steps))
+    obs, actions, rewards = (
+        np.empty((n, steps, 2), np.float32),
+        np.empty((n, steps, 1), np.float32),
+        np.empty((n, steps)),
+    )
     term_f, trunc_f = fast.play(policy, steps, obs, actions, rewards)
     window = np.zeros((n, h, 2), np.float32)
     for t in range(steps):
@@ -176,7 +180,11 @@ def test_whole_episode_matches_gymnasium_pendulum() -> None:
     # The compiled episode's own dynamics against gymnasium's Pendulum-v1 replaying its actions.
     venv, policy = PendulumXYVecEnv(len(SEEDS)), _policy(len(SEEDS))
     venv.reset(seed=SEEDS)
-    obs, actions, rewards = np.empty((len(SEEDS), 200, 2), np.float32), np.empty((len(SEEDS), 200, 1), np.float32), np.empty((len(SEEDS), 200))
+    obs, actions, rewards = (
+        np.empty((len(SEEDS), 200, 2), np.float32),
+        np.empty((len(SEEDS), 200, 1), np.float32),
+        np.empty((len(SEEDS), 200)),
+    )
     _, truncated = venv.play(policy, 200, obs, actions, rewards)
     assert truncated.all()
     assert (np.abs(actions) == 2.0).any() and (np.abs(actions) < 2.0).any()  # clipped and not

@@ -14,7 +14,7 @@ import pytest
 
 popgym = pytest.importorskip("popgym", reason="POPGym is optional: pip install -e '.[popgym]'")
 
-from pbrl.tasks import ENV_IDS  # noqa: E402
+from pbrl.tasks import ENV_IDS
 
 HALF_RANGE = 16.2736044 / 2
 LENGTH = 200
@@ -24,7 +24,9 @@ LENGTH = 200
 def test_position_only_pendulum_matches_pendulum_xy(seed):
     theirs = gym.make("popgym-PositionOnlyPendulumEasy-v0")
     ours = gym.make(ENV_IDS["pendulum_xy"])
-    torques = np.random.default_rng(seed).uniform(-3.0, 3.0, size=(LENGTH, 1)).astype(np.float32)  # beyond ±2: clipping too
+    torques = (
+        np.random.default_rng(seed).uniform(-3.0, 3.0, size=(LENGTH, 1)).astype(np.float32)
+    )  # beyond ±2: clipping too
     o_theirs, _ = theirs.reset(seed=seed)
     o_ours, _ = ours.reset(seed=seed)
     np.testing.assert_array_equal(o_theirs, o_ours)

@@ -26,12 +26,13 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-import pbrl.feedback.human.teacher as human_teacher  # noqa: E402
-from analysis import human  # noqa: E402
-from analysis.load import load_dir  # noqa: E402
-from helpers import compose_run, messages  # noqa: E402
-from pbrl.config import ConfigError  # noqa: E402
-from pbrl.loop import run  # noqa: E402
+from helpers import compose_run, messages
+
+import pbrl.feedback.human.teacher as human_teacher
+from analysis import human
+from analysis.load import load_dir
+from pbrl.config import ConfigError
+from pbrl.loop import run
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN = ["task=copy_memory", "budget.episodes=128", "checkpoint.every=1", "seed=3"]  # 4 generations
@@ -68,7 +69,9 @@ def _answer(page, expected: list[dict], alive, stop_at: int | None = None, keys:
         assert time.monotonic() < deadline, f"the page stopped showing queries (shown so far: {shown})"
         try:
             page.wait_for_function(
-                "prev => { const q = document.querySelector('#pair').dataset.queryId; return q !== '' && q !== prev; }", arg=last, timeout=500
+                "prev => { const q = document.querySelector('#pair').dataset.queryId; return q !== '' && q !== prev; }",
+                arg=last,
+                timeout=500,
             )
         except PageTimeout:
             continue
@@ -79,7 +82,10 @@ def _answer(page, expected: list[dict], alive, stop_at: int | None = None, keys:
         if k == stop_at:
             return shown
         want = expected[k]
-        assert (int(pair.get_attribute("data-episode-a")), int(pair.get_attribute("data-episode-b"))) == (want["episode_a"], want["episode_b"])
+        assert (int(pair.get_attribute("data-episode-a")), int(pair.get_attribute("data-episode-b"))) == (
+            want["episode_a"],
+            want["episode_b"],
+        )
         page.get_by_role("button", name=BUTTONS[want["oracle_label"]], exact=True).click()
     return shown
 
@@ -91,7 +97,7 @@ def _in_thread(cfg, out: Path, urls: list, monkeypatch):
     def target():
         try:
             result["summary"] = run(cfg, out)
-        except BaseException as err:  # noqa: BLE001 - reported by the test
+        except BaseException as err:
             result["error"] = err
 
     thread = threading.Thread(target=target, daemon=True)
@@ -112,7 +118,9 @@ def _url(urls: list, thread, result: dict) -> str:
 @pytest.mark.slow
 def test_browser_gives_the_oracle_answers(oracle, page, tmp_path, monkeypatch):
     urls: list[str] = []
-    thread, result = _in_thread(compose_run([*RUN, "teacher=human", "teacher.labeler=tester"]), tmp_path, urls, monkeypatch)
+    thread, result = _in_thread(
+        compose_run([*RUN, "teacher=human", "teacher.labeler=tester"]), tmp_path, urls, monkeypatch
+    )
     page.goto(_url(urls, thread, result))
     shown = _answer(page, oracle["/preference"], thread.is_alive)
     thread.join(60)
@@ -147,7 +155,15 @@ def test_cant_tell_is_a_skip_never_trained_on(browser, tmp_path, monkeypatch):
 
 def test_timeout_is_a_skip(tmp_path, monkeypatch):
     monkeypatch.setattr(human_teacher, "_announce", lambda line: None)
-    cfg = compose_run(["task=copy_memory", "budget.episodes=32", "schedule.max_per_generation=2", "teacher=human", "teacher.timeout_s=0.05"])
+    cfg = compose_run(
+        [
+            "task=copy_memory",
+            "budget.episodes=32",
+            "schedule.max_per_generation=2",
+            "teacher=human",
+            "teacher.timeout_s=0.05",
+        ]
+    )
     run(cfg, tmp_path)
     prefs = messages(tmp_path / "log.mcap")[1]["/preference"]
     assert [(p["label"], p["labeler"]) for p in prefs] == [("skip", "timeout")] * 2
@@ -173,7 +189,16 @@ def test_bad_input_fails_before_compute(tmp_path):
 
 def _start(out: Path) -> tuple[subprocess.Popen, list[str]]:
     """`python -m pipelines.train teacher=human ...` in its own process; its stderr lines, as they come."""
-    cmd = [sys.executable, "-m", "pipelines.train", *RUN, "teacher=human", "teacher.labeler=tester", "log.progress=false", f"hydra.run.dir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pipelines.train",
+        *RUN,
+        "teacher=human",
+        "teacher.labeler=tester",
+        "log.progress=false",
+        f"hydra.run.dir={out}",
+    ]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines: list[str] = []
@@ -220,7 +245,9 @@ def test_kill_and_terminate_while_waiting_then_resume(oracle, browser, tmp_path,
     assert scan.complete and scan.metadata["pbrl_end"]["status"] == "interrupted"
 
     urls: list[str] = []  # 3. resumed again, in this process: asks term_at first, then the rest
-    thread, result = _in_thread(compose_run([*RUN, "teacher=human", "teacher.labeler=tester"]), tmp_path, urls, monkeypatch)
+    thread, result = _in_thread(
+        compose_run([*RUN, "teacher=human", "teacher.labeler=tester"]), tmp_path, urls, monkeypatch
+    )
     page = browser.new_page()
     page.goto(_url(urls, thread, result))
     shown = _answer(page, prefs, thread.is_alive)

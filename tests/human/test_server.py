@@ -17,9 +17,9 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-from pbrl.feedback.human.server import MAX_BODY, LabelServer  # noqa: E402
-from pbrl.feedback.human.session import Session  # noqa: E402
-from pbrl.feedback.human.teacher import episode_payload  # noqa: E402
+from pbrl.feedback.human.server import MAX_BODY, LabelServer
+from pbrl.feedback.human.session import Session
+from pbrl.feedback.human.teacher import episode_payload
 
 BUTTONS = {"first": "Left is better", "second": "Right is better", "tie": "Equal", "skip": "Can't tell"}
 KEYS = {"first": "ArrowLeft", "second": "ArrowRight", "tie": "e", "skip": "c"}
@@ -34,7 +34,13 @@ def _query(task: str, k: int, rng: np.random.Generator) -> dict:
         steps = 7
         obs = [np.concatenate([rng.random(4), np.zeros(3)])[:, None] for _ in range(2)]
     actions = [rng.uniform(-2, 2, (steps, 1)) for _ in range(2)]
-    return {"task": task, "generation": 0, "preference": k, "a": episode_payload(2 * k, obs[0], actions[0]), "b": episode_payload(2 * k + 1, obs[1], actions[1])}
+    return {
+        "task": task,
+        "generation": 0,
+        "preference": k,
+        "a": episode_payload(2 * k, obs[0], actions[0]),
+        "b": episode_payload(2 * k + 1, obs[1], actions[1]),
+    }
 
 
 @pytest.fixture
@@ -88,7 +94,9 @@ def test_buttons_and_shortcuts_give_their_labels(served, page):
             page.keyboard.press(KEYS[label])
     thread.join(20)
     assert [r.label for r in replies] == order
-    assert all(r.labeler == "tester" and r.response_s >= 0 for r in replies)  # teacher.labeler when the page gives no name
+    assert all(
+        r.labeler == "tester" and r.response_s >= 0 for r in replies
+    )  # teacher.labeler when the page gives no name
     for label, name in BUTTONS.items():  # each button shows its shortcut
         assert page.get_by_role("button", name=name, exact=True).locator("kbd").inner_text().strip()
 
@@ -103,7 +111,13 @@ def test_token_stale_repeated_malformed(served):
     assert _get_status(server.url) == 200
     answer = f"{base}api/answer?token={token}"
     q1 = session.post(_query("copy_memory", 0, np.random.default_rng(1)))
-    for bad in ({"query_id": q1, "label": "left"}, {"label": "first"}, {"query_id": "1", "label": "first"}, b"not json", [1, 2]):
+    for bad in (
+        {"query_id": q1, "label": "left"},
+        {"label": "first"},
+        {"query_id": "1", "label": "first"},
+        b"not json",
+        [1, 2],
+    ):
         assert _post(answer, bad)[0] == 422
     assert _post(answer, {"query_id": q1 + 7, "label": "first"})[0] == 409  # not the pending query
     assert _post(answer, {"query_id": q1, "label": "second", "labeler": "ann"})[0] == 200
@@ -158,8 +172,14 @@ def test_screenshot_shows_both_episodes(served, page, task, tmp_path):
             assert rod > 0.003, f"the {side} pendulum's rod is not drawn ({rod:.4%})"
 
 
-def _raw(server: LabelServer, method: str, path: str, body: bytes | None = None, headers: dict | None = None,
-         chunked: bool = False) -> tuple[int, bytes]:  # fmt: skip
+def _raw(
+    server: LabelServer,
+    method: str,
+    path: str,
+    body: bytes | None = None,
+    headers: dict | None = None,
+    chunked: bool = False,
+) -> tuple[int, bytes]:
     """One request as a browser tab or a script could send it (any Host header, any body; chunked:
     without a Content-Length)."""
     import http.client
@@ -168,7 +188,9 @@ def _raw(server: LabelServer, method: str, path: str, body: bytes | None = None,
     try:
         sep = "&" if "?" in path else "?"
         data = iter([body[i : i + 8192] for i in range(0, len(body), 8192)]) if chunked else body
-        conn.request(method, f"{path}{sep}token={server.token}", body=data, headers=headers or {}, encode_chunked=chunked)
+        conn.request(
+            method, f"{path}{sep}token={server.token}", body=data, headers=headers or {}, encode_chunked=chunked
+        )
         response = conn.getresponse()
         return response.status, response.read()
     finally:
@@ -201,10 +223,19 @@ def test_bodies_are_capped_and_bad_json_is_422_without_a_traceback(served, capfd
     assert _raw(server, "POST", "/api/answer", big)[0] == 413
     assert _raw(server, "POST", "/api/answer", big, chunked=True)[0] == 413  # no length given: cut off while read
     deep = b"[" * 30_000 + b"]" * 30_000  # under the cap, far deeper than Python's parser recurses
-    for body in (deep, b'{"query_id": ' + b"[" * 20_000, b"\xff\xfe\x00", json.dumps({"query_id": q, "label": ["first"]}).encode(),
-                 json.dumps({"query_id": q, "label": {"a": 1}}).encode(), b"1e999999", b'"' + b"\\ud800" + b'"'):  # fmt: skip
+    for body in (
+        deep,
+        b'{"query_id": ' + b"[" * 20_000,
+        b"\xff\xfe\x00",
+        json.dumps({"query_id": q, "label": ["first"]}).encode(),
+        json.dumps({"query_id": q, "label": {"a": 1}}).encode(),
+        b"1e999999",
+        b'"' + b"\\ud800" + b'"',
+    ):
         assert _raw(server, "POST", "/api/answer", body)[0] == 422, body[:40]
     assert _raw(server, "GET", "/api/state?since=" + "9" * 5000)[0] == 422
-    assert _raw(server, "POST", "/api/answer", json.dumps({"query_id": q, "label": "first"}).encode())[0] == 200  # still serving
+    assert (
+        _raw(server, "POST", "/api/answer", json.dumps({"query_id": q, "label": "first"}).encode())[0] == 200
+    )  # still serving
     err = capfd.readouterr().err
     assert "Traceback" not in err and "RecursionError" not in err, err

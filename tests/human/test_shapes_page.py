@@ -16,12 +16,13 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-import pbrl.feedback.human.teacher as human_teacher  # noqa: E402
-from helpers import compose_run, messages  # noqa: E402
-from pbrl.feedback.human.server import LabelServer  # noqa: E402
-from pbrl.feedback.human.session import Session  # noqa: E402
-from pbrl.feedback.human.teacher import episode_payload  # noqa: E402
-from pbrl.loop import run  # noqa: E402
+from helpers import compose_run, messages
+
+import pbrl.feedback.human.teacher as human_teacher
+from pbrl.feedback.human.server import LabelServer
+from pbrl.feedback.human.session import Session
+from pbrl.feedback.human.teacher import episode_payload
+from pbrl.loop import run
 
 
 def _episode(i: int, rng, task: str) -> dict:
@@ -33,12 +34,27 @@ def _episode(i: int, rng, task: str) -> dict:
 
 def _ranking(k: int, n: int, top=None, task="copy_memory") -> dict:
     rng = np.random.default_rng(n)
-    return {"task": task, "generation": 0, "preference": n, "kind": "ranking", "items": [_episode(10 * n + i, rng, task) for i in range(k)], "top": top}
+    return {
+        "task": task,
+        "generation": 0,
+        "preference": n,
+        "kind": "ranking",
+        "items": [_episode(10 * n + i, rng, task) for i in range(k)],
+        "top": top,
+    }
 
 
 def _graded(n: int, names=("slightly better", "better", "much better")) -> dict:
     rng = np.random.default_rng(n)
-    return {"task": "copy_memory", "generation": 0, "preference": n, "kind": "pair", "grades": list(names), "a": _episode(2 * n, rng, "copy_memory"), "b": _episode(2 * n + 1, rng, "copy_memory")}
+    return {
+        "task": "copy_memory",
+        "generation": 0,
+        "preference": n,
+        "kind": "pair",
+        "grades": list(names),
+        "a": _episode(2 * n, rng, "copy_memory"),
+        "b": _episode(2 * n + 1, rng, "copy_memory"),
+    }
 
 
 @pytest.fixture
@@ -62,7 +78,9 @@ def _ask(session: Session, queries: list[dict]):
 
 def test_ranking_by_clicks_ties_drag_and_keys(served, page):
     session, server = served
-    thread, replies = _ask(session, [_ranking(4, 0), _ranking(4, 1), _ranking(3, 2, top=1), _ranking(4, 3), _ranking(4, 4)])
+    thread, replies = _ask(
+        session, [_ranking(4, 0), _ranking(4, 1), _ranking(3, 2, top=1), _ranking(4, 3), _ranking(4, 4)]
+    )
     page.goto(server.url)
     box = page.locator("#ranking")
     page.wait_for_selector('#ranking[data-preference="0"]')
@@ -81,7 +99,9 @@ def test_ranking_by_clicks_ties_drag_and_keys(served, page):
     assert box.get_attribute("data-order") == "3,1,0"
     page.locator("#order li").nth(2).drag_to(page.locator("#order li").nth(0))  # 0 dragged to the front
     assert box.get_attribute("data-order") == "0,3,1"
-    page.get_by_role("button", name="tie 1 with the one before".replace("1", "B"), exact=True).click()  # B (pos 1) tied with 3
+    page.get_by_role(
+        "button", name="tie 1 with the one before".replace("1", "B"), exact=True
+    ).click()  # B (pos 1) tied with 3
     page.keyboard.press("Enter")
 
     page.wait_for_selector('#ranking[data-preference="2"]')  # top 1 of 3: one click is enough
@@ -129,12 +149,27 @@ def test_ranking_episodes_are_drawn_in_sync(served, page, task, tmp_path):
 def test_graded_buttons_and_shortcuts(served, page):
     session, server = served
     order = [("first", 3), ("first", 1), ("tie", 0), ("second", 2), ("skip", 0)]  # by button
-    keyed = [("7", ("second", 3)), ("1", ("first", 3)), ("e", ("tie", 0)), ("ArrowLeft", ("first", 2)), ("ArrowRight", ("second", 2)), ("c", ("skip", 0))]
+    keyed = [
+        ("7", ("second", 3)),
+        ("1", ("first", 3)),
+        ("e", ("tie", 0)),
+        ("ArrowLeft", ("first", 2)),
+        ("ArrowRight", ("second", 2)),
+        ("c", ("skip", 0)),
+    ]
     two = [("ArrowLeft", ("first", 1)), ("5", ("second", 2))]  # two grades: better, much better
-    queries = [_graded(k) for k in range(len(order) + len(keyed))] + [_graded(20 + k, ("better", "much better")) for k in range(len(two))]
+    queries = [_graded(k) for k in range(len(order) + len(keyed))] + [
+        _graded(20 + k, ("better", "much better")) for k in range(len(two))
+    ]
     thread, replies = _ask(session, queries)
     page.goto(server.url)
-    names = {("first", 3): "Left much better", ("first", 1): "Left slightly better", ("tie", 0): "Equal", ("second", 2): "Right better", ("skip", 0): "Can't tell"}
+    names = {
+        ("first", 3): "Left much better",
+        ("first", 1): "Left slightly better",
+        ("tie", 0): "Equal",
+        ("second", 2): "Right better",
+        ("skip", 0): "Can't tell",
+    }
     for k, want in enumerate(order):
         page.wait_for_selector(f'#pair[data-preference="{k}"]')
         assert page.locator("#answers").is_hidden() and page.locator("button.graded").count() == 8
@@ -146,14 +181,18 @@ def test_graded_buttons_and_shortcuts(served, page):
         page.wait_for_selector(f'#pair[data-preference="{k}"]')
         labels = [b.get_attribute("aria-label") for b in page.locator("button.graded").all()]
         assert labels == ["Left much better", "Left better", "Equal", "Right better", "Right much better", "Can't tell"]
-        assert all(b.locator("kbd").inner_text().strip() for b in page.locator("button.graded").all())  # each shows its key
+        assert all(
+            b.locator("kbd").inner_text().strip() for b in page.locator("button.graded").all()
+        )  # each shows its key
         page.keyboard.press(key)
     thread.join(30)
     assert [(r.label, r.grade) for r in replies] == order + [w for _, w in keyed] + [w for _, w in two]
 
 
 def _post(url: str, body) -> int:
-    request = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"}, method="POST")
+    request = urllib.request.Request(
+        url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"}, method="POST"
+    )
     try:
         with urllib.request.urlopen(request, timeout=10) as r:
             return r.status
@@ -165,21 +204,40 @@ def test_malformed_ranking_and_grade_answers_are_refused(served):
     session, server = served
     url = f"{server.url.split('?')[0]}api/answer?token={server.token}"
     q = session.post(_ranking(4, 0, top=2))
-    for bad in ({"label": "first"}, {"label": "ranked"}, {"label": "ranked", "order": [0], "groups": [0]},
-                {"label": "ranked", "order": [0, 0], "groups": [0, 1]}, {"label": "ranked", "order": [0, 4], "groups": [0, 1]},
-                {"label": "ranked", "order": [0, 1], "groups": [1, 2]}, {"label": "ranked", "order": [0, 1, 2], "groups": [0, 2, 3]},
-                {"label": "ranked", "order": [0, 1], "groups": [0]}, {"label": "ranked", "order": "0,1", "groups": [0, 1]}):  # fmt: skip
+    for bad in (
+        {"label": "first"},
+        {"label": "ranked"},
+        {"label": "ranked", "order": [0], "groups": [0]},
+        {"label": "ranked", "order": [0, 0], "groups": [0, 1]},
+        {"label": "ranked", "order": [0, 4], "groups": [0, 1]},
+        {"label": "ranked", "order": [0, 1], "groups": [1, 2]},
+        {"label": "ranked", "order": [0, 1, 2], "groups": [0, 2, 3]},
+        {"label": "ranked", "order": [0, 1], "groups": [0]},
+        {"label": "ranked", "order": "0,1", "groups": [0, 1]},
+    ):
         assert _post(url, {"query_id": q, **bad}) == 422, bad
     assert _post(url, {"query_id": q, "label": "ranked", "order": [3, 1], "groups": [0, 0]}) == 200
     assert session.wait(q, timeout_s=1).order == (3, 1)
     q = session.post(_graded(1))
-    for bad in ({"label": "first"}, {"label": "first", "grade": 4}, {"label": "tie", "grade": 1}, {"label": "ranked"}, {"label": "second", "grade": "2"}):
+    for bad in (
+        {"label": "first"},
+        {"label": "first", "grade": 4},
+        {"label": "tie", "grade": 1},
+        {"label": "ranked"},
+        {"label": "second", "grade": "2"},
+    ):
         assert _post(url, {"query_id": q, **bad}) == 422, bad
     assert _post(url, {"query_id": q, "label": "second", "grade": 3}) == 200
     assert session.wait(q, timeout_s=1).grade == 3
 
 
-RUN = ["task=copy_memory", "budget.episodes=96", "seed=5", "query.k=3", "schedule.max_per_generation=3"]  # 3 generations
+RUN = [
+    "task=copy_memory",
+    "budget.episodes=96",
+    "seed=5",
+    "query.k=3",
+    "schedule.max_per_generation=3",
+]  # 3 generations
 
 
 def test_a_run_ranks_through_the_page(page, tmp_path, monkeypatch):
@@ -200,8 +258,12 @@ def test_a_run_ranks_through_the_page(page, tmp_path, monkeypatch):
     while thread.is_alive():
         assert time.monotonic() < deadline + 120, "the run is still waiting"
         try:
-            page.wait_for_function("prev => { const q = document.querySelector('#ranking').dataset.queryId; return q !== '' && q !== prev; }", arg=last, timeout=500)
-        except Exception:  # noqa: BLE001 - no new query yet
+            page.wait_for_function(
+                "prev => { const q = document.querySelector('#ranking').dataset.queryId; return q !== '' && q !== prev; }",
+                arg=last,
+                timeout=500,
+            )
+        except Exception:
             continue
         box = page.locator("#ranking")
         last = box.get_attribute("data-query-id")
@@ -215,6 +277,6 @@ def test_a_run_ranks_through_the_page(page, tmp_path, monkeypatch):
     got = messages(tmp_path / "human" / "log.mcap")[1]
     human_only = ("source", "response_s", "labeler")
     assert all(r["source"] == "human" and r["labeler"] == "tester" for r in got["/ranking"])
-    strip = lambda rs: [{k: v for k, v in r.items() if k not in human_only} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.items() if k not in human_only} for r in rs]
     assert strip(got["/ranking"]) == strip(expected)  # the oracle's orders, given by hand: the same log
     assert got["/model"] == messages(tmp_path / "oracle" / "log.mcap")[1]["/model"]

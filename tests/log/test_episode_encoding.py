@@ -9,19 +9,45 @@ from pbrl.log import schema
 from pbrl.log.writer import RunLog
 
 
-def _reference(first, generation, role, obs, actions, rewards, returns, seeds, policy_ids, parent_ids, predicted, signal, lengths=None, final_obs=None):
+def _reference(
+    first,
+    generation,
+    role,
+    obs,
+    actions,
+    rewards,
+    returns,
+    seeds,
+    policy_ids,
+    parent_ids,
+    predicted,
+    signal,
+    lengths=None,
+    final_obs=None,
+):
     n, steps, obs_dim = obs.shape
     final = [[] for _ in range(n)] if final_obs is None else final_obs.tolist()
     return [
         schema.Episode(
-            episode=first + i, generation=generation, role=role, policy_id=int(policy_ids[i]), parent_id=int(parent_ids[i]),
-            reset_seed=int(seeds[i]), steps=steps, obs_dim=obs_dim, act_dim=actions.shape[2],
-            observations=obs[i].reshape(-1).tolist(), actions=actions[i].reshape(-1).tolist(), rewards=rewards[i].tolist(),
-            true_return=float(returns[i]), predicted_return=float(predicted[i]), selection_signal=float(signal[i]),
+            episode=first + i,
+            generation=generation,
+            role=role,
+            policy_id=int(policy_ids[i]),
+            parent_id=int(parent_ids[i]),
+            reset_seed=int(seeds[i]),
+            steps=steps,
+            obs_dim=obs_dim,
+            act_dim=actions.shape[2],
+            observations=obs[i].reshape(-1).tolist(),
+            actions=actions[i].reshape(-1).tolist(),
+            rewards=rewards[i].tolist(),
+            true_return=float(returns[i]),
+            predicted_return=float(predicted[i]),
+            selection_signal=float(signal[i]),
             final_observation=final[i],
         ).SerializeToString()
         for i in range(n)
-    ]  # fmt: skip
+    ]
 
 
 def test_episode_bytes_equal_protobuf_serialization(tmp_path):
@@ -36,10 +62,24 @@ def test_episode_bytes_equal_protobuf_serialization(tmp_path):
             obs[0, 0, 0], rewards[1, 0], actions[2, 0, 0] = -0.0, np.inf, np.nan
         returns = np.array([0.0, -0.0, -1.5, math.inf, 1e300])
         predicted = np.array([math.nan, 0.0, 2.5, -3.0, 0.0])
-        calls.append((7 * len(calls), len(calls), ("child", "parent", "eval", "")[len(calls)], obs, actions, rewards, returns,
-                      np.array([0, 1, 2**31 - 1, 5, 6]), np.array([0, 17, 2**40, 3, 4]), np.array([-1, 0, 5, -1, 2**40]),
-                      predicted, predicted[::-1].copy(), None,
-                      None if len(calls) % 2 else rng.standard_normal((n, obs_dim)).astype(np.float32)))  # fmt: skip
+        calls.append(
+            (
+                7 * len(calls),
+                len(calls),
+                ("child", "parent", "eval", "")[len(calls)],
+                obs,
+                actions,
+                rewards,
+                returns,
+                np.array([0, 1, 2**31 - 1, 5, 6]),
+                np.array([0, 17, 2**40, 3, 4]),
+                np.array([-1, 0, 5, -1, 2**40]),
+                predicted,
+                predicted[::-1].copy(),
+                None,
+                None if len(calls) % 2 else rng.standard_normal((n, obs_dim)).astype(np.float32),
+            )
+        )
     log = RunLog(tmp_path / "a.mcap", {})
     for args in calls:
         log.episodes(*args)

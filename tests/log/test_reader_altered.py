@@ -6,11 +6,11 @@ from __future__ import annotations
 import struct
 
 import pytest
+from alter import patch_chunks, retype, rewrite, zero_crc
 from google.protobuf import descriptor_pb2
+from helpers import compose_run, messages
 from mcap.writer import Writer
 
-from alter import patch_chunks, retype, rewrite, zero_crc
-from helpers import compose_run, messages
 from pbrl.log.reader import LogError, iter_log, scan_log, schema_mismatch, summary_problems
 from pbrl.loop import run
 
@@ -22,7 +22,10 @@ def logs(tmp_path_factory):
     """A short real run's log, zstd (as runs write it) and uncompressed (for byte edits)."""
     root = tmp_path_factory.mktemp("altered")
     for compression in ("zstd", "none"):
-        run(compose_run(["budget.episodes=96", f"log.compression={compression}", "condition=true_return"]), root / compression)
+        run(
+            compose_run(["budget.episodes=96", f"log.compression={compression}", "condition=true_return"]),
+            root / compression,
+        )
     return root
 
 
@@ -40,14 +43,22 @@ def test_retyped_with_the_mcap_library_names_file_field_and_types(logs, tmp_path
     with pytest.raises(LogError) as err:
         list(iter_log(dst))
     text = str(err.value)
-    assert str(dst) in text and "/episode.true_return" in text and "is float in the file, double in pbrl's schema" in text
+    assert (
+        str(dst) in text and "/episode.true_return" in text and "is float in the file, double in pbrl's schema" in text
+    )
     assert "/episode.true_return is float" in summary_problems(dst)  # what analysis.runs reads
     rewrite(src, tmp_path / "same.mcap")  # the same rewrite without the edit is a good log
     assert scan_log(tmp_path / "same.mcap").complete
 
 
-@pytest.mark.parametrize("field,kind,shown", [("rewards", F.TYPE_DOUBLE, "repeated double"), ("steps", F.TYPE_UINT64, "uint64"),
-                                              ("role", F.TYPE_BYTES, "bytes")])  # fmt: skip
+@pytest.mark.parametrize(
+    "field,kind,shown",
+    [
+        ("rewards", F.TYPE_DOUBLE, "repeated double"),
+        ("steps", F.TYPE_UINT64, "uint64"),
+        ("role", F.TYPE_BYTES, "bytes"),
+    ],
+)
 def test_every_field_of_the_schema_is_checked(logs, tmp_path, field, kind, shown):
     dst = rewrite(logs / "zstd" / "log.mcap", tmp_path / "log.mcap", schema_edit=retype("Episode", field, kind))
     with pytest.raises(LogError, match=f"/episode.{field} is {shown} in the file"):
@@ -57,7 +68,9 @@ def test_every_field_of_the_schema_is_checked(logs, tmp_path, field, kind, shown
 def test_retyped_by_byte_edits_behind_recomputed_crcs(logs, tmp_path):
     dst = tmp_path / "log.mcap"
     dst.write_bytes((logs / "none" / "log.mcap").read_bytes())
-    double = b"\x0a\x0btrue_return\x18\x0d\x20\x01\x28\x01"  # FieldDescriptorProto: name, number 13, optional, TYPE_DOUBLE
+    double = (
+        b"\x0a\x0btrue_return\x18\x0d\x20\x01\x28\x01"  # FieldDescriptorProto: name, number 13, optional, TYPE_DOUBLE
+    )
     assert patch_chunks(dst, double, double[:-1] + b"\x02", count=100) >= 1  # TYPE_FLOAT, in every copy of the schema
     with pytest.raises(LogError, match=r"/episode\.true_return is float in the file, double"):
         list(iter_log(dst))

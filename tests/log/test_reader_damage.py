@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from helpers import write_tiny_log
 from mcap.reader import make_reader
 
-from helpers import write_tiny_log
-from pbrl.log.reader import iter_log, is_complete, scan_log
+from pbrl.log.reader import is_complete, iter_log, scan_log
 
 
 @pytest.fixture
@@ -99,7 +99,7 @@ def test_no_flipped_bit_passes_as_different_data(log, tmp_path):
         bad.write_bytes(bytes(data))
         try:
             scan, msgs = read(bad)
-        except Exception:  # noqa: BLE001 (an error naming the file is also a detection)
+        except Exception:
             detected += 1
             continue
         if scan.complete:

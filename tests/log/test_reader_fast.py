@@ -27,8 +27,20 @@ def test_chunk_records_equal_mcaps_breakup_chunk(tmp_path, compression):
     log = RunLog(tmp_path / "log.mcap", {"task": "copy_memory"}, compression=compression)
     obs = np.random.default_rng(0).random((3, 7, 1), dtype=np.float32)
     for g in range(3):
-        log.episodes(3 * g, g, "child", obs, obs, obs[..., 0], obs[..., 0].sum(1, dtype=np.float64),
-                     np.arange(3), np.arange(3), np.full(3, -1), np.full(3, np.nan), np.zeros(3))  # fmt: skip
+        log.episodes(
+            3 * g,
+            g,
+            "child",
+            obs,
+            obs,
+            obs[..., 0],
+            obs[..., 0].sum(1, dtype=np.float64),
+            np.arange(3),
+            np.arange(3),
+            np.full(3, -1),
+            np.full(3, np.nan),
+            np.zeros(3),
+        )
         log.generation(generation=g, episodes=3 * (g + 1), mean_best8=-1.0)
         log.flush()
     log.close("complete")
@@ -49,7 +61,9 @@ def test_chunk_damage_is_refused(tmp_path):
         _chunk_records(dataclasses.replace(plain, data=bad, uncompressed_crc=zlib.crc32(bad)))
     with pytest.raises(ValueError, match="past the chunk's end"):
         bad = plain.data[:-3]
-        _chunk_records(dataclasses.replace(plain, data=bad, uncompressed_size=len(bad), uncompressed_crc=zlib.crc32(bad)))
+        _chunk_records(
+            dataclasses.replace(plain, data=bad, uncompressed_size=len(bad), uncompressed_crc=zlib.crc32(bad))
+        )
 
 
 def test_message_index_equals_mcaps(tmp_path):

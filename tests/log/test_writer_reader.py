@@ -1,9 +1,9 @@
 """Writer and reader: round trip, truncation, exclusive open, foreign files."""
 
 import pytest
+from helpers import write_tiny_log
 from mcap.reader import make_reader
 
-from helpers import write_tiny_log
 from pbrl.log.reader import LogError, LogScan, is_complete, iter_log, read_metadata, scan_log
 from pbrl.log.writer import RunLog
 

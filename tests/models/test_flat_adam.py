@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from helpers import compose_run
+
 from pbrl import rng as rngs
 from pbrl.models import bradley_terry as bt
-from pbrl.models.tcn import TCN
 from pbrl.models.return_model import ReturnModel, nanmean
+from pbrl.models.tcn import TCN
 
 STEPS = 7  # Copy Memory: obs 1 + act 1 -> in_channels 2
 

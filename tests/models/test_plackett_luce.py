@@ -57,7 +57,7 @@ def test_k2_is_the_bradley_terry_loss():
 
 def test_pairwise_split_by_hand():
     r = torch.tensor([0.3, -0.2, 0.9, 0.1], dtype=torch.float64)
-    sp = lambda x: math.log1p(math.exp(x))  # -log sigmoid(-x)  # noqa: E731
+    sp = lambda x: math.log1p(math.exp(x))  # -log sigmoid(-x)
     full = torch.tensor([1, 3, 0, 2])  # 2 > 0 > 3 > 1
     pairs = [(2, 0), (2, 3), (2, 1), (0, 3), (0, 1), (3, 1)]  # winner, loser
     expected = sum(sp(r[l].item() - r[w].item()) for w, l in pairs)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+
 from pbrl.models import tcn, tcn_reference
 from pbrl.models.tcn import TCN, TCNSpec, masked_sum
 
@@ -36,7 +37,9 @@ def _check(net: TCN, x: torch.Tensor, lengths: torch.Tensor | None, scales: list
     ref = tcn_reference.forward(params, x64, None if scales is None else [s.double() for s in scales])
     (tcn_reference.predicted_returns(ref, lengths) * coef).sum().backward()
 
-    torch.testing.assert_close(fast.detach().double(), ref.detach(), rtol=1e-5, atol=1e-6 * float(ref.detach().abs().max()))
+    torch.testing.assert_close(
+        fast.detach().double(), ref.detach(), rtol=1e-5, atol=1e-6 * float(ref.detach().abs().max())
+    )
     grads = dict(net.named_parameters())
     assert grads.keys() == params.keys()
     for name, p in params.items():
@@ -60,7 +63,9 @@ def grouping(request, monkeypatch):
 @pytest.mark.parametrize("members", [1, 3])
 @pytest.mark.parametrize("name,spec,steps", SIZES, ids=[s[0] for s in SIZES])
 def test_forward_and_gradients_match_a_float64_reference(name, spec, steps, members, masked, grouping):
-    net = TCN(spec, torch.Generator().manual_seed(1), init="cited_code", members=members)  # larger weights than N(0, 0.01)
+    net = TCN(
+        spec, torch.Generator().manual_seed(1), init="cited_code", members=members
+    )  # larger weights than N(0, 0.01)
     g = torch.Generator().manual_seed(2)
     batch = 5
     x = torch.randn(members, batch, steps, spec.in_channels, generator=g, dtype=torch.float64)
@@ -73,11 +78,22 @@ def test_dropout_matches_the_reference_with_the_same_draws(name, spec, steps, gr
     """Masks are drawn from the dropout generator in the order conv1, conv2 of each block in turn,
     each of shape (K, C, B, T), before anything is computed."""
     members, batch = 3, 4
-    net = TCN(spec, torch.Generator().manual_seed(1), init="cited_code", dropout=0.3,
-              dropout_generator=torch.Generator().manual_seed(9), members=members).train()  # fmt: skip
+    net = TCN(
+        spec,
+        torch.Generator().manual_seed(1),
+        init="cited_code",
+        dropout=0.3,
+        dropout_generator=torch.Generator().manual_seed(9),
+        members=members,
+    ).train()
     draws = torch.Generator().manual_seed(9)
-    scales = [(torch.rand((members, spec.channels, batch, steps), generator=draws) >= 0.3) / 0.7 for _ in range(2 * spec.levels)]
-    x = torch.randn(members, batch, steps, spec.in_channels, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    scales = [
+        (torch.rand((members, spec.channels, batch, steps), generator=draws) >= 0.3) / 0.7
+        for _ in range(2 * spec.levels)
+    ]
+    x = torch.randn(
+        members, batch, steps, spec.in_channels, generator=torch.Generator().manual_seed(2), dtype=torch.float64
+    )
     _check(net, x, None, scales)
 
 

@@ -21,7 +21,9 @@ def _convs(net):
 @torch.no_grad()
 def test_normal_init_draws_every_weight_from_n_0_001():
     net = TCN(SPEC, torch.Generator().manual_seed(0), init="normal_0.01")
-    v = torch.cat([c.parametrizations.weight.original1.flatten() for c in _convs(net) if hasattr(c, "parametrizations")])
+    v = torch.cat(
+        [c.parametrizations.weight.original1.flatten() for c in _convs(net) if hasattr(c, "parametrizations")]
+    )
     assert abs(float(v.std()) - 0.01) < 0.0005  # ~13k draws: sd of the sd estimate ~6e-5
 
 
@@ -59,7 +61,9 @@ def test_dropout_only_in_training_and_from_its_own_generator():
     drop.train()
     torch.manual_seed(123)  # the global generator must not matter
     y1 = drop(x)
-    again = TCN(SPEC, torch.Generator().manual_seed(0), dropout=0.2, dropout_generator=torch.Generator().manual_seed(7)).train()
+    again = TCN(
+        SPEC, torch.Generator().manual_seed(0), dropout=0.2, dropout_generator=torch.Generator().manual_seed(7)
+    ).train()
     torch.manual_seed(999)
     assert torch.equal(again(x), y1)  # same dropout stream, same masks
     assert not torch.allclose(y1, plain(x))

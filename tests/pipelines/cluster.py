@@ -8,17 +8,24 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from helpers import compose_run, messages
+
 from pbrl.log.reader import LogError, scan_log
 from pbrl.loop import run
 
 ROOT = Path(__file__).resolve().parents[2]
 # 400 Copy Memory generations with the return model: long enough to be stopped part-way on a busy
 # machine, with checkpoints to resume from.
-JOB = ["task=copy_memory", "condition=return_model", "budget.episodes=12800", "checkpoint.every=50", "log.progress=false"]
+JOB = [
+    "task=copy_memory",
+    "condition=return_model",
+    "budget.episodes=12800",
+    "checkpoint.every=50",
+    "log.progress=false",
+]
 
 
 def wait_for(what: str, ready: Callable[[], bool], timeout: float, poll: float = 0.5) -> None:
@@ -36,9 +43,13 @@ class Sweep:
         self.out = out
         self._file = out.open("w")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "pipelines.train", "-m", *args], cwd=ROOT, stdout=self._file, stderr=subprocess.STDOUT,
-            start_new_session=True, env={**os.environ, **(env or {})},
-        )  # fmt: skip
+            [sys.executable, "-m", "pipelines.train", "-m", *args],
+            cwd=ROOT,
+            stdout=self._file,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            env={**os.environ, **(env or {})},
+        )
 
     def running(self) -> bool:
         return self.proc.poll() is None

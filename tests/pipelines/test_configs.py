@@ -3,16 +3,27 @@
 from __future__ import annotations
 
 import pytest
+from helpers import compose_run
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ConfigKeyError, ValidationError
-
-from helpers import compose_run
 
 
 def test_table1_values():
     cm, pd = compose_run(["task=copy_memory"]), compose_run(["task=pendulum_xy"])
-    assert (cm.task.history, cm.task.hidden, cm.task.sigma, cm.task.population, cm.task.children) == (4, [16, 16], 0.03, 16, 16)
-    assert (pd.task.history, pd.task.hidden, pd.task.sigma, pd.task.population, pd.task.children) == (8, [32, 64], 0.1, 16, 16)
+    assert (cm.task.history, cm.task.hidden, cm.task.sigma, cm.task.population, cm.task.children) == (
+        4,
+        [16, 16],
+        0.03,
+        16,
+        16,
+    )
+    assert (pd.task.history, pd.task.hidden, pd.task.sigma, pd.task.population, pd.task.children) == (
+        8,
+        [32, 64],
+        0.1,
+        16,
+        16,
+    )
     assert (cm.task.return_model.channels, cm.task.return_model.levels, cm.task.return_model.kernel_size) == (4, 2, 7)
     assert (cm.task.reward_model.channels, cm.task.reward_model.levels, cm.task.reward_model.kernel_size) == (10, 2, 1)
     assert (pd.task.return_model.channels, pd.task.return_model.levels, pd.task.return_model.kernel_size) == (12, 3, 7)
@@ -20,7 +31,9 @@ def test_table1_values():
 
 
 def test_conditions():
-    rm, rw, tr, nm = (compose_run([f"condition={c}"]) for c in ("return_model", "reward_model", "true_return", "no_memory"))
+    rm, rw, tr, nm = (
+        compose_run([f"condition={c}"]) for c in ("return_model", "reward_model", "true_return", "no_memory")
+    )
     assert (rm.model_spec.kernel_size, rm.history) == (7, 4)
     assert (rw.model_spec.kernel_size, rw.history) == (1, 4)
     assert (tr.model_spec, tr.condition.selection, tr.history) == (None, "true_return", 4)

@@ -6,8 +6,8 @@ import shutil
 
 import numpy as np
 import pytest
-
 from helpers import compose_run
+
 from pbrl.job import artifacts
 from pbrl.loop import run
 from pipelines import evaluate
@@ -27,7 +27,24 @@ def log_only(tmp_path_factory):
 def test_evaluate_prints_true_and_predicted_returns_and_writes_a_gif(log_only, tmp_path, capsys):
     iio = pytest.importorskip("imageio.v3")
     gif = tmp_path / "best.gif"
-    assert evaluate.main([str(log_only), "--episodes", "5", "--seed", "7", "--video", str(gif), "--video-episodes", "2", "--fps", "5"]) == 0
+    assert (
+        evaluate.main(
+            [
+                str(log_only),
+                "--episodes",
+                "5",
+                "--seed",
+                "7",
+                "--video",
+                str(gif),
+                "--video-episodes",
+                "2",
+                "--fps",
+                "5",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     # The expectation, computed here from the saved arrays: the same seeds, the batched rollout, the model.
     art = artifacts.load(log_only)
@@ -61,20 +78,36 @@ def cartpole(tmp_path_factory):
     """A CartPole return-model log, whose episodes end when the pole falls (most well before 500 steps)."""
     pytest.importorskip("pygame")
     out = tmp_path_factory.mktemp("cartpole")
-    run(compose_run(["task=cartpole_positions", "task.population=4", "task.children=4", "eval.n_best=2", "budget.episodes=16", "seed=2"]), out)
+    run(
+        compose_run(
+            [
+                "task=cartpole_positions",
+                "task.population=4",
+                "task.children=4",
+                "eval.n_best=2",
+                "budget.episodes=16",
+                "seed=2",
+            ]
+        ),
+        out,
+    )
     return out / "log.mcap"
 
 
 def test_a_gif_of_an_early_ending_episode_stops_at_its_end(cartpole, tmp_path, capsys):
     iio = pytest.importorskip("imageio.v3")
     gif = tmp_path / "cart.gif"
-    assert evaluate.main([str(cartpole.parent), "--episodes", "3", "--video", str(gif), "--video-episodes", "2"]) == 0  # a run folder names its log
+    assert (
+        evaluate.main([str(cartpole.parent), "--episodes", "3", "--video", str(gif), "--video-episodes", "2"]) == 0
+    )  # a run folder names its log
     eps = artifacts.load_policy(cartpole).play(evaluate.episode_seeds(0, 3))
     assert (eps.lengths[:2] < 500).all()  # the case at hand: episodes that end before CartPole's 500 steps
     assert iio.imread(gif, index=None).shape[0] == int(eps.lengths[:2].sum())  # not 2 x 500 padded frames
     # the saved model predicts with the padding masked, as selection did
     art = artifacts.load(cartpole)
-    features, lengths = eps.features(artifacts.model_input_of(art))  # the log's model input, with the episodes' own lengths
+    features, lengths = eps.features(
+        artifacts.model_input_of(art)
+    )  # the log's model input, with the episodes' own lengths
     assert (lengths[:2] < features.shape[1]).all()
     masked = artifacts.predict_returns(artifacts.model_from(art), features, lengths)
     assert f"{masked.mean():.4f} ± {masked.std(ddof=1):.4f}" in capsys.readouterr().out
@@ -86,7 +119,9 @@ def test_video_needs_are_checked_before_any_episode_is_played(log_only, tmp_path
 
     monkeypatch.setattr(artifacts.Policy, "play", never)
     real = evaluate.find_spec
-    monkeypatch.setattr(evaluate, "find_spec", lambda name: None if name in ("imageio", "imageio_ffmpeg") else real(name))
+    monkeypatch.setattr(
+        evaluate, "find_spec", lambda name: None if name in ("imageio", "imageio_ffmpeg") else real(name)
+    )
     assert evaluate.main([str(log_only), "--video", str(tmp_path / "x.gif")]) == 2
     assert "--video needs imageio: pip install -e '.[video]'" in capsys.readouterr().err
     monkeypatch.setattr(evaluate, "find_spec", lambda name: None if name == "imageio_ffmpeg" else real(name))

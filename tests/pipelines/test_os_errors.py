@@ -7,13 +7,19 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from fault_server import reference_run, serving
 from helpers import messages, mounted_tmpfs
 
 pytestmark = pytest.mark.slow  # runs against a full disk, a size limit, a read-only mount, then resumed
 
-ARGS = ["task=copy_memory", "condition=return_model", "budget.episodes=1280", "seed=6", "checkpoint.every=1", "log.progress=false"]
+ARGS = [
+    "task=copy_memory",
+    "condition=return_model",
+    "budget.episodes=1280",
+    "seed=6",
+    "checkpoint.every=1",
+    "log.progress=false",
+]
 LEFTOVERS = ("checkpoint.pt", "checkpoint.pt.tmp", "log.resume.mcap", "log.resume.prev.mcap")
 
 
@@ -33,7 +39,9 @@ def _one_line_error(server, job: Path, out: Path, plan: dict | None = None) -> s
     code = server.wait(server.start(job, out, plan))
     text = out.read_text()
     lines = [line for line in text.splitlines() if line.strip()]
-    assert code == 2 and "Traceback" not in text and "Error executing job" not in text, text  # Hydra's own line: not a second one
+    assert code == 2 and "Traceback" not in text and "Error executing job" not in text, (
+        text
+    )  # Hydra's own line: not a second one
     errors = [line for line in lines if line.startswith("error: ")]
     assert len(errors) == 1, text
     return errors[0]
@@ -89,7 +97,9 @@ def test_full_disk_then_free_space_and_resume(server, reference, tmpfs, tmp_path
 
 def test_read_only_directory_then_resume(server, reference, tmpfs, tmp_path):
     job = tmpfs / "job"
-    assert server.wait(server.start(job, tmp_path / "killed.txt", {"at": "checkpoint", "nth": 5, "when": "after"})) == -9
+    assert (
+        server.wait(server.start(job, tmp_path / "killed.txt", {"at": "checkpoint", "nth": 5, "when": "after"})) == -9
+    )
     before = {p.name: p.read_bytes() for p in job.iterdir() if p.is_file()}
     _remount(tmpfs, "ro")
     line = _one_line_error(server, job, tmp_path / "out.txt")

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from pbrl.log.reader import read_metadata
 from pipelines import cli
@@ -17,10 +17,16 @@ ROOT = Path(__file__).resolve().parents[2]
 # what pip's console-script wrapper for `pbrl = "pipelines.cli:main"` does
 PBRL = [sys.executable, "-c", "import sys; from pipelines.cli import main; sys.exit(main())"]
 EXPECTED = {  # by hand: the list, each with the module it aliases
-    "train": ["-m", "pipelines.train"], "sweep": ["-m", "pipelines.train", "-m"], "report": ["-m", "analysis.report"],
-    "replay": ["-m", "analysis.replay"], "evaluate": ["-m", "pipelines.evaluate"], "runs": ["-m", "analysis.runs"],
-    "export": ["-m", "analysis.export"], "label": ["-m", "analysis.label"], "reproduce": ["-m", "pipelines.reproduce"],
-}  # fmt: skip
+    "train": ["-m", "pipelines.train"],
+    "sweep": ["-m", "pipelines.train", "-m"],
+    "report": ["-m", "analysis.report"],
+    "replay": ["-m", "analysis.replay"],
+    "evaluate": ["-m", "pipelines.evaluate"],
+    "runs": ["-m", "analysis.runs"],
+    "export": ["-m", "analysis.export"],
+    "label": ["-m", "analysis.label"],
+    "reproduce": ["-m", "pipelines.reproduce"],
+}
 
 
 def test_the_console_script_is_declared():
@@ -41,7 +47,10 @@ def test_help_lists_every_subcommand_and_unknown_ones_are_an_error():
     out = subprocess.run([*PBRL, "--help"], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0
     for name, head in EXPECTED.items():
-        assert any(line.split()[:1] == [name] and " ".join(line.split()[1:]) == "python " + " ".join(head) for line in out.stdout.splitlines()), name
+        assert any(
+            line.split()[:1] == [name] and " ".join(line.split()[1:]) == "python " + " ".join(head)
+            for line in out.stdout.splitlines()
+        ), name
     bad = subprocess.run([*PBRL, "trian"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "unknown subcommand 'trian'" in bad.stderr and bad.stdout == ""
 
@@ -55,10 +64,17 @@ def test_subcommand_help_is_the_modules_own():
 @pytest.mark.slow
 def test_train_and_sweep_run_like_the_modules(tmp_path):
     tiny = ["task=copy_memory", "budget.episodes=64", "log.progress=false"]
-    done = subprocess.run([*PBRL, "train", *tiny, "seed=3", f"hydra.run.dir={tmp_path / 'one'}"], capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run(
+        [*PBRL, "train", *tiny, "seed=3", f"hydra.run.dir={tmp_path / 'one'}"], capture_output=True, text=True, cwd=ROOT
+    )
     assert done.returncode == 0, done.stderr
     meta = read_metadata(tmp_path / "one" / "log.mcap")
     assert (meta["task"], meta["seed"]) == ("copy_memory", "3")
-    swept = subprocess.run([*PBRL, "sweep", *tiny, "seed=0,1", f"hydra.sweep.dir={tmp_path / 'grid'}"], capture_output=True, text=True, cwd=ROOT)
+    swept = subprocess.run(
+        [*PBRL, "sweep", *tiny, "seed=0,1", f"hydra.sweep.dir={tmp_path / 'grid'}"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert swept.returncode == 0, swept.stderr
     assert sorted(p.parent.name for p in (tmp_path / "grid").rglob("log.mcap")) == ["seed0", "seed1"]

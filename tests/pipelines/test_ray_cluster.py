@@ -14,20 +14,22 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
-
 from cluster import JOB, Sweep, job_dir, plain_logs, same_as_plain, wait_for
 from helpers import CONF
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from test_sweeps import _ray_missing
+
 from pbrl.job.lock import lock_holder
 from pipelines.config_store import register
-from test_sweeps import _ray_missing
 
 pytestmark = pytest.mark.skipif(_ray_missing() is not None, reason=str(_ray_missing()))
 START_S, SWEEP_S = 180, 900  # bounds: the head's start, one sweep on a busy 2-core machine
 
 
-@pytest.mark.parametrize("address,resolved,store", [(None, "local", 78_643_200), ("null", None, 78_643_200), ("auto", "auto", None)])
+@pytest.mark.parametrize(
+    "address,resolved,store", [(None, "local", 78_643_200), ("null", None, 78_643_200), ("auto", "auto", None)]
+)
 def test_a_running_cluster_gets_no_object_store_size(address, resolved, store):
     """hydra-ray-launcher sets object_store_memory when the key is absent, which Ray refuses when it
     connects to a running cluster: pbrl_ray.yaml keeps the plugin's size for a local instance only."""
@@ -55,10 +57,21 @@ def ray_head(tmp_path_factory):
     out = tmp_path_factory.mktemp("ray") / "head.txt"
     with out.open("w") as f:
         head = subprocess.Popen(
-            [ray, "start", "--head", "--num-cpus=2", f"--port={_free_port()}", "--include-dashboard=false",
-             "--disable-usage-stats", "--block"],
-            stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env={**os.environ, **env},
-        )  # fmt: skip
+            [
+                ray,
+                "start",
+                "--head",
+                "--num-cpus=2",
+                f"--port={_free_port()}",
+                "--include-dashboard=false",
+                "--disable-usage-stats",
+                "--block",
+            ],
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            env={**os.environ, **env},
+        )
     try:
         wait_for("ray start --head", lambda: "will now block" in out.read_text() or head.poll() is not None, START_S)
         assert head.poll() is None, out.read_text()
@@ -78,7 +91,14 @@ def plain(tmp_path_factory):
 
 
 def _args(sweep: Path, seeds: str, *extra: str) -> list[str]:
-    return [*JOB, f"seed={seeds}", "hydra/launcher=pbrl_ray", "hydra.launcher.ray.init.address=auto", f"hydra.sweep.dir={sweep}", *extra]
+    return [
+        *JOB,
+        f"seed={seeds}",
+        "hydra/launcher=pbrl_ray",
+        "hydra.launcher.ray.init.address=auto",
+        f"hydra.sweep.dir={sweep}",
+        *extra,
+    ]
 
 
 def _kill_worker_after_a_checkpoint(sweep_proc: Sweep, job: Path) -> int:
@@ -87,13 +107,17 @@ def _kill_worker_after_a_checkpoint(sweep_proc: Sweep, job: Path) -> int:
     assert sweep_proc.running(), sweep_proc.text()[-3000:]
     holder = lock_holder(job)
     assert holder is not None, "the job's folder is not locked by a live process"
-    assert "ray::" in Path(f"/proc/{holder.pid}/cmdline").read_bytes().decode(errors="replace"), "the lock holder is not a Ray worker"
+    assert "ray::" in Path(f"/proc/{holder.pid}/cmdline").read_bytes().decode(errors="replace"), (
+        "the lock holder is not a Ray worker"
+    )
     os.kill(holder.pid, signal.SIGKILL)
     return holder.pid
 
 
 @pytest.mark.slow
-def test_sweep_on_a_running_cluster_equals_plain_runs_and_a_killed_worker_resumes_on_the_next_run(ray_head, plain, tmp_path):
+def test_sweep_on_a_running_cluster_equals_plain_runs_and_a_killed_worker_resumes_on_the_next_run(
+    ray_head, plain, tmp_path
+):
     sweep = tmp_path / "sweep"
     args = _args(sweep, "0,1", "hydra.launcher.ray.remote.max_retries=0")
     first = Sweep(args, tmp_path / "first.txt", ray_head)

@@ -25,14 +25,22 @@ def train(*args: str, limit_file_size: int | None = None) -> subprocess.Complete
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit_file_size, limit_file_size))
 
     return subprocess.run(
-        [sys.executable, "-m", "pipelines.train", *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
+        [sys.executable, "-m", "pipelines.train", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
         preexec_fn=limit if limit_file_size else None,
-    )  # fmt: skip
+    )
 
 
 def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
     """Every file's bytes and mtime, except the lock file (which names its last holder)."""
-    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(folder.rglob("*")) if p.is_file() and p.name != ".pbrl.lock"}
+    return {
+        str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name != ".pbrl.lock"
+    }
 
 
 def error_lines(out: subprocess.CompletedProcess) -> list[str]:
@@ -51,8 +59,10 @@ def test_a_run_refused_for_another_config_leaves_its_folder_as_it_was(tmp_path):
     assert {".hydra/config.yaml", ".hydra/overrides.yaml", "log.mcap", "train.log"} <= set(before)
     out = train(*TINY, "budget.episodes=64", f"hydra.run.dir={job}")
     assert out.returncode == 2
-    assert error_lines(out) == [f"error: {job}/log.mcap is complete but was made with another config (differs in budget.episodes); "
-                                "use another job directory (hydra.sweep.dir / hydra.run.dir) or the config it was made with"]  # fmt: skip
+    assert error_lines(out) == [
+        f"error: {job}/log.mcap is complete but was made with another config (differs in budget.episodes); "
+        "use another job directory (hydra.sweep.dir / hydra.run.dir) or the config it was made with"
+    ]
     assert snapshot(job) == before  # .hydra/ and train.log included
 
 
@@ -61,7 +71,12 @@ def test_a_run_refused_by_the_lock_leaves_the_folder_and_names_the_holder(tmp_pa
     assert train(*TINY, "budget.episodes=32", f"hydra.run.dir={job}").returncode == 0
     (job / "log.mcap").unlink()  # not complete: a second process would resume it, were the folder free
     before = snapshot(job)
-    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(job)], stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(job)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
         for args in ([f"hydra.run.dir={job}"], ["-m", f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=job"]):
@@ -70,7 +85,9 @@ def test_a_run_refused_by_the_lock_leaves_the_folder_and_names_the_holder(tmp_pa
             lines = error_lines(out)
             assert len(lines) == 1, out.stdout + out.stderr
             line = lines[0]
-            assert line.startswith(f"error: {job}: job directory is in use by pid {holder.pid} on {socket.gethostname()}, started ")
+            assert line.startswith(
+                f"error: {job}: job directory is in use by pid {holder.pid} on {socket.gethostname()}, started "
+            )
             assert "?" not in line and line.endswith("; nothing was touched")
             assert snapshot(job) == before
     finally:
@@ -82,11 +99,15 @@ def test_in_a_multirun_a_refused_job_does_not_rewrite_anothers_folder_and_the_sw
     """Two jobs share a folder: the second is refused (the first's complete log has another budget);
     the folder keeps the first's .hydra/; a third job in its own folder still runs; exit code 2."""
     sweep = tmp_path / "sweep"
-    out = train("-m", *TINY, "seed=0,1", "budget.episodes=32,64", f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=seed${seed}")
+    out = train(
+        "-m", *TINY, "seed=0,1", "budget.episodes=32,64", f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=seed${seed}"
+    )
     # jobs in Hydra's order: (seed0, 32), (seed0, 64) refused, (seed1, 32), (seed1, 64) refused
     assert out.returncode == 2
     lines = error_lines(out)
-    assert len(lines) == 2 and all(line.startswith("error: ") and "differs in budget.episodes" in line for line in lines), lines
+    assert len(lines) == 2 and all(
+        line.startswith("error: ") and "differs in budget.episodes" in line for line in lines
+    ), lines
     for seed in (0, 1):
         overrides = (sweep / f"seed{seed}" / ".hydra" / "overrides.yaml").read_text()
         assert "budget.episodes=32" in overrides and "budget.episodes=64" not in overrides
@@ -96,8 +117,18 @@ def test_os_errors_inside_multirun_jobs_are_one_line_each(tmp_path):
     """A file-size limit makes each job's log write fail (EFBIG) inside the job: one line per job,
     no "Error executing job", no traceback, and exit code 2 once the sweep's jobs have run."""
     sweep = tmp_path / "sweep"
-    out = train("-m", "task=copy_memory", "condition=return_model", "seed=0,1", "budget.episodes=6400", "log.progress=false",
-                f"hydra.sweep.dir={sweep}", limit_file_size=200_000)  # fmt: skip
+    out = train(
+        "-m",
+        "task=copy_memory",
+        "condition=return_model",
+        "seed=0,1",
+        "budget.episodes=6400",
+        "log.progress=false",
+        f"hydra.sweep.dir={sweep}",
+        limit_file_size=200_000,
+    )
     assert out.returncode == 2
     lines = error_lines(out)
-    assert len(lines) == 2 and all(line.startswith(f"error: {sweep}/copy_memory/return_model/seed") and line.endswith("[EFBIG]") for line in lines), lines
+    assert len(lines) == 2 and all(
+        line.startswith(f"error: {sweep}/copy_memory/return_model/seed") and line.endswith("[EFBIG]") for line in lines
+    ), lines

@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from cluster import JOB, ROOT, Sweep, end_status, job_dir, plain_logs, same_as_plain, wait_for
 from helpers import messages
 from test_sweeps import installed
@@ -94,7 +93,11 @@ def _args(sweep: Path, seeds: str, launcher: str = "pbrl_submitit_slurm") -> lis
 def _running_with_a_checkpoint(sweep_proc: Sweep, sweep: Path, seeds: list[int]) -> dict[int, str]:
     """Wait until each seed's task has written a checkpoint (it runs, and can resume); the task ids."""
     for seed in seeds:
-        wait_for(f"a checkpoint of seed {seed}", lambda: (job_dir(sweep, seed) / "checkpoint.pt").exists() or not sweep_proc.running(), SWEEP_S)
+        wait_for(
+            f"a checkpoint of seed {seed}",
+            lambda: (job_dir(sweep, seed) / "checkpoint.pt").exists() or not sweep_proc.running(),
+            SWEEP_S,
+        )
         assert sweep_proc.running(), sweep_proc.text()[-3000:]
     tasks = _array_tasks(sweep)
     assert set(tasks) >= set(range(len(seeds))), tasks
@@ -131,9 +134,13 @@ def test_the_requeue_launcher_resumes_a_task_signalled_usr2_in_the_same_sweep(pl
     try:
         task = _running_with_a_checkpoint(only, sweep, [0])[0]
         _slurm("scancel", "--signal=USR2", task)
-        wait_for("the stop of the signalled run", lambda: end_status(job_dir(sweep, 0)) == ("interrupted", "SIGUSR2"), STOP_S)
+        wait_for(
+            "the stop of the signalled run", lambda: end_status(job_dir(sweep, 0)) == ("interrupted", "SIGUSR2"), STOP_S
+        )
         wait_for("the requeue", lambda: _queued(task) == "PENDING" or not only.running(), STOP_S)
-        _slurm("scontrol", "update", f"jobid={task}", "StartTime=now")  # SLURM holds a requeued job ~2 min: start it now
+        _slurm(
+            "scontrol", "update", f"jobid={task}", "StartTime=now"
+        )  # SLURM holds a requeued job ~2 min: start it now
         assert only.wait(SWEEP_S) == 0, only.text()[-3000:]
     finally:
         only.stop()
@@ -147,20 +154,44 @@ def test_the_sbatch_recipe_stops_on_its_signal_requeues_itself_and_resumes(plain
     before the time limit) -> the run checkpoints and exits 143 -> the script requeues the job -> the
     job's next start resumes the run to the plain run's log."""
     job = tmp_path / "run"
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}", "PYTHONPATH": str(ROOT)}
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        "PYTHONPATH": str(ROOT),
+    }
     submitted = subprocess.run(
-        ["sbatch", "--parsable", f"--chdir={ROOT}", f"--output={tmp_path}/slurm-%j.out", str(ROOT / "examples" / "slurm_preemptible.sbatch"),
-         str(job), *JOB, "seed=0"],
-        capture_output=True, text=True, timeout=60, env=env,
-    )  # fmt: skip
+        [
+            "sbatch",
+            "--parsable",
+            f"--chdir={ROOT}",
+            f"--output={tmp_path}/slurm-%j.out",
+            str(ROOT / "examples" / "slurm_preemptible.sbatch"),
+            str(job),
+            *JOB,
+            "seed=0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
     assert submitted.returncode == 0, submitted.stderr
     slurm_job = submitted.stdout.strip().split(";")[0]
     try:
         wait_for("a checkpoint of the run", lambda: (job / "checkpoint.pt").exists() or not _queued(slurm_job), SWEEP_S)
         _slurm("scancel", "--signal=TERM", "--batch", slurm_job)
-        wait_for("the stop and the requeue", lambda: end_status(job) == ("interrupted", "SIGTERM") and _queued(slurm_job) == "PENDING", STOP_S)
+        wait_for(
+            "the stop and the requeue",
+            lambda: end_status(job) == ("interrupted", "SIGTERM") and _queued(slurm_job) == "PENDING",
+            STOP_S,
+        )
         _slurm("scontrol", "update", f"jobid={slurm_job}", "StartTime=now")
-        wait_for("the requeued job to finish", lambda: end_status(job)[0] == "complete" and not _queued(slurm_job), SWEEP_S, poll=2)
+        wait_for(
+            "the requeued job to finish",
+            lambda: end_status(job)[0] == "complete" and not _queued(slurm_job),
+            SWEEP_S,
+            poll=2,
+        )
     finally:
         if _queued(slurm_job):
             subprocess.run(["scancel", slurm_job], timeout=60)

@@ -17,12 +17,12 @@ from importlib.util import find_spec
 from pathlib import Path
 
 import pytest
+from helpers import CONF, messages
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ConfigKeyError, ValidationError
 
-from helpers import CONF, messages
 from pipelines.config_store import register
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -96,25 +96,38 @@ def test_quick_grid_is_small():
         assert compose(config_name="train", overrides=["+experiment=quick"]).budget.episodes == 6400
 
 
-@pytest.mark.parametrize("launcher,extra,target", [
-    ("pbrl_joblib", "joblib", "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"),
-    ("pbrl_submitit_local", "submitit", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher"),
-    ("pbrl_submitit_slurm", "submitit", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"),
-    ("pbrl_ray", "ray", "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "launcher,extra,target",
+    [
+        ("pbrl_joblib", "joblib", "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"),
+        ("pbrl_submitit_local", "submitit", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher"),
+        ("pbrl_submitit_slurm", "submitit", "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"),
+        ("pbrl_ray", "ray", "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"),
+    ],
+)
 def test_launcher_configs_extend_the_plugin_schemas(launcher, extra, target):
     if not installed(target.rsplit(".", 2)[0]):
         pytest.skip(f"the {extra} launcher plugin is not installed (pip install -e '.[{extra}]')")
     register()
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        cfg = compose(config_name="train", overrides=["+experiment=paper", f"hydra/launcher={launcher}"], return_hydra_config=True)
+        cfg = compose(
+            config_name="train", overrides=["+experiment=paper", f"hydra/launcher={launcher}"], return_hydra_config=True
+        )
         assert cfg.hydra.launcher._target_ == target
         # the plugin's schema types the keys: a wrong type or an unknown key is an error
         bad = {"pbrl_joblib": "n_jobs=two", "pbrl_ray": "ray=3"}.get(launcher, "timeout_min=long")
         with pytest.raises(BAD_CONFIG):
-            compose(config_name="train", overrides=[f"hydra/launcher={launcher}", f"hydra.launcher.{bad}"], return_hydra_config=True)
+            compose(
+                config_name="train",
+                overrides=[f"hydra/launcher={launcher}", f"hydra.launcher.{bad}"],
+                return_hydra_config=True,
+            )
         with pytest.raises(BAD_CONFIG):
-            compose(config_name="train", overrides=[f"hydra/launcher={launcher}", "hydra.launcher.no_such_key=1"], return_hydra_config=True)
+            compose(
+                config_name="train",
+                overrides=[f"hydra/launcher={launcher}", "hydra.launcher.no_such_key=1"],
+                return_hydra_config=True,
+            )
     # the experiment sets no launcher key, so every launcher composes with it and basic stays the default
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         cfg = compose(config_name="train", overrides=["+experiment=paper"], return_hydra_config=True)
@@ -128,10 +141,16 @@ def test_launcher_configs_extend_the_plugin_schemas(launcher, extra, target):
 def joblib_sweep(tmp_path_factory) -> Path:
     sweep = tmp_path_factory.mktemp("joblib") / "sweep"
     train(
-        "-m", "+experiment=paper", "condition=return_model", "seed=0,1", *TINY,
-        "hydra/launcher=pbrl_joblib", "hydra.launcher.n_jobs=1", f"hydra.sweep.dir={sweep}",
+        "-m",
+        "+experiment=paper",
+        "condition=return_model",
+        "seed=0,1",
+        *TINY,
+        "hydra/launcher=pbrl_joblib",
+        "hydra.launcher.n_jobs=1",
+        f"hydra.sweep.dir={sweep}",
         "hydra.job_logging.formatters.simple.format='pid=%(process)d %(message)s'",
-    )  # fmt: skip
+    )
     return sweep
 
 
@@ -176,9 +195,14 @@ def test_jobs_in_one_worker_process_log_as_if_run_alone(joblib_sweep, tmp_path):
 def test_submitit_local_multirun(tmp_path, joblib_sweep):
     sweep = tmp_path / "sweep"
     train(
-        "-m", "task=pendulum_xy", "condition=return_model", "seed=0", *TINY,
-        "hydra/launcher=pbrl_submitit_local", f"hydra.sweep.dir={sweep}",
-    )  # fmt: skip
+        "-m",
+        "task=pendulum_xy",
+        "condition=return_model",
+        "seed=0",
+        *TINY,
+        "hydra/launcher=pbrl_submitit_local",
+        f"hydra.sweep.dir={sweep}",
+    )
     assert job_dirs(sweep) == {"pendulum_xy/return_model/seed0"}
     assert list((sweep / ".submitit").glob("*/*_log.out"))  # the job ran through submitit
     job = "pendulum_xy/return_model/seed0/log.mcap"
@@ -209,10 +233,16 @@ def test_ray_multirun_on_a_local_instance(tmp_path, joblib_sweep):
     (ray_tmp / "ray" / "ray_current_cluster").write_text("127.0.0.1:1")  # a cluster long gone
     try:
         train(
-            "-m", "task=pendulum_xy", "condition=return_model", "seed=0", *TINY,
-            "hydra/launcher=pbrl_ray", f"hydra.sweep.dir={sweep}",
-            timeout=240, env={**os.environ, "RAY_TMPDIR": str(ray_tmp)},
-        )  # fmt: skip
+            "-m",
+            "task=pendulum_xy",
+            "condition=return_model",
+            "seed=0",
+            *TINY,
+            "hydra/launcher=pbrl_ray",
+            f"hydra.sweep.dir={sweep}",
+            timeout=240,
+            env={**os.environ, "RAY_TMPDIR": str(ray_tmp)},
+        )
     finally:
         shutil.rmtree(ray_tmp, ignore_errors=True)
     assert job_dirs(sweep) == {"pendulum_xy/return_model/seed0"}
@@ -249,16 +279,25 @@ def test_submitit_slurm_config_makes_a_valid_sbatch_script(tmp_path, monkeypatch
     register()
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         cfg = compose(
-            config_name="train", return_hydra_config=True,
+            config_name="train",
+            return_hydra_config=True,
             overrides=["+experiment=paper", "hydra/launcher=pbrl_submitit_slurm", "hydra.launcher.partition=cpu"],
-        )  # fmt: skip
+        )
     params = OmegaConf.to_container(cfg.hydra.launcher, resolve=False)
     for key in ("_target_", "submitit_folder"):
         params.pop(key)
-    executor = submitit.AutoExecutor(folder=tmp_path / "submitit", cluster="slurm", slurm_max_num_timeout=params.pop("max_num_timeout"))
+    executor = submitit.AutoExecutor(
+        folder=tmp_path / "submitit", cluster="slurm", slurm_max_num_timeout=params.pop("max_num_timeout")
+    )
     base = set(OmegaConf.structured(BaseQueueConf).keys())
     executor.update_parameters(**{k if k in base else f"slurm_{k}": v for k, v in params.items() if k != "name"})
     script = executor._executor._make_submission_file_text("python -m submitit.core._submit x", "uid")
-    for line in ("--partition=cpu", "--cpus-per-task=1", f"--time={params['timeout_min']}", "--mem=2GB", "export OMP_NUM_THREADS=1"):
+    for line in (
+        "--partition=cpu",
+        "--cpus-per-task=1",
+        f"--time={params['timeout_min']}",
+        "--mem=2GB",
+        "export OMP_NUM_THREADS=1",
+    ):
         assert line in script, script
     assert "--account" not in script and "--qos" not in script  # placeholders left null are not passed

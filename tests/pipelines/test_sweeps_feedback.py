@@ -6,10 +6,10 @@ from __future__ import annotations
 import itertools
 
 import pytest
-
 from helpers import compose_run
-from pbrl.config import validate
 from test_sweeps import sweep_grid
+
+from pbrl.config import validate
 
 pytestmark = pytest.mark.slow  # composes every job of two sweeps
 
@@ -29,7 +29,13 @@ def test_noise_grid_is_every_teacher_preset_times_4_seeds():
 def test_active_grid_is_queries_times_schedules_with_an_ensemble():
     sweep_dir, _, jobs = sweep_grid(["+experiment=active", "task=pendulum_xy"])
     assert sweep_dir == "multirun/active"
-    assert set(jobs) == set(itertools.product(["uniform", "disagreement", "entropy"], ["early_stopping", "fixed_rate", "fixed_rate_half"], map(str, range(4))))
+    assert set(jobs) == set(
+        itertools.product(
+            ["uniform", "disagreement", "entropy"],
+            ["early_stopping", "fixed_rate", "fixed_rate_half"],
+            map(str, range(4)),
+        )
+    )
     for q, s in itertools.product(["uniform", "entropy"], ["early_stopping", "fixed_rate_half"]):
         cfg = validate(compose_run(["+experiment=active", f"query={q}", f"schedule={s}"]))
         assert cfg.model.ensemble == 3 and cfg.query.name == q

@@ -22,13 +22,26 @@ def dry_run(capsys, *argv: str) -> tuple[list[str], list[str]]:
     return shlex.split(lines[0])[1:], shlex.split(lines[1])[1:]  # without the python executable
 
 
-@pytest.mark.parametrize("launcher,config", [
-    ("basic", "basic"), ("joblib", "pbrl_joblib"), ("submitit_local", "pbrl_submitit_local"),
-    ("submitit_slurm", "pbrl_submitit_slurm"), ("ray", "pbrl_ray"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "launcher,config",
+    [
+        ("basic", "basic"),
+        ("joblib", "pbrl_joblib"),
+        ("submitit_local", "pbrl_submitit_local"),
+        ("submitit_slurm", "pbrl_submitit_slurm"),
+        ("ray", "pbrl_ray"),
+    ],
+)
 def test_commands_for_each_launcher(capsys, launcher, config):
     train, report = dry_run(capsys, "--launcher", launcher)
-    assert train[:6] == ["-m", "pipelines.train", "-m", "+experiment=paper", f"hydra/launcher={config}", "hydra.sweep.dir=multirun/paper"]
+    assert train[:6] == [
+        "-m",
+        "pipelines.train",
+        "-m",
+        "+experiment=paper",
+        f"hydra/launcher={config}",
+        "hydra.sweep.dir=multirun/paper",
+    ]
     assert ("hydra.sweeper.max_batch_size" in " ".join(train)) == (launcher == "submitit_local")
     assert ("log.progress=false" in train) == (launcher != "basic")  # one progress bar at a time only
     assert report == ["-m", "analysis.report", "multirun/paper", "-o", "reports/paper"]
@@ -36,12 +49,21 @@ def test_commands_for_each_launcher(capsys, launcher, config):
 
 def test_default_is_joblib_and_overrides_pass_through(capsys):
     train, report = dry_run(capsys, "--quick", "seed=0,1", "budget.episodes=64", "--sweep-dir", "/x/s", "-o", "/x/r")
-    assert train[3:] == ["+experiment=quick", "hydra/launcher=pbrl_joblib", "hydra.sweep.dir=/x/s", "log.progress=false", "seed=0,1", "budget.episodes=64"]
+    assert train[3:] == [
+        "+experiment=quick",
+        "hydra/launcher=pbrl_joblib",
+        "hydra.sweep.dir=/x/s",
+        "log.progress=false",
+        "seed=0,1",
+        "budget.episodes=64",
+    ]
     assert report == ["-m", "analysis.report", "/x/s", "-o", "/x/r"]
 
 
 def test_help_names_every_launcher():
-    out = subprocess.run([sys.executable, "-m", "pipelines.reproduce", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "pipelines.reproduce", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0
     for name in reproduce.LAUNCHERS:
         assert name in out.stdout
@@ -54,10 +76,23 @@ def test_end_to_end_tiny(tmp_path):
     has_report = find_spec("analysis.report") is not None
     sweep, out = tmp_path / "sweep", tmp_path / "report"
     cmd = [
-        sys.executable, "-m", "pipelines.reproduce", "--quick", "--launcher", "basic", "--sweep-dir", str(sweep), "-o", str(out),
+        sys.executable,
+        "-m",
+        "pipelines.reproduce",
+        "--quick",
+        "--launcher",
+        "basic",
+        "--sweep-dir",
+        str(sweep),
+        "-o",
+        str(out),
         *([] if has_report else ["--no-report"]),
-        "task=copy_memory", "condition=return_model,true_return", "seed=0", "budget.episodes=64", "log.progress=false",
-    ]  # fmt: skip
+        "task=copy_memory",
+        "condition=return_model,true_return",
+        "seed=0",
+        "budget.episodes=64",
+        "log.progress=false",
+    ]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert {p.parent.name for p in sweep.rglob("log.mcap")} == {"seed0"}

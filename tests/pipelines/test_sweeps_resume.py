@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from helpers import messages
+
 from pbrl.log.reader import is_complete
 
 pytestmark = pytest.mark.slow  # sweeps run twice
@@ -20,16 +20,24 @@ ROOT = Path(__file__).resolve().parents[2]
 def train(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "pipelines.train", *args]
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0 or not check, f"{' '.join(cmd)} exited {out.returncode}\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
+    assert out.returncode == 0 or not check, (
+        f"{' '.join(cmd)} exited {out.returncode}\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
+    )
     return out
 
 
 def test_second_run_skips_complete_jobs_and_reruns_a_truncated_one(tmp_path):
     sweep = tmp_path / "sweep"
     args = [
-        "-m", "+experiment=quick", "task=copy_memory", "condition=return_model,true_return", "seed=0",
-        "budget.episodes=64", "log.progress=false", f"hydra.sweep.dir={sweep}",
-    ]  # fmt: skip
+        "-m",
+        "+experiment=quick",
+        "task=copy_memory",
+        "condition=return_model,true_return",
+        "seed=0",
+        "budget.episodes=64",
+        "log.progress=false",
+        f"hydra.sweep.dir={sweep}",
+    ]
     train(*args)
     done = sweep / "copy_memory/true_return/seed0/log.mcap"
     cut = sweep / "copy_memory/return_model/seed0/log.mcap"

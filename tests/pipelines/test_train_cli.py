@@ -23,7 +23,12 @@ def test_writes_log_beside_hydra_dir_and_skips_a_complete_one(tmp_path):
     assert out.returncode == 0, out.stderr
     assert (job / ".hydra" / "config.yaml").exists() and is_complete(job / "log.mcap")
     meta = read_metadata(job / "log.mcap")
-    assert (meta["task"], meta["condition"], meta["seed"], meta["model_params"]) == ("pendulum_xy", "return_model", "3", "5497")
+    assert (meta["task"], meta["condition"], meta["seed"], meta["model_params"]) == (
+        "pendulum_xy",
+        "return_model",
+        "3",
+        "5497",
+    )
     before = (job / "log.mcap").stat().st_mtime_ns
     again = _train(*args)
     assert again.returncode == 0 and "skipped" in again.stdout + again.stderr

@@ -14,16 +14,44 @@ from pbrl.feedback.teacher import Query, SyntheticTeacher
 
 def _pair(g_a: float, g_b: float) -> Query:
     r = np.zeros(3, np.float32)
-    return Query("copy_memory", 0, 0, 0, 1, np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)), r, r, g_a, g_b)
+    return Query(
+        "copy_memory",
+        0,
+        0,
+        0,
+        1,
+        np.zeros((3, 1)),
+        np.zeros((3, 1)),
+        np.zeros((3, 1)),
+        np.zeros((3, 1)),
+        r,
+        r,
+        g_a,
+        g_b,
+    )
 
 
 @pytest.mark.parametrize(
     "diff, label, grade",
-    [(0.0, "tie", 0), (0.199, "tie", 0), (0.2, "first", 1), (0.999, "first", 1), (1.0, "first", 2),
-     (2.99, "first", 2), (3.0, "first", 3), (50.0, "first", 3), (-0.2, "second", 1), (-1.5, "second", 2), (-3.0, "second", 3), (-0.1, "tie", 0)],
-)  # fmt: skip
+    [
+        (0.0, "tie", 0),
+        (0.199, "tie", 0),
+        (0.2, "first", 1),
+        (0.999, "first", 1),
+        (1.0, "first", 2),
+        (2.99, "first", 2),
+        (3.0, "first", 3),
+        (50.0, "first", 3),
+        (-0.2, "second", 1),
+        (-1.5, "second", 2),
+        (-3.0, "second", 3),
+        (-0.1, "tie", 0),
+    ],
+)
 def test_oracle_teacher_buckets_the_difference_by_thresholds_times_the_scale(diff, label, grade):
-    teacher = SyntheticTeacher(TeacherConfig(grades=[0.1, 0.5, 1.5]), 2.0, np.random.default_rng(0))  # s = 2: edges 0.2, 1.0, 3.0
+    teacher = SyntheticTeacher(
+        TeacherConfig(grades=[0.1, 0.5, 1.5]), 2.0, np.random.default_rng(0)
+    )  # s = 2: edges 0.2, 1.0, 3.0
     answer = teacher.answer(_pair(-5.0 + diff, -5.0))
     assert (answer.label, answer.grade) == (label, grade)
 
@@ -32,7 +60,12 @@ def test_fewer_grades_and_names():
     assert grades.names(1) == ("better",) and grades.names(3) == ("slightly better", "better", "much better")
     teacher = SyntheticTeacher(TeacherConfig(grades=[0.0, 1.0]), 1.0, np.random.default_rng(0))
     assert [(a.label, a.grade) for a in (teacher.answer(_pair(d, 0.0)) for d in (0.0, 1e-9, 0.99, 1.0, -2.0))] == [
-        ("tie", 0), ("first", 1), ("first", 1), ("first", 2), ("second", 2)]  # fmt: skip
+        ("tie", 0),
+        ("first", 1),
+        ("first", 1),
+        ("first", 2),
+        ("second", 2),
+    ]
 
 
 def test_skip_and_stochastic_direction_keep_the_strength_of_the_difference():

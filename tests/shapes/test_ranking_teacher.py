@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from pbrl.config import TeacherConfig
-from pbrl.feedback.ranking import RankQuery, cut_top, oracle, tie_groups
 from pbrl.feedback.rank_teacher import order_and_groups, rank
+from pbrl.feedback.ranking import RankQuery, cut_top, oracle, tie_groups
 
 CHI2_999_DF23 = 49.728  # the chi-square distribution's 0.999 quantile for 23 degrees of freedom (tables)
 
@@ -70,7 +70,9 @@ def test_perfect_teacher_orders_by_return_with_equal_returns_tied():
 
 def test_eps_equal_chains_neighbours_and_top_m_keeps_whole_groups():
     cfg = TeacherConfig(eps_equal=0.15)  # within 0.15 s of the one before: tied
-    answer = rank(cfg, 2.0, np.random.default_rng(0), _query([0.0, 0.25, 0.5, 2.0, 1.9]))  # 2.0, 1.9 | 0.5, 0.25, 0.0 chained
+    answer = rank(
+        cfg, 2.0, np.random.default_rng(0), _query([0.0, 0.25, 0.5, 2.0, 1.9])
+    )  # 2.0, 1.9 | 0.5, 0.25, 0.0 chained
     assert answer.order == (3, 4, 2, 1, 0) and answer.groups == (0, 0, 1, 1, 1)
     top = rank(TeacherConfig(), 1.0, np.random.default_rng(0), _query([3.0, 1.0, 3.0, 0.0], top=1))
     assert top.order == (0, 2) and top.groups == (0, 0)  # the tie at the cut stays whole
@@ -80,12 +82,20 @@ def test_eps_equal_chains_neighbours_and_top_m_keeps_whole_groups():
 
 
 def test_skip_gamma_and_mistakes():
-    assert rank(TeacherConfig(skip_below=0.0), 1.0, np.random.default_rng(0), _query([-1.0, -0.5, -2.0])).label == "skip"
-    assert rank(TeacherConfig(skip_below=0.0), 1.0, np.random.default_rng(0), _query([-1.0, 0.5, -2.0])).label == "ranked"
+    assert (
+        rank(TeacherConfig(skip_below=0.0), 1.0, np.random.default_rng(0), _query([-1.0, -0.5, -2.0])).label == "skip"
+    )
+    assert (
+        rank(TeacherConfig(skip_below=0.0), 1.0, np.random.default_rng(0), _query([-1.0, 0.5, -2.0])).label == "ranked"
+    )
     q = _query([0.0, 0.0, 0.0], steps=2)
     q.rewards = [np.array([1.0, 0.0], np.float32), np.array([0.0, 1.0], np.float32), np.array([0.5, 0.5], np.float32)]
     q.returns = np.array([1.0, 1.0, 1.0])
-    assert rank(TeacherConfig(gamma=0.5), 1.0, np.random.default_rng(0), q).order == (1, 2, 0)  # the last step weighs most
+    assert rank(TeacherConfig(gamma=0.5), 1.0, np.random.default_rng(0), q).order == (
+        1,
+        2,
+        0,
+    )  # the last step weighs most
     cfg, n = TeacherConfig(eps_mistake=0.3), 6000
     rng = np.random.default_rng(5)
     seen = {}

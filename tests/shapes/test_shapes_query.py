@@ -46,7 +46,9 @@ def test_entropy_and_disagreement_of_three_by_hand():
             p *= w[i] / w[left].sum()
             left.remove(i)
         probs.append(p)
-    assert np.isclose(query.entropy(np.array([[1.0, 0.0, -1.0]]), np.array([[0, 1, 2]]))[0], -sum(p * math.log(p) for p in probs))
+    assert np.isclose(
+        query.entropy(np.array([[1.0, 0.0, -1.0]]), np.array([[0, 1, 2]]))[0], -sum(p * math.log(p) for p in probs)
+    )
 
 
 def test_selector_asks_distinct_candidates_best_first_then_uniform():
@@ -69,4 +71,6 @@ def test_many_sets_are_drawn_without_listing_them():
     sets = query._candidates(np.random.default_rng(4), 32, 8, 50)  # C(32, 8) = 10.5 million
     assert sets.shape == (50, 8) and len({tuple(s) for s in sets.tolist()}) == 50
     assert all(list(s) == sorted(set(s)) for s in sets.tolist())
-    assert np.allclose(query.entropy(np.zeros((1, 32)), sets[:3, :5]), math.log(120))  # 5! equally likely orders, in chunks
+    assert np.allclose(
+        query.entropy(np.zeros((1, 32)), sets[:3, :5]), math.log(120)
+    )  # 5! equally likely orders, in chunks

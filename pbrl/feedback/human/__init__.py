@@ -14,7 +14,6 @@ extra (Starlette, uvicorn); nothing here is imported by a run with a synthetic t
 """
 
 
-
 def make(cfg):
     """pbrl.feedback.teacher.make's `human` branch: the run's HumanTeacher (imports the server lazily)."""
     try:
@@ -22,5 +21,7 @@ def make(cfg):
     except ImportError as err:
         from pbrl.config import ConfigError
 
-        raise ConfigError(f"invalid config: teacher.name='human' needs the labelling page's server ({err}): pip install -e '.[human]'") from err
+        raise ConfigError(
+            f"invalid config: teacher.name='human' needs the labelling page's server ({err}): pip install -e '.[human]'"
+        ) from err
     return make_teacher(cfg)

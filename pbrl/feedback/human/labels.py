@@ -34,7 +34,10 @@ FIELDS: list[tuple[str, str]] = [  # field numbers follow list order; append onl
     ("label", "string"),  # the person's answer: first | second | tie | skip
     ("oracle_label", "string"),  # the perfect teacher from the true returns: first | second | tie
     ("run_label", "string"),  # what the run's teacher said for this query; "" for a random pair
-    ("prob_first", "double"),  # the source model's P(a > b) (logged, or from the logged predicted returns); NaN without a model
+    (
+        "prob_first",
+        "double",
+    ),  # the source model's P(a > b) (logged, or from the logged predicted returns); NaN without a model
     ("return_a", "double"),
     ("return_b", "double"),
     ("response_s", "double"),  # seconds from the pair reaching a page to the answer
@@ -52,7 +55,9 @@ def _message_class() -> type:
     file = descriptor_pb2.FileDescriptorProto(name="pbrl_labels.proto", package="pbrl.labels", syntax="proto3")
     msg = file.message_type.add(name="Label")
     for number, (name, kind) in enumerate(FIELDS, start=1):
-        msg.field.add(name=name, number=number, type=_TYPES[kind], label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL)
+        msg.field.add(
+            name=name, number=number, type=_TYPES[kind], label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL
+        )
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
     return message_factory.GetMessageClass(pool.FindMessageTypeByName("pbrl.labels.Label"))
@@ -84,6 +89,8 @@ class LabelsFile:
         self._writer.flush()  # close the chunk and flush the file: the answer is on disk even if the session is killed
 
     def close(self, status: str, reason: str = "") -> None:
-        self._writer.add_metadata("pbrl_end", seal("pbrl_end", {"status": status, "labels": str(self.count), "reason": reason}))
+        self._writer.add_metadata(
+            "pbrl_end", seal("pbrl_end", {"status": status, "labels": str(self.count), "reason": reason})
+        )
         self._writer.finish()
         self._file.close()

@@ -40,7 +40,11 @@ from pbrl.feedback.human.session import Conflict, Invalid, Session
 __all__ = ["BindError", "LabelServer", "app", "bind"]
 
 STATIC = Path(str(resources.files("pbrl.feedback.human") / "static"))
-_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8", ".css": "text/css; charset=utf-8"}
+_TYPES = {
+    ".html": "text/html; charset=utf-8",
+    ".js": "text/javascript; charset=utf-8",
+    ".css": "text/css; charset=utf-8",
+}
 LONG_POLL_S = 20.0
 MAX_BODY = 64 * 1024  # bytes of a request body; an answer is well under 200
 
@@ -69,7 +73,9 @@ class TokenGate:
             request = Request(scope)
             given = request.query_params.get("token", "") or request.headers.get("x-pbrl-token", "")
             if not secrets.compare_digest(given.encode(), self.token):
-                response = PlainTextResponse("403: this page needs the run's token (the full URL the run printed)", status_code=403)
+                response = PlainTextResponse(
+                    "403: this page needs the run's token (the full URL the run printed)", status_code=403
+                )
                 await response(scope, receive, send)
                 return
         await self.app(scope, receive, send)
@@ -130,9 +136,11 @@ class Guard:
 
         try:
             await self.app(scope, receive, tracked)
-        except Exception:  # noqa: BLE001 (whatever a request holds, no traceback reaches the run's stderr)
+        except Exception:
             if not started:
-                await PlainTextResponse("500: the page could not answer this request", status_code=500)(scope, receive, send)
+                await PlainTextResponse("500: the page could not answer this request", status_code=500)(
+                    scope, receive, send
+                )
 
 
 async def _read_body(request: Request) -> bytes:
@@ -206,7 +214,14 @@ def app(session: Session, token: str, host: str = "127.0.0.1") -> Starlette:
 class LabelServer:
     """Serves `session` on (host, port) from a daemon thread until `close()`; `url` has the token."""
 
-    def __init__(self, session: Session, host: str = "127.0.0.1", port: int = 0, host_key: str = "teacher.host", port_key: str = "teacher.port"):
+    def __init__(
+        self,
+        session: Session,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        host_key: str = "teacher.host",
+        port_key: str = "teacher.port",
+    ):
         self.session = session
         self.token = secrets.token_urlsafe(16)
         self._sock = bind(host, port, host_key, port_key)
@@ -214,7 +229,9 @@ class LabelServer:
         shown = f"[{host}]" if ":" in host else host
         self.url = f"http://{shown}:{self.port}/?token={self.token}"
         self._app = app(session, self.token, host)
-        config = uvicorn.Config(self._app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1)
+        config = uvicorn.Config(
+            self._app, log_level="warning", access_log=False, lifespan="off", timeout_graceful_shutdown=1
+        )
         self._server = uvicorn.Server(config)
         self._loop: asyncio.AbstractEventLoop | None = None
         started = threading.Event()
@@ -240,7 +257,7 @@ class LabelServer:
         self._thread.join(5)
         self._sock.close()
 
-    def __enter__(self) -> "LabelServer":
+    def __enter__(self) -> LabelServer:
         return self
 
     def __exit__(self, *exc) -> None:

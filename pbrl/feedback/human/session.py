@@ -12,8 +12,8 @@ import itertools
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 LABELS = ("first", "second", "tie", "skip")  # a pair's answers
 RANKING_LABELS = ("ranked", "skip")  # a ranking's (query kind "ranking": pbrl/shapes)
@@ -72,7 +72,9 @@ class Session:
         self.on_change()
         return qid
 
-    def wait(self, qid: int, timeout_s: float | None = None, stop: Callable[[], bool] | None = None, poll_s: float = 0.1) -> Reply | None:
+    def wait(
+        self, qid: int, timeout_s: float | None = None, stop: Callable[[], bool] | None = None, poll_s: float = 0.1
+    ) -> Reply | None:
         """Block until query `qid` is answered (the Reply), `timeout_s` has passed since it was posted
         (a `skip` by labeler `timeout`; the query is withdrawn), or `stop()` turns true (None; the
         query stays on screen)."""
@@ -123,7 +125,11 @@ class Session:
                 "question": self.question,
                 "query": self._pending,
                 "labeler": self.default_labeler,
-                "progress": {**self.progress, "answered": self.answered, "mean_response_s": None if math.isnan(mean) else mean},
+                "progress": {
+                    **self.progress,
+                    "answered": self.answered,
+                    "mean_response_s": None if math.isnan(mean) else mean,
+                },
                 "done": self.done,
                 "message": self.message,
             }
@@ -137,7 +143,9 @@ class Session:
         if not isinstance(qid, int) or isinstance(qid, bool):
             raise Invalid("query_id must be an integer")
         if label not in LABELS + RANKING_LABELS:
-            raise Invalid(f"label must be one of {', '.join(LABELS)} (a pair) or {', '.join(RANKING_LABELS)} (a ranking)")
+            raise Invalid(
+                f"label must be one of {', '.join(LABELS)} (a pair) or {', '.join(RANKING_LABELS)} (a ranking)"
+            )
         if not isinstance(labeler, str) or len(labeler) > 200:
             raise Invalid("labeler must be a string of at most 200 characters")
         labeler = labeler.strip() or self.default_labeler or "anonymous"
@@ -147,7 +155,9 @@ class Session:
                 raise Conflict(f"query {qid} is {why}")
             grade, order, groups = shape_of(self._pending, label, body)
             now = time.monotonic()
-            reply = Reply(label, now - (self._shown_at if self._shown_at is not None else now), labeler, grade, order, groups)
+            reply = Reply(
+                label, now - (self._shown_at if self._shown_at is not None else now), labeler, grade, order, groups
+            )
             self._reply, self._pending = reply, None
             self.answered += 1
             self._response_total += reply.response_s
@@ -176,9 +186,13 @@ def shape_of(pending: dict, label: str, body: dict) -> tuple[int, tuple[int, ...
             return 0, (), ()
         order, groups = _ints(body.get("order"), "order"), _ints(body.get("groups"), "groups")
         if len(set(order)) != len(order) or not all(0 <= i < k for i in order) or len(order) < (top or k):
-            raise Invalid(f"order must list distinct positions 0 .. {k - 1}: {'at least ' + str(top) if top else 'all ' + str(k)} of them")
+            raise Invalid(
+                f"order must list distinct positions 0 .. {k - 1}: {'at least ' + str(top) if top else 'all ' + str(k)} of them"
+            )
         if len(groups) != len(order) or groups[0] != 0 or any(b - a not in (0, 1) for a, b in zip(groups, groups[1:])):
-            raise Invalid("groups must give each entry of order its tie group: 0 first, then each equal to the one before or one more")
+            raise Invalid(
+                "groups must give each entry of order its tie group: 0 first, then each equal to the one before or one more"
+            )
         return 0, tuple(order), tuple(groups)
     if label not in LABELS:
         raise Invalid(f"a pair's label must be one of {', '.join(LABELS)}")

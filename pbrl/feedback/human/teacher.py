@@ -12,16 +12,15 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
 
 from pbrl.config import ConfigError, RunConfig, to_dict
+from pbrl.feedback import grades as grading
 from pbrl.feedback.human.server import BindError, LabelServer
 from pbrl.feedback.human.session import Session
-
-from pbrl.feedback import grades as grading
 from pbrl.feedback.ranking import RankAnswer
 from pbrl.feedback.teacher import Answer, AnswerInterrupted
 
@@ -42,8 +41,17 @@ def episode_payload(episode: int, obs: np.ndarray, actions: np.ndarray) -> dict:
 class HumanTeacher:
     source = "human"
 
-    def __init__(self, question: str, task: str, host: str = "127.0.0.1", port: int = 0, timeout_s: float | None = None,
-                 labeler: str = "", announce: Callable[[str], None] | None = None, grades: int = 0):  # fmt: skip
+    def __init__(
+        self,
+        question: str,
+        task: str,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        timeout_s: float | None = None,
+        labeler: str = "",
+        announce: Callable[[str], None] | None = None,
+        grades: int = 0,
+    ):
         self.session = Session(question, task, labeler)
         self.grades = grading.names(grades) if grades else ()  # teacher.grades: the pair page offers these strengths
         try:
@@ -54,7 +62,9 @@ class HumanTeacher:
         self.timeout_s = timeout_s
         self.config: dict | None = None  # the run's config (make() sets it): answers are taken back only from its logs
         self.stop_requested: Callable[[], bool] = lambda: False
-        self._answers: dict[tuple, Answer | RankAnswer] = {}  # (generation, preference, episodes) -> an answer taken back
+        self._answers: dict[
+            tuple, Answer | RankAnswer
+        ] = {}  # (generation, preference, episodes) -> an answer taken back
         self._announce = announce or _announce
         self.announced = False
 
@@ -66,7 +76,9 @@ class HumanTeacher:
             return list(logs)
         return [p for p in (job.resume_from, job.moved_aside) if p is not None]
 
-    def attach(self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path] = (), start_generation: int = 0) -> int:
+    def attach(
+        self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path] = (), start_generation: int = 0
+    ) -> int:
         """Called by the loop before the first query: what tells a wait to give up (the run's stop
         request), and the logs of an interrupted run of this config, whose answers of generations
         >= start_generation are taken back; returns how many."""
@@ -97,12 +109,15 @@ class HumanTeacher:
         key = (int(query.generation), int(query.preference), (int(query.episode_a), int(query.episode_b)))
         if key in self._answers:
             return self._answers.pop(key)
-        reply = self._ask(query, {
-            "kind": "pair",
-            "grades": list(self.grades),
-            "a": episode_payload(query.episode_a, query.obs_a, query.actions_a),
-            "b": episode_payload(query.episode_b, query.obs_b, query.actions_b),
-        })  # fmt: skip
+        reply = self._ask(
+            query,
+            {
+                "kind": "pair",
+                "grades": list(self.grades),
+                "a": episode_payload(query.episode_a, query.obs_a, query.actions_a),
+                "b": episode_payload(query.episode_b, query.obs_b, query.actions_b),
+            },
+        )
         return Answer(reply.label, reply.response_s, reply.labeler, reply.grade)
 
     def rank(self, query) -> RankAnswer:
@@ -116,7 +131,12 @@ class HumanTeacher:
 
     def _ask(self, query, shown: dict):
         """Post a query to the page and wait for its Reply; AnswerInterrupted when a stop is asked for."""
-        payload = {"task": query.task, "generation": int(query.generation), "preference": int(query.preference), **shown}
+        payload = {
+            "task": query.task,
+            "generation": int(query.generation),
+            "preference": int(query.preference),
+            **shown,
+        }
         if not self.announced:  # once, before the first query a person is asked (not for a run with nothing to ask)
             self._announce(f"labelling page: {self.url}")
             self.announced = True
@@ -130,7 +150,7 @@ class HumanTeacher:
         self.session.finish(message)
         self.server.close()
 
-    def __enter__(self) -> "HumanTeacher":
+    def __enter__(self) -> HumanTeacher:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -152,8 +172,13 @@ def answers_from_logs(paths: Iterable[Path], start_generation: int, config: dict
                 continue
             for topic, m, _ in iter_log(path, topics={"/preference", "/ranking"}):
                 if m.generation >= start_generation and m.source == "human":
-                    fields = ("episodes", "order", "groups") if topic == "/ranking" else ("episode_a", "episode_b", "grade")
-                    r = {k: getattr(m, k, 0) for k in ("generation", "preference", "label", "response_s", "labeler", *fields)}
+                    fields = (
+                        ("episodes", "order", "groups") if topic == "/ranking" else ("episode_a", "episode_b", "grade")
+                    )
+                    r = {
+                        k: getattr(m, k, 0)
+                        for k in ("generation", "preference", "label", "response_s", "labeler", *fields)
+                    }
                     episodes = tuple(r["episodes"]) if topic == "/ranking" else (r["episode_a"], r["episode_b"])
                     found[(r["generation"], r["preference"], episodes)] = r
         except (LogError, OSError, KeyError, ValueError):
@@ -167,6 +192,8 @@ def _announce(line: str) -> None:
 
 def make(cfg: RunConfig) -> HumanTeacher:
     t = cfg.teacher
-    teacher = HumanTeacher(cfg.task.question, cfg.task.name, t.host, t.port, t.timeout_s, t.labeler, grades=len(t.grades))
+    teacher = HumanTeacher(
+        cfg.task.question, cfg.task.name, t.host, t.port, t.timeout_s, t.labeler, grades=len(t.grades)
+    )
     teacher.config = to_dict(cfg)
     return teacher
