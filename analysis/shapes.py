@@ -33,9 +33,9 @@ from analysis import figures, markdown, metrics
 from analysis import final as finals
 from analysis.feedback import REACH_SMOOTH
 from pbrl.feedback.grades import weighted_accuracy
-from pbrl.feedback.ranking import equivalents, kendall_tau, pair_hits
+from pbrl.feedback.ranking import equivalents, kendall_tau
 from pbrl.log.reader import LogError, iter_log
-from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
+from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_hits, pair_targets
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
 RANKING_FIELDS = (

@@ -34,12 +34,12 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
 import pathlib, runpy, sys
 import pbrl.loop as t
-marker, first = pathlib.Path(sys.argv[1]), t._generation
+marker, first = pathlib.Path(sys.argv[1]), t.generation
 def hooked(parts, state):
     if not marker.exists():
         marker.write_text(str(state.generation))
     return first(parts, state)
-t._generation = hooked
+t.generation = hooked
 sys.argv = [str(pathlib.Path(t.__file__).parents[1] / "pipelines" / "train.py"), *sys.argv[2:]]
 runpy.run_module("pipelines.train", run_name="__main__", alter_sys=True)
 """

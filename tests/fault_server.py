@@ -82,7 +82,7 @@ def _plant(plan: dict) -> None:
         _plant(extra)
     at = plan.get("at")
     if at == "train_step":
-        from pbrl.feedback.buffer import PreferenceBuffer
+        from pbrl.models.buffer import PreferenceBuffer
 
         _nth_call(PreferenceBuffer, "sample_with_lengths", plan)
     elif at == "answer":

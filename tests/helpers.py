@@ -51,25 +51,27 @@ def write_tiny_log(path, generations: int = 3, close: bool = True):
 
     import numpy as np
 
-    from pbrl.log.writer import RunLog
+    from pbrl.log.writer import EpisodeRecords, RunLog
 
     log = RunLog(path, {"task": "copy_memory"})
     rng = np.random.default_rng(0)
     for g in range(generations):
         obs = rng.random((4, 7, 1), dtype=np.float32)
         log.episodes(
-            4 * g,
-            g,
-            "child",
-            obs,
-            obs,
-            obs[..., 0],
-            obs[..., 0].sum(1, dtype=np.float64),
-            np.arange(4),
-            np.arange(4),
-            np.full(4, -1),
-            np.full(4, math.nan),
-            np.zeros(4),
+            EpisodeRecords(
+                first_index=4 * g,
+                generation=g,
+                role="child",
+                obs=obs,
+                actions=obs,
+                rewards=obs[..., 0],
+                returns=obs[..., 0].sum(1, dtype=np.float64),
+                seeds=np.arange(4),
+                policy_ids=np.arange(4),
+                parent_ids=np.full(4, -1),
+                predicted=np.full(4, math.nan),
+                signal=np.zeros(4),
+            )
         )
         log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
         log.flush()

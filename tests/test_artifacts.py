@@ -145,5 +145,6 @@ def test_resumed_log_keeps_the_artifacts_before_the_checkpoint(model_run, tmp_pa
 
     out = RunLog(tmp_path / "resumed.mcap", {"x": "y"})
     out.copy_prefix(copy, before_generation=4)
+    artifacts.copy_before(copy, out, before_generation=4)
     out.close("complete")
     assert artifacts.generations(tmp_path / "resumed.mcap") == [1, 3]

@@ -14,7 +14,7 @@ from helpers import compose_run
 from pbrl.config import RunConfig
 from pbrl.evolution.policy import PolicySpec
 from pbrl.log.schema import END_METADATA, METADATA, TOPICS
-from pbrl.loop import CHOICES, _metadata
+from pbrl.loop import CHOICES, metadata
 from pbrl.models.return_model import TrueReturn
 from pbrl.tasks.registry import task_env
 
@@ -113,15 +113,15 @@ def test_log_reference_has_every_field_and_metadata_key(pages):
 
 def test_every_metadata_key_a_run_writes_is_documented():
     cfg = compose_run(["condition=true_return"])
-    meta = _metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
+    meta = metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), TrueReturn(), task_env(cfg.task))
     assert set(meta) == set(METADATA)
     cfg = compose_run([])
     from pbrl import rng as rngs
-    from pbrl.models.return_model import make
+    from pbrl.models.factory import make
 
     te = task_env(cfg.task)
     model = make(cfg, te.obs_dim, te.act_dim, te.steps, rngs.streams(0))
-    assert set(_metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), model, te)) == set(METADATA)
+    assert set(metadata(cfg, PolicySpec(1, 1, 4, (16, 16)), model, te)) == set(METADATA)
 
 
 def test_every_open_choice_is_on_the_method_page():

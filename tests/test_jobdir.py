@@ -13,7 +13,7 @@ import pytest
 from pbrl.job import checkpoint
 from pbrl.job import directory as jobdir
 from pbrl.log.reader import scan_log
-from pbrl.log.writer import RunLog
+from pbrl.log.writer import EpisodeRecords, RunLog
 
 CONFIG = {"seed": 1, "task": {"name": "copy_memory"}, "log": {"progress": False}, "checkpoint": {"every": 1}}
 OTHER = {**CONFIG, "seed": 2}
@@ -24,18 +24,20 @@ def _log(path, generations: int, config=CONFIG, close: str | None = None):
     obs = np.zeros((2, 7, 1), dtype=np.float32)
     for g in range(generations):
         log.episodes(
-            2 * g,
-            g,
-            "child",
-            obs,
-            obs,
-            obs[..., 0],
-            np.zeros(2),
-            np.arange(2),
-            np.arange(2),
-            np.full(2, -1),
-            np.full(2, math.nan),
-            np.zeros(2),
+            EpisodeRecords(
+                first_index=2 * g,
+                generation=g,
+                role="child",
+                obs=obs,
+                actions=obs,
+                rewards=obs[..., 0],
+                returns=np.zeros(2),
+                seeds=np.arange(2),
+                policy_ids=np.arange(2),
+                parent_ids=np.full(2, -1),
+                predicted=np.full(2, math.nan),
+                signal=np.zeros(2),
+            )
         )
         log.generation(generation=g, episodes=2 * (g + 1), mean_best8=-1.0)
         log.flush()

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from pbrl.feedback.buffer import PreferenceBuffer
+from pbrl.models.buffer import PreferenceBuffer
 
 
 def test_buffer_grows_and_samples_what_was_added():

@@ -10,6 +10,7 @@ from helpers import compose_run
 
 from pbrl.config import TeacherConfig
 from pbrl.feedback import teacher as teachers
+from pbrl.feedback.teachers import make
 
 
 def _teacher(seed=0, scale=1.0, **knobs):
@@ -28,7 +29,21 @@ def test_myopic_return_by_hand():
     assert teachers.judged_returns(r, np.array([3.0, 0.0]), 1.0).tolist() == [3.0, 0.0]  # gamma 1: the true returns
     # the end decides: a is better over the whole episode, b at the end
     ra, rb = np.array([5.0, 5.0, 0.0]), np.array([0.0, 0.0, 1.0])
-    q = teachers.Query("copy_memory", 0, 0, 0, 1, None, None, None, None, ra, rb, 10.0, 1.0)
+    q = teachers.Query(
+        task="copy_memory",
+        generation=0,
+        preference=0,
+        episode_a=0,
+        episode_b=1,
+        obs_a=None,
+        obs_b=None,
+        actions_a=None,
+        actions_b=None,
+        rewards_a=ra,
+        rewards_b=rb,
+        return_a=10.0,
+        return_b=1.0,
+    )
     assert _teacher(gamma=0.1).answer(q).label == "second" and _teacher().answer(q).label == "first"
 
 
@@ -48,21 +63,21 @@ def test_skip_equal_and_order_of_the_knobs():
 
 def test_answer_is_synthetic_and_a_context_manager():
     cfg = compose_run([])
-    with teachers.make(cfg, np.random.default_rng(0)) as t:
+    with make(cfg, np.random.default_rng(0)) as t:
         q = teachers.Query(
-            "copy_memory",
-            3,
-            7,
-            10,
-            11,
-            np.zeros((7, 1)),
-            np.zeros((7, 1)),
-            np.zeros((7, 1)),
-            np.zeros((7, 1)),
-            np.zeros(7, np.float32),
-            np.ones(7, np.float32),
-            0.0,
-            7.0,
+            task="copy_memory",
+            generation=3,
+            preference=7,
+            episode_a=10,
+            episode_b=11,
+            obs_a=np.zeros((7, 1)),
+            obs_b=np.zeros((7, 1)),
+            actions_a=np.zeros((7, 1)),
+            actions_b=np.zeros((7, 1)),
+            rewards_a=np.zeros(7, np.float32),
+            rewards_b=np.ones(7, np.float32),
+            return_a=0.0,
+            return_b=7.0,
         )
         a = t.answer(q)
     assert t.source == "synthetic" and a.label == "second" and math.isnan(a.response_s) and a.labeler == ""
@@ -104,7 +119,7 @@ def test_human_teacher_is_the_hooked_module(monkeypatch):
     fake = types.ModuleType("pbrl.feedback.human")
     fake.make = lambda cfg: ("human teacher for", cfg.task.name)
     monkeypatch.setitem(sys.modules, "pbrl.feedback.human", fake)
-    assert teachers.make(compose_run(["teacher=human"]), np.random.default_rng(0)) == (
+    assert make(compose_run(["teacher=human"]), np.random.default_rng(0)) == (
         "human teacher for",
         "copy_memory",
     )

@@ -151,18 +151,18 @@ def test_interrupted_cartpole_run_resumes_to_the_same_log(tmp_path, monkeypatch)
         "seed=8",
     ]
     run(compose_run(overrides), tmp_path / "whole")
-    real = train._generation
+    real = train.generation
 
     def stop_at_3(parts, state):
         if state.generation == 3:
             raise KeyboardInterrupt
         return real(parts, state)
 
-    monkeypatch.setattr(train, "_generation", stop_at_3)
+    monkeypatch.setattr(train, "generation", stop_at_3)
     with pytest.raises(KeyboardInterrupt):
         run(compose_run(overrides), tmp_path / "cut")
     assert (tmp_path / "cut" / "checkpoint.pt").exists()
-    monkeypatch.setattr(train, "_generation", real)
+    monkeypatch.setattr(train, "generation", real)
     summary = run(compose_run(overrides), tmp_path / "cut")
     assert summary.resumed_from == 3
     assert messages(tmp_path / "cut" / "log.mcap")[1] == messages(tmp_path / "whole" / "log.mcap")[1]

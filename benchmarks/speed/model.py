@@ -19,7 +19,7 @@ def model_throughput(
 ) -> dict:
     """GFLOP/s of the return model's training step and prediction, beside torch.matmul's.
 
-    The model is the condition's (`return_model.make`, the run's config), its buffer filled with
+    The model is the condition's (`pbrl.models.factory.make`, the run's config), its buffer filled with
     256 pairs of real episodes (one rollout of `predict_episodes` random policies, labelled by their
     true returns). Training step: `ReturnModel.train_round` (a minibatch of train.batch_size pairs
     per member, both sides in one forward, backward, Adam) timed over `calls` steps; prediction:
@@ -34,14 +34,14 @@ def model_throughput(
     from pbrl import rng as rngs
     from pbrl.evolution.policy import PolicySpec, init_population
     from pbrl.evolution.rollout import rollout
-    from pbrl.models import return_model
+    from pbrl.models import factory
     from pbrl.tasks.registry import make_vec, task_env
 
     cfg = compose(task, condition, EPISODES_PER_GENERATION, seed)
     torch.set_num_threads(cfg.threads)
     te = task_env(cfg.task)
     streams = rngs.streams(seed)
-    model = return_model.make(cfg, te.obs_dim, te.act_dim, te.steps, streams)
+    model = factory.make(cfg, te.obs_dim, te.act_dim, te.steps, streams)
     spec = PolicySpec(te.obs_dim, te.act_dim, cfg.history, tuple(cfg.task.hidden))
     n = predict_episodes
     env = make_vec(cfg.task, n)

@@ -34,7 +34,7 @@ def compose(task: str, condition: str, episodes: int, seed: int = 0, extra: tupl
 
 
 class NullRunLog:
-    """RunLog's interface, writing nothing: `pbrl.loop` with logging off."""
+    """RunLog's interface, writing nothing: `pbrl.loop.run` with logging off."""
 
     def __init__(self, path, metadata, chunk_size=0, compression="none"):
         from pbrl.log import schema
@@ -107,6 +107,7 @@ def timed_run(
     wall seconds spent inside the log's methods. population P: P parents and P children
     (`task.population=P task.children=P`) instead of the task's; steps: every episode this long
     (`episode_length`, Pendulum-xy only) instead of the task's."""
+    import pbrl.job.supervisor
     import pbrl.loop
 
     per_generation = EPISODES_PER_GENERATION if population is None else 2 * population
@@ -116,7 +117,7 @@ def timed_run(
     log_class = _timed_run_log() if logging else NullRunLog
     with (
         tempfile.TemporaryDirectory(prefix="pbrl-bench-") as tmp,
-        mock.patch.object(pbrl.loop, "RunLog", log_class),
+        mock.patch.object(pbrl.job.supervisor, "RunLog", log_class),
         episode_length(task, steps),
     ):
         job = Path(tmp) / "job"
@@ -158,13 +159,13 @@ def episode_length(task: str, steps: int | None):
     """Inside it, every episode of the built-in task has `steps` steps (None: unchanged), for the
     benchmark only: the task registry's entry (`pbrl.tasks.registry.BUILTIN`, which `task_env` reads) gets
     a `dataclasses.replace`d TaskEnv, and `make_vec` (in pbrl.tasks.registry and where it was imported by
-    name, pbrl.loop) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
+    name, pbrl.job.supervisor) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
     if steps is None:
         yield
         return
     if task != "pendulum_xy":
         raise ValueError(f"episode length is patched for pendulum_xy only, not {task!r}")
-    import pbrl.loop
+    import pbrl.job.supervisor
     import pbrl.tasks.registry
     from pbrl.tasks.pendulum_xy import PendulumXYVecEnv
 
@@ -186,7 +187,7 @@ def episode_length(task: str, steps: int | None):
 
     with contextlib.ExitStack() as stack:
         stack.enter_context(mock.patch.dict(pbrl.tasks.registry.BUILTIN, {task: patched}))
-        for module in (pbrl.tasks.registry, pbrl.loop):
+        for module in (pbrl.tasks.registry, pbrl.job.supervisor):
             for name, function in (("make_vec", make_vec), ("task_env", task_env)):
                 if hasattr(module, name):
                     stack.enter_context(mock.patch.object(module, name, function))

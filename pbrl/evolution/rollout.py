@@ -47,6 +47,13 @@ class Episodes:
         if self.lengths is None:
             self.lengths = np.full(self.obs.shape[0], self.obs.shape[1], dtype=np.int64)
 
+    def take(self, rows: slice) -> Episodes:
+        """The episodes of `rows` (views, not copies)."""
+        final_obs = None if self.final_obs is None else self.final_obs[rows]
+        return Episodes(
+            self.obs[rows], self.actions[rows], self.rewards[rows], self.seeds[rows], self.lengths[rows], final_obs
+        )
+
     @property
     def returns(self) -> np.ndarray:
         """(N,) float64 true returns: rewards accumulated in float64."""

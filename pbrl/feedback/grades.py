@@ -6,8 +6,8 @@ is grade g (1 = weakest). The names of the grades, weakest first, depend only on
 
     G = 1: better;  G = 2: better, much better;  G = 3: slightly better, better, much better.
 
-An answer's signed grade (what pbrl/models/ordinal.py learns from) is +g for "first", -g for
-"second" and 0 for a tie. A strength-weighted accuracy weighs each answered, non-tie pair by its grade.
+An answer's signed grade (what pbrl/models/ordinal.py learns from; `pbrl.models.shaped.signed`) is +g for
+"first", -g for "second" and 0 for a tie. A strength-weighted accuracy weighs each answered, non-tie pair by its grade.
 """
 
 from __future__ import annotations
@@ -36,12 +36,6 @@ def graded(label: str, diff: float, thresholds: list[float], scale: float) -> tu
         return label, 0
     grade = int(bucket(abs(diff), thresholds, scale))
     return (label, grade) if grade > 0 else ("tie", 0)
-
-
-def signed(targets: np.ndarray, grades: np.ndarray) -> np.ndarray:
-    """Bradley-Terry targets (n,) in {1, 0, 0.5} and grades (n,) -> signed grades (n,) int64."""
-    t, g = np.asarray(targets), np.asarray(grades, dtype=np.int64)
-    return np.where(t == 1.0, g, np.where(t == 0.0, -g, 0)).astype(np.int64)
 
 
 def weighted_accuracy(correct: np.ndarray, grades: np.ndarray) -> float:

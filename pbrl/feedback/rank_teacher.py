@@ -21,8 +21,7 @@ import math
 import numpy as np
 
 from pbrl.config import TeacherConfig
-from pbrl.feedback.ranking import RankAnswer, RankQuery, cut_top, sort_desc, tie_groups
-from pbrl.feedback.teacher import judged_returns
+from pbrl.feedback.ranking import RankAnswer, cut_top, sort_desc, tie_groups
 
 
 def order_and_groups(
@@ -52,15 +51,10 @@ def _swap_neighbours(order: np.ndarray, groups: np.ndarray, first: int) -> tuple
     return order, groups.astype(np.int64)
 
 
-def rank(cfg: TeacherConfig, scale: float, rng: np.random.Generator, query: RankQuery) -> RankAnswer:
-    """The synthetic teacher's answer to one ranking query (module docstring)."""
-    g = np.array(
-        [
-            judged_returns(np.asarray(r)[None], np.array([ret]), cfg.gamma)[0]
-            for r, ret in zip(query.rewards, query.returns)
-        ]
-    )
+def rank(cfg: TeacherConfig, scale: float, rng: np.random.Generator, g: np.ndarray, top: int | None) -> RankAnswer:
+    """The synthetic teacher's answer to one ranking query, given its judged returns g (K,) (step 1,
+    `pbrl.feedback.teacher.judged_returns`) and query.top: steps 2 to 6 (module docstring)."""
     if cfg.skip_below is not None and g.max() < cfg.skip_below:
         return RankAnswer("skip")
-    order, groups = cut_top(*order_and_groups(cfg, scale, g, rng), query.top)
+    order, groups = cut_top(*order_and_groups(cfg, scale, g, rng), top)
     return RankAnswer("ranked", tuple(int(i) for i in order), tuple(int(x) for x in groups))

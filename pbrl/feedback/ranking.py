@@ -4,7 +4,8 @@ Positions 0 .. K-1 are the episodes in the order they were shown. An answer is `
 ranked positions, best first) with `groups` (each entry's tie group, 0 = best, consecutive; equal
 numbers are equal episodes). A full ranking orders all K; a top-m answer only its best ones, the
 rest are unranked (worse than every ranked one, unordered among themselves). `ranks(k)` turns
-it into per-position ranks, the form pbrl/models/plackett_luce.py learns from.
+it into per-position ranks, the form pbrl/models/plackett_luce.py learns from (and whose `pair_hits`
+scores a model's predictions against).
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrl.models.plackett_luce import UNRANKED, pair_index, pair_targets
+from pbrl.models.plackett_luce import UNRANKED
 
 
-@dataclass
+@dataclass(kw_only=True)
 class RankQuery:
     """K episodes to rank (pbrl/feedback/teacher.py's Query, for K episodes)."""
 
@@ -81,20 +82,6 @@ def cut_top(order: np.ndarray, groups: np.ndarray, top: int | None) -> tuple[np.
     last = groups[top - 1]
     keep = groups <= last
     return order[keep], groups[keep]
-
-
-def pair_hits(predicted: np.ndarray, ranks: np.ndarray) -> np.ndarray:
-    """The model's correctness on every implied pair (pbrl.models.bradley_terry.correct: 1, 0, 0.5 at
-    equal predictions; NaN for ties and for two unranked episodes): predicted (..., K), ranks (..., K) -> (..., P)."""
-    from pbrl.models.bradley_terry import correct
-
-    i, j = pair_index(np.shape(ranks)[-1])
-    p = np.asarray(predicted, dtype=np.float64)
-    with np.errstate(over="ignore"):
-        prob = 1.0 / (1.0 + np.exp(p[..., j] - p[..., i]))
-    target = pair_targets(ranks)
-    hit = correct(prob, np.nan_to_num(target, nan=0.5))
-    return np.where(np.isnan(target), np.nan, hit)
 
 
 def kendall_tau(x: np.ndarray, y: np.ndarray) -> float:

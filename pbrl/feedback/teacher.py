@@ -1,9 +1,12 @@
-"""Teachers: who answers a preference query.
+"""Teachers: who answers a query, and the synthetic one.
 
-Interface (what the loop uses; a human teacher, issue 10, implements the same):
+Interface (`Teacher`; what the feedback gatherer uses; the human teacher, pbrl/feedback/human, implements
+the same; pbrl/feedback/teachers.py's `make` picks one):
 
-    with make(cfg, task_name, rng) as teacher:       # a context manager; close() ends it
-        answer = teacher.answer(query)                  # one query at a time
+    with teachers.make(cfg, rng) as teacher:            # a context manager; close() ends it
+        teacher.attach(stop_requested, previous_logs, g)  # before the first query (a person's page)
+        answer = teacher.answer(query)                  # one pair at a time
+        answer = teacher.rank(rank_query)               # one ranking of K > 2 episodes at a time
     teacher.source                                      # "synthetic" | "human", logged per preference
 
 `Query` carries what a judge may look at: both episodes' observations (T, obs_dim), actions
@@ -22,26 +25,31 @@ The synthetic teacher has B-Pref's knobs (Lee et al. 2021), applied in this orde
   5. eps_equal: if |G_a - G_b| < eps_equal * s the answer is a tie;
   6. grades (graded pairs, pbrl/feedback/grades.py): |G_a - G_b| / s below the first threshold is a
      tie, else the answer's grade is the number of thresholds it reaches.
-Rankings of K > 2 episodes: `rank`, with the same knobs (pbrl/feedback/rank_teacher.py).
+Rankings of K > 2 episodes: `rank`, with the same knobs (pbrl/feedback/rank_teacher.py, given the
+judged returns).
 s = the run's return scale. Its randomness comes from the run's "teacher" stream only.
 `oracle_labels` is the perfect teacher (true returns compared), logged beside every answer.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from pbrl.config import RunConfig, TeacherConfig
+from pbrl.config import TeacherConfig
 from pbrl.feedback import grades as grading
+from pbrl.feedback import rank_teacher
+from pbrl.feedback.ranking import RankAnswer, RankQuery
 
 ANSWERS = ("first", "second", "tie", "skip")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Query:
     """One pair to judge."""
 
@@ -73,6 +81,21 @@ class Answer:
     grade: int = (
         0  # teacher.grades: the strength of a first/second answer, 1 .. G (pbrl/feedback/grades.py); 0 for none
     )
+
+
+class Teacher(Protocol):
+    """Who answers the run's queries (module docstring); a context manager."""
+
+    source: str  # "synthetic" | "human", logged with every answer
+
+    def attach(
+        self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path], start_generation: int
+    ) -> int: ...
+    def answer(self, query: Query) -> Answer: ...
+    def rank(self, query: RankQuery) -> RankAnswer: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> Teacher: ...
+    def __exit__(self, *exc) -> None: ...
 
 
 def oracle_labels(return_a: np.ndarray, return_b: np.ndarray) -> list[str]:
@@ -131,11 +154,21 @@ class SyntheticTeacher:
         label, grade = grading.graded(label, g[0] - g[1], self.cfg.grades, self.scale)
         return Answer(label, grade=grade)
 
-    def rank(self, query):
-        """A ranking of query.k > 2 episodes (pbrl/feedback/rank_teacher.py): a RankAnswer."""
-        from pbrl.feedback.rank_teacher import rank
+    def rank(self, query: RankQuery) -> RankAnswer:
+        """A ranking of query.k > 2 episodes (pbrl/feedback/rank_teacher.py)."""
+        g = np.array(
+            [
+                judged_returns(np.asarray(r)[None], np.array([ret]), self.cfg.gamma)[0]
+                for r, ret in zip(query.rewards, query.returns)
+            ]
+        )
+        return rank_teacher.rank(self.cfg, self.scale, self.rng, g, query.top)
 
-        return rank(self.cfg, self.scale, self.rng, query)
+    def attach(
+        self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path] = (), start_generation: int = 0
+    ) -> int:
+        """Nothing to wait for, nothing to take back: a script answers again as it did."""
+        return 0
 
     def close(self) -> None:
         pass
@@ -145,17 +178,3 @@ class SyntheticTeacher:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def make(cfg: RunConfig, rng: np.random.Generator):
-    """The run's teacher from cfg.teacher. `human` imports pbrl.feedback.human (issue 10), whose
-    `make(cfg: RunConfig) -> teacher` must return an object with this module's interface."""
-    if cfg.teacher.name == "human":
-        try:
-            human = importlib.import_module("pbrl.feedback.human")
-        except ModuleNotFoundError as err:
-            raise RuntimeError(
-                "teacher=human needs pbrl.feedback.human (issue 10), which is not installed in this pbrl"
-            ) from err
-        return human.make(cfg)
-    return SyntheticTeacher(cfg.teacher, cfg.return_scale, rng)

@@ -175,6 +175,14 @@ def iter_attachments(path: Path) -> Iterator[tuple[str, bytes]]:
                 return
 
 
+def copy_before(source: Path, log, before_generation: int) -> None:
+    """Attach to a RunLog the artifacts of `source`'s checkpoints before `before_generation` (a resume,
+    after `RunLog.copy_prefix` copied its messages)."""
+    for name, data in iter_attachments(source):
+        if generation_of(name) < before_generation:
+            log.attach(name, data)
+
+
 def load(path: Path, generation: int | None = None) -> Artifacts:
     """The artifacts of the last checkpoint (the end of the run, for a complete log), or of `generation`."""
     path = Path(path)

@@ -1,7 +1,7 @@
 """Checkpoints: everything a run needs to go on from a generation boundary as if never stopped.
 
-GA population and signals, counters, every random stream's state, and the selection signal's
-own state (`ReturnModel.state_dict`: the model, its dropout generator, optimizer and buffer). Written atomically (temporary file, fsync, rename, fsync of the directory), so
+The loop's state (pbrl/loop_state.py's LoopState, as named values: GA population, ids, counters),
+every random stream's state, and the selection signal's own state (`ReturnModel.state_dict`: the model, its dropout generator, optimizer and buffer). Written atomically (temporary file, fsync, rename, fsync of the directory), so
 a kill or a full disk while writing leaves the previous checkpoint intact.
 
 File format: one header line `pbrl-checkpoint-2 <sha256 of the rest> <sha256 of the comparable
@@ -16,7 +16,6 @@ import hashlib
 import io
 import json
 import os
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,20 +30,6 @@ class CheckpointError(RuntimeError):
     """A checkpoint that cannot be used: corrupt, of another format, or of another config."""
 
 
-@dataclass
-class LoopState:
-    """The GA loop's state between generations."""
-
-    generation: int  # the next generation to run
-    parents: np.ndarray  # (P, D) float32, best first
-    parent_ids: np.ndarray  # (P,) int64
-    next_id: int
-    episode: int  # episodes logged so far, eval included
-    train_episodes: int
-    preferences: int
-    mean_best8: float
-
-
 def comparable_config(config: dict) -> str:
     """The config as compared on resume: everything but what cannot change a result."""
     config = json.loads(json.dumps(config))
@@ -56,12 +41,13 @@ def comparable_config(config: dict) -> str:
     return json.dumps(config, sort_keys=True)
 
 
-def save(path: Path, config: dict, state: LoopState, rngs: dict[str, np.random.Generator], signal) -> None:
-    """signal: the run's ReturnModel or TrueReturn (pbrl/models/return_model.py)."""
+def save(path: Path, config: dict, state: dict, rngs: dict[str, np.random.Generator], signal) -> None:
+    """state: the loop's state as named numbers and arrays; signal: the run's selection signal
+    (pbrl.models.return_model.SelectionSignal: it saves itself)."""
     payload = {
         "format": FORMAT,
         "config": comparable_config(config),
-        "state": {k: torch.from_numpy(v.copy()) if isinstance(v, np.ndarray) else v for k, v in asdict(state).items()},
+        "state": {k: torch.from_numpy(v.copy()) if isinstance(v, np.ndarray) else v for k, v in state.items()},
         "rng": {name: json.dumps(g.bit_generator.state) for name, g in rngs.items()},
         "signal": signal.state_dict(),
     }
@@ -139,12 +125,12 @@ def config_diff(a: dict, b: dict) -> list[str]:
     return sorted(k for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k))
 
 
-def restore(payload: dict, rngs: dict[str, np.random.Generator], signal) -> LoopState:
+def restore(payload: dict, rngs: dict[str, np.random.Generator], signal) -> dict:
+    """Put every stream and the signal back as saved; the loop's state as `save` was given it."""
     for name, g in rngs.items():
         g.bit_generator.state = json.loads(payload["rng"][name])
     signal.load_state_dict(payload["signal"])
-    s = {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in payload["state"].items()}
-    return LoopState(**s)
+    return {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in payload["state"].items()}
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:

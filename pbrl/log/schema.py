@@ -160,7 +160,7 @@ TOPICS: dict[str, tuple[str, list[tuple[str, str]]]] = {
 
 
 # The metadata records, key -> meaning; every value is a string. `pbrl` is written first (so a
-# truncated log has it) by pbrl.loop._metadata, `pbrl_end` when the file is closed (RunLog.close).
+# truncated log has it) by pbrl.loop.metadata, `pbrl_end` when the file is closed (RunLog.close).
 METADATA: dict[str, str] = {
     "pbrl_version": "the version of pbrl that wrote the log",
     "schema_version": "this schema's version (`SCHEMA_VERSION`)",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +97,26 @@ def protobuf_channel(writer: Writer, topic: str, message_class: type) -> int:
     return writer.register_channel(topic=topic, message_encoding="protobuf", schema_id=schema_id)
 
 
+@dataclass(frozen=True, kw_only=True)
+class EpisodeRecords:
+    """N episodes of one generation and role, as `RunLog.episodes` logs them (one /episode each)."""
+
+    first_index: int  # the first episode's global index; the others follow it
+    generation: int
+    role: str  # child | parent | eval
+    obs: np.ndarray  # (N, T, obs_dim)
+    actions: np.ndarray  # (N, T, act_dim)
+    rewards: np.ndarray  # (N, T)
+    returns: np.ndarray  # (N,) true returns
+    seeds: np.ndarray  # (N,) reset seeds
+    policy_ids: np.ndarray  # (N,)
+    parent_ids: np.ndarray  # (N,) -1 for none
+    predicted: np.ndarray  # (N,) the mean predicted return; NaN without a model
+    signal: np.ndarray  # (N,) the selection signal; NaN for eval episodes
+    lengths: np.ndarray | None = None  # (N,) each episode's real steps (rows past them are padding); None: all T
+    final_obs: np.ndarray | None = None  # (N, obs_dim) O_T of each episode; None: not logged (schema < 3)
+
+
 class RunLog:
     """Writes through mcap's public Writer: each topic's protobuf schema and channel are registered
     on its first message (so in first-use order, as mcap_protobuf's Writer does), every message is
@@ -126,32 +147,16 @@ class RunLog:
         self._mcap.add_message(self._channel(topic), now, message.SerializeToString(), now, self.counts[topic])
         self.counts[topic] += 1
 
-    def episodes(
-        self,
-        first_index: int,
-        generation: int,
-        role: str,
-        obs: np.ndarray,
-        actions: np.ndarray,
-        rewards: np.ndarray,
-        returns: np.ndarray,
-        seeds: np.ndarray,
-        policy_ids: np.ndarray,
-        parent_ids: np.ndarray,
-        predicted: np.ndarray,
-        signal: np.ndarray,
-        lengths: np.ndarray | None = None,
-        final_obs: np.ndarray | None = None,
-    ) -> None:
-        """One /episode message per row. obs (N, T, obs_dim), actions (N, T, act_dim), rewards (N, T),
-        final_obs (N, obs_dim) O_T of each episode (None: not logged, as before schema version 3),
-        the rest (N,). lengths (N,): episode i's real steps (its rows past them are padding, not
-        logged; None: all T).
+    def episodes(self, records: EpisodeRecords) -> None:
+        """One /episode message per row of `records` (its fields give the shapes).
 
         Each message is the bytes ``schema.Episode(...).SerializeToString()`` gives, built without
         turning the arrays into Python floats: the scalar fields go through protobuf, the four
         packed float arrays are spliced in as their little-endian float32 bytes (`_packed_floats`).
         """
+        rec = records
+        first_index, generation, role, lengths = rec.first_index, rec.generation, rec.role, rec.lengths
+        obs, actions, rewards, final_obs = rec.obs, rec.actions, rec.rewards, rec.final_obs
         n, steps, obs_dim = obs.shape
         act_dim = actions.shape[2]
         obs, actions, rewards = (_float32_rows(x, n) for x in (obs, actions, rewards))
@@ -159,8 +164,8 @@ class RunLog:
         # Two messages reused for every row: setting a field costs far less than building one.
         head = schema.Episode(generation=generation, role=role, steps=steps, obs_dim=obs_dim, act_dim=act_dim)
         tail = schema.Episode()
-        ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (policy_ids, parent_ids, seeds)]
-        floats = [np.asarray(a, dtype=np.float64)[:n].tolist() for a in (returns, predicted, signal)]
+        ints = [[int(x) for x in np.asarray(a)[:n].tolist()] for a in (rec.policy_ids, rec.parent_ids, rec.seeds)]
+        floats = [np.asarray(a, dtype=np.float64)[:n].tolist() for a in (rec.returns, rec.predicted, rec.signal)]
         full = lengths is None or bool((np.asarray(lengths)[:n] == steps).all())
         channel, sequence, add = self._channel("/episode"), self.counts["/episode"], self._mcap.add_message
         for i, (policy_id, parent_id, seed, true_return, predicted_return, selection_signal) in enumerate(
@@ -204,7 +209,8 @@ class RunLog:
                 )
 
     def copy_prefix(self, source: Path, before_generation: int) -> None:
-        """Copy the messages of generations < before_generation from another log (a resume).
+        """Copy the messages of generations < before_generation from another log (a resume; its
+        attachments are pbrl.job.artifacts' to copy).
 
         The source is read with CRC validation and in generation order, so reading stops at the first
         later message; LogError naming it if it holds fewer generations (cut or damaged before)."""
@@ -216,11 +222,6 @@ class RunLog:
             raise LogError(
                 f"{source}: holds {self.counts['/generation']} intact generations, not the {before_generation} to copy"
             )
-        from pbrl.job import artifacts  # the saved policies and models of the checkpoints before it
-
-        for name, data in artifacts.iter_attachments(source):
-            if artifacts.generation_of(name) < before_generation:
-                self.attach(name, data)
 
     def attach(self, name: str, data: bytes, media_type: str = "application/x-safetensors") -> None:
         """An MCAP attachment (`pbrl.job.artifacts`): the chunk in progress is closed first, the file flushed after."""

@@ -39,6 +39,8 @@ import itertools
 import numpy as np
 import torch
 
+from pbrl.models.bradley_terry import correct
+
 UNRANKED = 1 << 30  # the rank of an episode a top-m answer leaves out
 _FILL = -1e30  # stands in for -inf in masked logsumexps: finite, so no NaN gradient from an empty stage
 
@@ -71,6 +73,18 @@ def pair_targets(ranks: np.ndarray | torch.Tensor) -> np.ndarray:
     a, b = r[..., i], r[..., j]
     out = np.where(a < b, 1.0, np.where(a > b, 0.0, 0.5))
     return np.where((a == UNRANKED) & (b == UNRANKED), np.nan, out)
+
+
+def pair_hits(predicted: np.ndarray, ranks: np.ndarray) -> np.ndarray:
+    """The model's correctness on every implied pair (pbrl.models.bradley_terry.correct: 1, 0, 0.5 at
+    equal predictions; NaN for ties and for two unranked episodes): predicted (..., K), ranks (..., K) -> (..., P)."""
+    i, j = pair_index(np.shape(ranks)[-1])
+    p = np.asarray(predicted, dtype=np.float64)
+    with np.errstate(over="ignore"):
+        prob = 1.0 / (1.0 + np.exp(p[..., j] - p[..., i]))
+    target = pair_targets(ranks)
+    hit = correct(prob, np.nan_to_num(target, nan=0.5))
+    return np.where(np.isnan(target), np.nan, hit)
 
 
 def pairwise_loss(returns: torch.Tensor, ranks: torch.Tensor) -> torch.Tensor:

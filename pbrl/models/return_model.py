@@ -1,5 +1,6 @@
 """The selection signal's two homes: a trained return model (`ReturnModel`) or the true return
-(`TrueReturn`). The loop calls the same methods on either.
+(`TrueReturn`). The loop calls the same methods on either (`SelectionSignal`); which one a run
+uses is chosen in pbrl/models/factory.py.
 
 ReturnModel: K TCN members run as ONE batched net (`TCN(members=K)`: grouped convolutions, one
 forward and one backward for all), their Adam optimizer and the preference buffer. Each training
@@ -19,6 +20,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -26,9 +28,9 @@ import torch
 from pbrl import rng as rngs
 from pbrl.config import RunConfig
 from pbrl.evolution.rollout import Episodes
-from pbrl.feedback.buffer import PreferenceBuffer
 from pbrl.models import bradley_terry as bt
 from pbrl.models import model_input
+from pbrl.models.buffer import PreferenceBuffer
 from pbrl.models.tcn import TCN, TCNSpec, parameter_count
 
 
@@ -49,6 +51,24 @@ class Prediction:
     lengths: np.ndarray | None = (
         None  # (N,) int64: each episode's input length (T' for full episodes); None without a model
     )
+
+
+class SelectionSignal(Protocol):
+    """What the GA selects on, and (when `learns`) what learns from the teacher's answers.
+
+    The learning side (`train_round`, `add` for pairs, `add_rankings` for rankings) exists only
+    where `learns` is true; the feedback gatherer (pbrl/feedback/gather.py) is its only caller."""
+
+    learns: bool
+    members: int  # ensemble members (0 without a model)
+    net: torch.nn.Module | None  # the TCN (pbrl.models.tcn), None without a model
+
+    def predict(self, eps: Episodes, generation: int) -> Prediction: ...
+    def snapshot(self) -> dict: ...
+    def restore_snapshot(self, snap: dict) -> None: ...
+    def state_dict(self) -> dict | None: ...
+    def load_state_dict(self, state: dict | None) -> None: ...
+    def metadata(self) -> dict[str, str]: ...
 
 
 class TrueReturn:
@@ -184,7 +204,7 @@ class ReturnModel:
         state cloned (a handful of tensors; deepcopy of a state dict costs ~10x more)."""
         return {
             "params": self._params.detach().clone(),
-            "optimizer": _clone_optimizer_state(self.optimizer.state_dict()),
+            "optimizer": clone_optimizer_state(self.optimizer.state_dict()),
             "buffer_size": self.buffer.size,
             "dropout_rng": self.net.dropout_generator.get_state(),
         }
@@ -220,20 +240,6 @@ class ReturnModel:
             "ensemble": str(self.members),
             "model_input": self.input,
         }
-
-
-def make(
-    cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]
-) -> ReturnModel | TrueReturn:
-    """The condition's signal: a ReturnModel when it selects on a model (one that learns from
-    rankings or graded pairs with query.k > 2 or teacher.grades: pbrl/models/shaped.py), else TrueReturn."""
-    if cfg.model_spec is None:
-        return TrueReturn()
-    if cfg.query.k > 2 or cfg.teacher.grades:
-        from pbrl.models.shaped import make as shaped
-
-        return shaped(cfg, obs_dim, act_dim, steps, rng)
-    return ReturnModel(cfg, obs_dim, act_dim, steps, rng)
 
 
 def _flatten_parameters(net: torch.nn.Module) -> tuple[torch.nn.Parameter, list[torch.Size]]:
@@ -288,7 +294,8 @@ def _join_optimizer_state(state: dict, current_group: dict) -> dict:
     return {"state": {0: joined}, "param_groups": [group]}
 
 
-def _clone_optimizer_state(state: dict) -> dict:
+def clone_optimizer_state(state: dict) -> dict:
+    """A copy of an optimizer's state dict: its tensors cloned, its param groups deep-copied."""
     return {
         "state": {
             i: {k: v.clone() if torch.is_tensor(v) else v for k, v in s.items()} for i, s in state["state"].items()

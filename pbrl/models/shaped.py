@@ -18,13 +18,17 @@ import numpy as np
 import torch
 
 from pbrl.config import RunConfig
-from pbrl.feedback import grades as grading
-from pbrl.feedback.buffer import EpisodeBuffer
-from pbrl.feedback.ranking import pair_hits
 from pbrl.models import bradley_terry as bt
 from pbrl.models import ordinal
 from pbrl.models import plackett_luce as pl
-from pbrl.models.return_model import ReturnModel, _clone_optimizer_state
+from pbrl.models.buffer import EpisodeBuffer
+from pbrl.models.return_model import ReturnModel, clone_optimizer_state
+
+
+def signed(targets: np.ndarray, grades: np.ndarray) -> np.ndarray:
+    """Bradley-Terry targets (n,) in {1, 0, 0.5} and grades (n,) -> signed grades (n,) int64."""
+    t, g = np.asarray(targets), np.asarray(grades, dtype=np.int64)
+    return np.where(t == 1.0, g, np.where(t == 0.0, -g, 0)).astype(np.int64)
 
 
 class RankingModel(ReturnModel):
@@ -43,7 +47,7 @@ class RankingModel(ReturnModel):
         return self.ranking_loss(returns, ranks).mean(dim=-1).sum()
 
     def _hits(self, returns: torch.Tensor, ranks: torch.Tensor) -> np.ndarray:
-        return pair_hits(returns.double().numpy(), ranks.numpy())
+        return pl.pair_hits(returns.double().numpy(), ranks.numpy())
 
 
 class GradedModel(ReturnModel):
@@ -69,7 +73,7 @@ class GradedModel(ReturnModel):
             axis=1,
         )
         self.buffer.add_items(
-            np.stack([x_a, x_b], axis=1).reshape(n, 2, *x_a.shape[1:]), grading.signed(targets, grades), lengths
+            np.stack([x_a, x_b], axis=1).reshape(n, 2, *x_a.shape[1:]), signed(targets, grades), lengths
         )
 
     def _loss(self, returns: torch.Tensor, signed: torch.Tensor) -> torch.Tensor:
@@ -96,7 +100,7 @@ class GradedModel(ReturnModel):
     def _cut_state(self) -> dict:
         return {
             "cutpoints": self.raw_cutpoints.detach().clone(),
-            "cut_optimizer": _clone_optimizer_state(self.cut_optimizer.state_dict()),
+            "cut_optimizer": clone_optimizer_state(self.cut_optimizer.state_dict()),
         }
 
     def _load_cut_state(self, state: dict) -> None:
@@ -117,9 +121,3 @@ class GradedModel(ReturnModel):
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
         self._load_cut_state(state)
-
-
-def make(cfg: RunConfig, obs_dim: int, act_dim: int, steps: int, rng: dict[str, np.random.Generator]) -> ReturnModel:
-    """pbrl.models.return_model.make's branch for query.k > 2 (RankingModel) or teacher.grades (GradedModel)."""
-    cls = RankingModel if cfg.query.k > 2 else GradedModel
-    return cls(cfg, obs_dim, act_dim, steps, rng)

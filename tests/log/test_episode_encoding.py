@@ -6,44 +6,30 @@ import numpy as np
 from mcap.reader import make_reader
 
 from pbrl.log import schema
-from pbrl.log.writer import RunLog
+from pbrl.log.writer import EpisodeRecords, RunLog
 
 
-def _reference(
-    first,
-    generation,
-    role,
-    obs,
-    actions,
-    rewards,
-    returns,
-    seeds,
-    policy_ids,
-    parent_ids,
-    predicted,
-    signal,
-    lengths=None,
-    final_obs=None,
-):
+def _reference(rec: EpisodeRecords):
+    obs, actions, final_obs = rec.obs, rec.actions, rec.final_obs
     n, steps, obs_dim = obs.shape
     final = [[] for _ in range(n)] if final_obs is None else final_obs.tolist()
     return [
         schema.Episode(
-            episode=first + i,
-            generation=generation,
-            role=role,
-            policy_id=int(policy_ids[i]),
-            parent_id=int(parent_ids[i]),
-            reset_seed=int(seeds[i]),
+            episode=rec.first_index + i,
+            generation=rec.generation,
+            role=rec.role,
+            policy_id=int(rec.policy_ids[i]),
+            parent_id=int(rec.parent_ids[i]),
+            reset_seed=int(rec.seeds[i]),
             steps=steps,
             obs_dim=obs_dim,
             act_dim=actions.shape[2],
             observations=obs[i].reshape(-1).tolist(),
             actions=actions[i].reshape(-1).tolist(),
-            rewards=rewards[i].tolist(),
-            true_return=float(returns[i]),
-            predicted_return=float(predicted[i]),
-            selection_signal=float(signal[i]),
+            rewards=rec.rewards[i].tolist(),
+            true_return=float(rec.returns[i]),
+            predicted_return=float(rec.predicted[i]),
+            selection_signal=float(rec.signal[i]),
             final_observation=final[i],
         ).SerializeToString()
         for i in range(n)
@@ -63,28 +49,28 @@ def test_episode_bytes_equal_protobuf_serialization(tmp_path):
         returns = np.array([0.0, -0.0, -1.5, math.inf, 1e300])
         predicted = np.array([math.nan, 0.0, 2.5, -3.0, 0.0])
         calls.append(
-            (
-                7 * len(calls),
-                len(calls),
-                ("child", "parent", "eval", "")[len(calls)],
-                obs,
-                actions,
-                rewards,
-                returns,
-                np.array([0, 1, 2**31 - 1, 5, 6]),
-                np.array([0, 17, 2**40, 3, 4]),
-                np.array([-1, 0, 5, -1, 2**40]),
-                predicted,
-                predicted[::-1].copy(),
-                None,
-                None if len(calls) % 2 else rng.standard_normal((n, obs_dim)).astype(np.float32),
+            EpisodeRecords(
+                first_index=7 * len(calls),
+                generation=len(calls),
+                role=("child", "parent", "eval", "")[len(calls)],
+                obs=obs,
+                actions=actions,
+                rewards=rewards,
+                returns=returns,
+                seeds=np.array([0, 1, 2**31 - 1, 5, 6]),
+                policy_ids=np.array([0, 17, 2**40, 3, 4]),
+                parent_ids=np.array([-1, 0, 5, -1, 2**40]),
+                predicted=predicted,
+                signal=predicted[::-1].copy(),
+                lengths=None,
+                final_obs=None if len(calls) % 2 else rng.standard_normal((n, obs_dim)).astype(np.float32),
             )
         )
     log = RunLog(tmp_path / "a.mcap", {})
-    for args in calls:
-        log.episodes(*args)
+    for records in calls:
+        log.episodes(records)
     log.close("complete")
     with open(tmp_path / "a.mcap", "rb") as f:
         written = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/episode"])]
-    expected = [data for args in calls for data in _reference(*args)]
+    expected = [data for records in calls for data in _reference(records)]
     assert written == expected

@@ -14,7 +14,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.writer import Writer as ProtobufWriter
 
 from pbrl.log import schema
-from pbrl.log.writer import RunLog
+from pbrl.log.writer import EpisodeRecords, RunLog
 
 PREFERENCE = dict(
     preference=3,
@@ -120,8 +120,8 @@ def test_log_decodes_with_the_peer_library_to_the_fields_given(tmp_path):
     full, cut = _episodes(rng), _episodes(rng, n=3, steps=5, obs_dim=1)
     lengths = np.array([5, 2, 0])
     log = RunLog(tmp_path / "a.mcap", {"task": "t"})
-    log.episodes(0, 1, "child", **full)
-    log.episodes(4, 1, "eval", **cut, lengths=lengths)
+    log.episodes(EpisodeRecords(first_index=0, generation=1, role="child", **full))
+    log.episodes(EpisodeRecords(first_index=4, generation=1, role="eval", **cut, lengths=lengths))
     log.preference(**PREFERENCE)
     log.model_round(**MODEL)
     log.generation(**GENERATION)
@@ -186,7 +186,7 @@ def test_schema_records_equal_what_mcap_protobufs_writer_stores(tmp_path):
             peer.write_message(topic, message)
         peer.finish()
     log = RunLog(tmp_path / "ours.mcap", {})
-    log.episodes(0, 0, "child", **_episodes(np.random.default_rng(0), n=1))
+    log.episodes(EpisodeRecords(first_index=0, generation=0, role="child", **_episodes(np.random.default_rng(0), n=1)))
     log.preference(preference=1)
     log.model_round(round=1)
     log.generation(generation=1)
@@ -220,8 +220,10 @@ def test_episode_bytes_equal_protobuf_for_other_lengths_and_zero_doubles(tmp_pat
     e["policy_ids"] = e["policy_ids"].astype(np.uint64)  # integer dtypes other than int64
     e["seeds"] = e["seeds"].astype(np.uint32)
     log = RunLog(tmp_path / "a.mcap", {})
-    log.episodes(0, 2, "parent", **e, lengths=np.array([9, 9, 9, 9]))  # all full: the all-rows path
-    log.episodes(4, 2, "parent", **e, lengths=np.array([9, 0, 4, 1]))
+    log.episodes(
+        EpisodeRecords(first_index=0, generation=2, role="parent", **e, lengths=np.array([9, 9, 9, 9]))
+    )  # all full: the all-rows path
+    log.episodes(EpisodeRecords(first_index=4, generation=2, role="parent", **e, lengths=np.array([9, 0, 4, 1])))
     log.close("complete")
     with open(tmp_path / "a.mcap", "rb") as f:
         written = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/episode"], log_time_order=False)]
@@ -265,11 +267,11 @@ def _stream(data: bytes) -> list:
 def test_flush_puts_every_message_so_far_on_disk_and_attach_closes_the_chunk_first(tmp_path):
     log = RunLog(tmp_path / "a.mcap", {})
     e = _episodes(np.random.default_rng(3))
-    log.episodes(0, 0, "child", **e)
+    log.episodes(EpisodeRecords(first_index=0, generation=0, role="child", **e))
     log.generation(generation=0)
     log.flush()
     shutil.copy(tmp_path / "a.mcap", tmp_path / "killed.mcap")  # what a kill after the flush leaves
-    log.episodes(4, 1, "child", **e)
+    log.episodes(EpisodeRecords(first_index=4, generation=1, role="child", **e))
     log.attach("pbrl/artifacts/gen000001.safetensors", b"abc")
     kinds = [
         type(r).__name__ for r in _stream((tmp_path / "a.mcap").read_bytes()) if isinstance(r, (Chunk, Attachment))

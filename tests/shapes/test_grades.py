@@ -10,24 +10,26 @@ import pytest
 from pbrl.config import TeacherConfig
 from pbrl.feedback import grades
 from pbrl.feedback.teacher import Query, SyntheticTeacher
+from pbrl.models import shaped
 
 
 def _pair(g_a: float, g_b: float) -> Query:
     r = np.zeros(3, np.float32)
+    z = np.zeros((3, 1))
     return Query(
-        "copy_memory",
-        0,
-        0,
-        0,
-        1,
-        np.zeros((3, 1)),
-        np.zeros((3, 1)),
-        np.zeros((3, 1)),
-        np.zeros((3, 1)),
-        r,
-        r,
-        g_a,
-        g_b,
+        task="copy_memory",
+        generation=0,
+        preference=0,
+        episode_a=0,
+        episode_b=1,
+        obs_a=z,
+        obs_b=z,
+        actions_a=z,
+        actions_b=z,
+        rewards_a=r,
+        rewards_b=r,
+        return_a=g_a,
+        return_b=g_b,
     )
 
 
@@ -80,7 +82,7 @@ def test_skip_and_stochastic_direction_keep_the_strength_of_the_difference():
 
 
 def test_signed_grades_and_weighted_accuracy():
-    assert grades.signed(np.array([1.0, 0.0, 0.5]), np.array([3, 2, 0])).tolist() == [3, -2, 0]
+    assert shaped.signed(np.array([1.0, 0.0, 0.5]), np.array([3, 2, 0])).tolist() == [3, -2, 0]
     correct = np.array([1.0, 0.0, 1.0, np.nan, 0.5])
     g = np.array([3, 1, 1, 2, 2])
     assert grades.weighted_accuracy(correct, g) == pytest.approx((3 + 0 + 1 + 1) / (3 + 1 + 1 + 2))

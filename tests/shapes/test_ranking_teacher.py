@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from pbrl.config import TeacherConfig
-from pbrl.feedback.rank_teacher import order_and_groups, rank
-from pbrl.feedback.ranking import RankQuery, cut_top, oracle, tie_groups
+from pbrl.feedback.rank_teacher import order_and_groups
+from pbrl.feedback.ranking import RankAnswer, RankQuery, cut_top, oracle, tie_groups
+from pbrl.feedback.teacher import SyntheticTeacher
 
 CHI2_999_DF23 = 49.728  # the chi-square distribution's 0.999 quantile for 23 degrees of freedom (tables)
 
@@ -20,7 +21,22 @@ def _query(returns, top=None, steps=3) -> RankQuery:
     k = len(returns)
     rewards = [np.full(steps, r / steps, dtype=np.float32) for r in returns]
     z = [np.zeros((steps, 1))] * k
-    return RankQuery("copy_memory", 0, 0, list(range(k)), z, z, rewards, np.array(returns, dtype=np.float64), top)
+    return RankQuery(
+        task="copy_memory",
+        generation=0,
+        preference=0,
+        episodes=list(range(k)),
+        obs=z,
+        actions=z,
+        rewards=rewards,
+        returns=np.array(returns, dtype=np.float64),
+        top=top,
+    )
+
+
+def rank(cfg: TeacherConfig, scale: float, rng: np.random.Generator, query: RankQuery) -> RankAnswer:
+    """The synthetic teacher's ranking (its judged returns, then pbrl.feedback.rank_teacher.rank)."""
+    return SyntheticTeacher(cfg, scale, rng).rank(query)
 
 
 def _pl_probability(w: np.ndarray, order: tuple[int, ...]) -> float:

@@ -1,6 +1,6 @@
 """A person as the teacher: a local labelling page (issue 10; docs/labelling.md).
 
-`make(cfg)` is what `pbrl.feedback.teacher.make` calls for `teacher=human`: it binds the page's server
+`make(cfg)` is what `pbrl.feedback.teachers.make` calls for `teacher=human`: it binds the page's server
 (a ConfigError naming teacher.host / teacher.port if it cannot), prints the page's URL with the
 run's token, and returns a HumanTeacher with the interface of pbrl/feedback/teacher.py. Needs the `human`
 extra (Starlette, uvicorn); nothing here is imported by a run with a synthetic teacher.
@@ -15,7 +15,7 @@ extra (Starlette, uvicorn); nothing here is imported by a run with a synthetic t
 
 
 def make(cfg):
-    """pbrl.feedback.teacher.make's `human` branch: the run's HumanTeacher (imports the server lazily)."""
+    """pbrl.feedback.teachers.make's `human` branch: the run's HumanTeacher (imports the server lazily)."""
     try:
         from pbrl.feedback.human.teacher import make as make_teacher
     except ImportError as err:

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 LABELS = ("first", "second", "tie", "skip")  # a pair's answers
-RANKING_LABELS = ("ranked", "skip")  # a ranking's (query kind "ranking": pbrl/shapes)
+RANKING_LABELS = ("ranked", "skip")  # a ranking's (query kind "ranking": pbrl/feedback/shapes.py)
 
 
 class Conflict(Exception):

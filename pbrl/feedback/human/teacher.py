@@ -4,7 +4,7 @@ come back (pbrl/feedback/teacher.py's interface: `answer(query) -> Answer`, `sou
 Resume: `take_back(records)` gives it the /preference and /ranking records an interrupted run
 already logged (of the generations the resumed run replays); a query with the same generation,
 preference index and episodes is answered from them, so nobody is asked twice. While it waits it polls
-`stop_requested()` (set by the loop), and raises AnswerInterrupted when a stop was asked for.
+`stop_requested()` (set by the supervisor), and raises AnswerInterrupted when a stop was asked for.
 """
 
 from __future__ import annotations
@@ -68,20 +68,12 @@ class HumanTeacher:
         self._announce = announce or _announce
         self.announced = False
 
-    @staticmethod
-    def previous_logs(job) -> list[Path]:
-        """The logs of an interrupted run of this job that may hold answers to take back, newest first."""
-        logs = getattr(job, "previous_logs", None)
-        if logs is not None:
-            return list(logs)
-        return [p for p in (job.resume_from, job.moved_aside) if p is not None]
-
     def attach(
         self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path] = (), start_generation: int = 0
     ) -> int:
-        """Called by the loop before the first query: what tells a wait to give up (the run's stop
-        request), and the logs of an interrupted run of this config, whose answers of generations
-        >= start_generation are taken back; returns how many."""
+        """Called by the supervisor (pbrl/job/supervisor.py) before the first query: what tells a
+        wait to give up (the run's stop request), and the logs of an interrupted run of this config,
+        whose answers of generations >= start_generation are taken back; returns how many."""
         self.stop_requested = stop_requested
         return self.take_back(answers_from_logs(previous_logs, start_generation, self.config))
 

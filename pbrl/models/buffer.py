@@ -1,7 +1,7 @@
-"""The preference buffer: every answered preference so far, with its episodes' features.
+"""The return model's training data: every answered query so far, with its episodes' features.
 
-The teacher is in pbrl/feedback/teacher.py, the choice of pairs in pbrl/feedback/query.py, how many are asked in
-pbrl/feedback/schedule.py.
+What fills it: the teacher (pbrl/feedback/teacher.py), the choice of queries (pbrl/feedback/query.py), how
+many are asked (pbrl/feedback/schedule.py), all gathered by pbrl/feedback/gather.py.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ class EpisodeBuffer:
     adding is amortised O(1). Episodes shorter than T (a gymnasium task's early ends) are stored
     zero-padded with their lengths (capacity, Q) int64; `variable` tells whether any is shorter, so
     that fixed-length tasks skip the model's mask. Pairs (PreferenceBuffer) are Q = 2 with a target
-    each; rankings and graded pairs (pbrl/shapes) use other labels.
+    each; rankings and graded pairs (pbrl/models/shaped.py) use other labels.
     """
 
     def __init__(
