@@ -26,19 +26,21 @@ from pbrl.job.checkpoint import CheckpointError
 from pbrl.job.directory import AlreadyComplete
 from pbrl.job.lock import LockError
 from pbrl.loop import NonFiniteError, RunInterrupted, run
-from pipelines.config_store import register
+from pipelines.config_store import register, require_env_id
 
 log = logging.getLogger("pbrl")
 register()
 
 
 def to_run_config(cfg: DictConfig) -> RunConfig:
-    """The typed config; ConfigError naming any key the schema does not have (`+foo=1` adds one)."""
+    """The typed config; ConfigError naming any key the schema does not have (`+foo=1` adds one), or
+    task.env_id when task=gym has none."""
     unknown = _unknown_keys(cfg, RunConfig)
     if unknown:
         raise ConfigError(
             f"invalid config: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; not in the schema (pbrl.config.RunConfig)"
         )
+    require_env_id(cfg)
     return OmegaConf.to_object(cfg)
 
 

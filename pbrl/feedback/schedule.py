@@ -15,25 +15,13 @@ anneal: rl-teacher's label annealer (Christiano et al. 2017's code), with E_max 
     L = schedule.total and p = schedule.pretrain / L: after E training episodes,
     floor(L * (p + (1 - p) * (1 - 0.01^(E / E_max)))) in all; `pretrain` are asked at once.
 fixed_rate and anneal ask whatever the query method picks; none of their asks is a probe.
+The formulas are `pbrl.config.owed` (validate bounds anneal's first generation with them).
 A plan is rebuilt every generation from the loop's counters, so it has no state to checkpoint.
 """
 
 from __future__ import annotations
 
-import math
-
-from pbrl.config import RunConfig
-
-
-def owed(cfg: RunConfig, train_episodes: int) -> int | None:
-    """Preferences the run should have asked in all after `train_episodes`; None for early_stopping."""
-    s = cfg.schedule
-    if s.name == "fixed_rate":
-        return math.floor(train_episodes / s.episodes_per_preference + 1e-9)
-    if s.name == "anneal":
-        p = s.pretrain / s.total
-        return math.floor(s.total * (p + (1 - p) * (1 - 0.01 ** (train_episodes / cfg.budget.episodes))) + 1e-9)
-    return None
+from pbrl.config import RunConfig, owed
 
 
 class Plan:

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-INPUTS = ("paper", "obs_action")
+from pbrl.config.choices import MODEL_INPUTS as INPUTS
+
 LEGACY = "obs_action"  # what logs of schema versions 1 and 2 (no final observation) were trained on
 
 

@@ -22,6 +22,8 @@ import torch
 from torch import nn
 from torch.nn.utils.parametrizations import weight_norm
 
+from pbrl.config.choices import INITS
+
 
 @dataclass(frozen=True)
 class TCNSpec:
@@ -96,9 +98,6 @@ class TemporalBlock(nn.Module):
             return None
         keep = torch.rand(shape, generator=self.generator) >= self.dropout
         return keep / (1.0 - self.dropout)
-
-
-INITS = ("normal_0.01", "cited_code")
 
 
 class TCN(nn.Module):

@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pbrl.config import ConfigError, TaskConfig
-from pbrl.tasks.registry import TaskEnv
+from pbrl.config.builtin_tasks import TaskEnv
 
 # Env ids that need an optional dependency: prefix -> (module to import, what to install).
 EXTRAS = {

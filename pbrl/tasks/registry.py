@@ -1,6 +1,6 @@
-"""The task registry: the one place that says which tasks exist, with their gymnasium ids,
-dimensions, episode lengths and titles. Everything else derives from it (`pbrl.tasks` registers
-the ids, `pbrl.config.TASKS` checks names, `analysis.figures` titles panels, `benchmarks.speed`
+"""The task registry: which tasks exist, with their gymnasium ids, dimensions, episode lengths and
+titles, and how to build them. Everything else derives from it (`pbrl.tasks` registers
+the ids, `pbrl.config.validate` checks names, `analysis.figures` titles panels, `benchmarks.speed`
 loops over the built-in tasks).
 
 Two kinds of task:
@@ -10,33 +10,20 @@ Two kinds of task:
   run through gymnasium's own vector envs; `task_env(cfg.task)` inspects it
   (`pbrl.tasks.gym_task.inspect`), and its episodes may end early (`steps` is the longest).
 
-No gymnasium or torch import at module level: `pbrl.config` imports this.
+The built-in tasks' table itself (`BUILTIN`, `TaskEnv`) is `pbrl.config.builtin_tasks`, below
+pbrl.tasks, so that the configuration checks names and sizes without importing the envs.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+import gymnasium
 
-if TYPE_CHECKING:
-    from pbrl.config import TaskConfig
+from pbrl.config import TaskConfig
+from pbrl.config.builtin_tasks import BUILTIN, TaskEnv
+from pbrl.tasks import gym_task
 
+__all__ = ["BUILTIN", "GYM", "TASK_ENVS", "TaskEnv", "is_builtin", "make_vec", "task_env", "title"]
 
-@dataclass(frozen=True)
-class TaskEnv:
-    env_id: str
-    steps: int  # the longest episode (built-in tasks: every episode has exactly this many steps)
-    obs_dim: int  # what the policy and the model see per step (after task.observe, one-hot for Discrete)
-    act_dim: int  # Box: its size; Discrete: the number of actions (one logit each; logged one-hot)
-    title: str = ""
-    discrete: bool = False  # Discrete action space: argmax over act_dim logits
-    native: bool = True  # a pbrl env with a natively batched vector entry point
-
-
-BUILTIN: dict[str, TaskEnv] = {
-    "copy_memory": TaskEnv("pbrl/CopyMemory-v0", steps=7, obs_dim=1, act_dim=1, title="Copy Memory"),
-    "pendulum_xy": TaskEnv("pbrl/PendulumXY-v0", steps=200, obs_dim=2, act_dim=1, title="Pendulum-xy"),
-}
 TASK_ENVS = BUILTIN  # the older name
 GYM = "gym"  # conf/task/gym.yaml: task.env_id names any gymnasium env
 
@@ -55,18 +42,12 @@ def task_env(task: TaskConfig) -> TaskEnv:
     (raises pbrl.config.ConfigError naming the key for an env that cannot run)."""
     if not task.env_id:
         return BUILTIN[task.name]
-    from pbrl.tasks.gym_task import inspect
-
-    return inspect(task)
+    return gym_task.inspect(task)
 
 
 def make_vec(task: TaskConfig, num_envs: int):
     """num_envs envs of the task as one gymnasium vector env: a built-in task's natively batched
     numpy env (its whole-episode fast path), else gymnasium's Sync/AsyncVectorEnv (`task.vector`)."""
-    import gymnasium as gym
-
     if not task.env_id:
-        return gym.make_vec(BUILTIN[task.name].env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
-    from pbrl.tasks.gym_task import make_vec as generic
-
-    return generic(task, num_envs)
+        return gymnasium.make_vec(BUILTIN[task.name].env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    return gym_task.make_vec(task, num_envs)

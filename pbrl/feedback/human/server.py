@@ -34,8 +34,8 @@ from starlette.requests import Request
 from starlette.responses import JSONResponse, PlainTextResponse, Response
 from starlette.routing import Route
 
-from pbrl.feedback.human.net import BindError, bind
 from pbrl.feedback.human.session import Conflict, Invalid, Session
+from pbrl.net import BindError, bind
 
 __all__ = ["BindError", "LabelServer", "app", "bind"]
 

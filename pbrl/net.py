@@ -1,4 +1,5 @@
-"""Binding the labelling page's socket, without the server's dependencies (config.validate uses it)."""
+"""Binding the labelling page's socket (pbrl.feedback.human.server), without the server's dependencies: a low module, so
+that pbrl.config.validate can check teacher.host and teacher.port before any compute."""
 
 from __future__ import annotations
 
