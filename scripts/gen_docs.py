@@ -5,11 +5,11 @@
 
 - docs/reference/config.md: every configuration key as typed on the command line, its default
   (what `python -m pipelines.train` composes with no overrides), the values `pbrl.config.validate`
-  allows and its meaning; then every option of the config groups (`task=`, `teacher=`, ...) with
-  the keys it changes. Sources: the dataclasses of `pbrl/config.py` (a field's meaning is the
-  comment on its line or the comment lines right above it; a class's docstring introduces its
-  group), the `_check(...)` calls of its `validate` (the allowed values, read from the source
-  with `ast`, f-strings filled in with the default config), and `conf/` (composed by Hydra).
+  allows and its meaning; the rules across keys and the derived limits; then every option of the
+  config groups (`task=`, `teacher=`, ...) with the keys it changes. Sources: each key's declaration
+  in `pbrl/config/schema.py` (its field metadata: meaning and allowed values, which validate checks;
+  a class's docstring introduces its group), the rules registered in `pbrl/config/rules.py` (keys
+  and words), and `conf/` (composed by Hydra).
 - docs/reference/log.md: every topic and field of the MCAP log with its type and meaning
   (`pbrl.log.schema.TOPICS` and the comment on each field's line), and the metadata records
   (`pbrl.log.schema.METADATA`, `END_METADATA`).
@@ -34,9 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pbrl import config as config_module  # noqa: E402
-from pbrl.config import RunConfig  # noqa: E402
-from pbrl.job.checkpoint import _flatten as flatten  # noqa: E402  (nested dict -> dotted keys)
+from pbrl.config import RULES, RunConfig, describe, run_keys  # noqa: E402
+from pbrl.config.keys import section_doc  # noqa: E402
 from pbrl.log import schema  # noqa: E402
 
 PAGES = {"config": ROOT / "docs" / "reference" / "config.md", "log": ROOT / "docs" / "reference" / "log.md"}
@@ -63,157 +62,26 @@ def comments_by_line(path: Path) -> dict[int, str]:
     return out
 
 
-def field_comments(path: Path) -> dict[tuple[str, str], str]:
-    """(class name, field name) -> the field's meaning: the comment lines right above it and the
-    comment on its own line, joined."""
-    source = path.read_text()
-    lines = source.splitlines()
-    comments = comments_by_line(path)
-    out = {}
-    for node in ast.walk(ast.parse(source)):
-        if not isinstance(node, ast.ClassDef):
-            continue
-        for stmt in node.body:
-            if not (isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name)):
-                continue
-            above, line = [], stmt.lineno - 1
-            while line >= 1 and lines[line - 1].strip().startswith("#"):
-                above.insert(0, comments[line])
-                line -= 1
-            own = [
-                comments[n]
-                for n in range(stmt.lineno, stmt.end_lineno + 1)
-                if n in comments and not lines[n - 1].strip().startswith("#")
-            ]
-            out[(node.name, stmt.target.id)] = " ".join(t for t in above + own if t)
-    return out
-
-
 def group_intro(cls: type) -> str:
     """The first paragraph of a class's docstring, on one line."""
     doc = (cls.__doc__ or "").strip()
     return " ".join(doc.split("\n\n")[0].split())
 
 
-# ---------------------------------------------------------------------------------------------
-# Allowed values: the _check calls of pbrl.config's validators
-
-
-def allowed_values(cfg: RunConfig) -> dict[str, list[str]]:
-    """key -> what `validate` allows, from each `_check(ok, key, value, allowed)` call in the
-    module's functions. Keys written as f-strings inside `for name in CONSTANT:` loops are
-    expanded; a key listing several (`"query.name, model.ensemble"`) is a rule of each; f-strings
-    in `allowed` are filled in from `cfg` (the default config) and the function's own plain
-    assignments (`t, c = cfg.task, cfg.condition`)."""
-    tree = ast.parse(Path(config_module.__file__).read_text())
-    hints = typing.get_type_hints(RunConfig)
-    by_type = {hints[f.name]: f.name for f in dataclasses.fields(RunConfig) if dataclasses.is_dataclass(hints[f.name])}
-    out: dict[str, list[str]] = {}
-
-    def add(key: str, text: str) -> None:
-        for k in (part.strip() for part in key.split(",")):
-            if text not in out.setdefault(k, []):
-                out[k].append(text)
-
-    for fn in (n for n in tree.body if isinstance(n, ast.FunctionDef)):
-        env: dict[str, object] = dict(vars(config_module))
-        for arg in fn.args.args:  # cfg: RunConfig -> the config; tc: TeacherConfig -> cfg.teacher
-            kind = getattr(config_module, arg.annotation.id, None) if isinstance(arg.annotation, ast.Name) else None
-            env[arg.arg] = cfg if kind is RunConfig else getattr(cfg, by_type[kind]) if kind in by_type else None
-        for stmt in fn.body:  # the function's plain assignments of names, in order
-            if isinstance(stmt, ast.Assign) and all(isinstance(t, (ast.Name, ast.Tuple)) for t in stmt.targets):
-                try:
-                    exec(compile(ast.Module([stmt], []), "<config>", "exec"), env)
-                except Exception:
-                    pass
-        _visit(fn.body, env, add)
+def flatten(tree: dict, prefix: str = "") -> dict:
+    """A nested dict as {dotted key: value}."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
     return out
 
 
-def _visit(body: list[ast.stmt], env: dict, add, live: bool = True) -> None:
-    """Find the _check calls in body. live: the default config takes this branch, so f-strings
-    may show its values; in a branch it does not take, they show the key they read instead."""
-    for stmt in body:
-        if isinstance(stmt, ast.For) and isinstance(stmt.target, ast.Name):
-            try:
-                values = list(eval(compile(ast.Expression(stmt.iter), "<config>", "eval"), env))
-            except Exception:
-                values = []
-            for v in values:
-                _visit(stmt.body, {**env, stmt.target.id: v}, add, live)
-            continue
-        if isinstance(stmt, ast.If):
-            try:
-                taken = bool(eval(compile(ast.Expression(stmt.test), "<config>", "eval"), env))
-            except Exception:
-                taken = None
-            _visit(stmt.body, env, add, live and taken is True)
-            _visit(stmt.orelse, env, add, live and taken is False)
-            continue
-        for node in ast.walk(stmt):
-            if (
-                isinstance(node, ast.Call)
-                and isinstance(node.func, ast.Name)
-                and node.func.id == "_check"
-                and len(node.args) == 4
-            ):
-                key, allowed = _text(node.args[1], env, True), _text(node.args[3], env, live)
-                if key is not None and allowed is not None:
-                    add(key, allowed)
-
-
-def _text(node: ast.expr, env: dict, live: bool) -> str | None:
-    """A string argument's value (constants, joins, f-strings), else None (built from run-time
-    state, such as the keys that differ). Not live: an f-string's parts that read the config show
-    the key they read, as {task.population}."""
-    if isinstance(node, ast.JoinedStr) and not live:
-        parts = []
-        for part in node.values:
-            if isinstance(part, ast.Constant):
-                parts.append(str(part.value))
-                continue
-            path = _config_path(part.value, env)
-            parts.append("{" + path + "}" if path else str(_eval(part.value, env)))
-        return "".join(parts)
-    value = _eval(node, env)
-    return value if isinstance(value, str) else None
-
-
-def _eval(node: ast.expr, env: dict):
-    try:
-        return eval(compile(ast.Expression(node), "<config>", "eval"), env)
-    except Exception:
-        return None
-
-
-def _config_path(node: ast.expr, env: dict) -> str | None:
-    """`t.population` -> "task.population" when env["t"] is a section of env["cfg"] (None otherwise)."""
-    names = []
-    while isinstance(node, ast.Attribute):
-        names.insert(0, node.attr)
-        node = node.value
-    if not isinstance(node, ast.Name) or not names:
-        return None
-    cfg, obj = env.get("cfg"), env.get(node.id)
-    if not isinstance(cfg, RunConfig) or obj is None:
-        return None
-    if obj is cfg:
-        return ".".join(names)
-    for f in dataclasses.fields(cfg):
-        if getattr(cfg, f.name) is obj:
-            return ".".join([f.name, *names])
-    return None
-
-
-def type_default_allowed(hint) -> str:
-    """What the type alone allows (for keys no check constrains)."""
-    args = typing.get_args(hint)
-    if typing.get_origin(hint) is typing.Union and type(None) in args:
-        inner = next(a for a in args if a is not type(None))
-        return "null or " + type_default_allowed(inner)
-    if typing.get_origin(hint) is list:
-        return "a list of " + {int: "integers", float: "numbers", str: "strings"}.get(args[0], "values")
-    return {bool: "true, false", int: "an integer", float: "a finite number", str: "a string"}.get(hint, str(hint))
+def rules_of(key: str) -> list[int]:
+    """The numbers (1, 2, ...) of the rules across keys that constrain `key` (a rule on a section: all its keys)."""
+    return [i for i, r in enumerate(RULES, start=1) if any(key == k or key.startswith(k + ".") for k in r.keys)]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -292,74 +160,72 @@ def yaml_intro(path: Path) -> str:
 
 
 def config_page() -> str:
-    from pipelines.train import to_run_config
-
     default = compose([])
     flat = flatten(plain(default))
-    cfg = to_run_config(default)
-    comments = field_comments(Path(config_module.__file__))
-    allowed = allowed_values(cfg)
     out = [
-        HEADER.format(sources="`pbrl/config.py` (the typed schema and its checks) and `conf/`"),
+        HEADER.format(
+            sources="`pbrl/config/` (the typed schema, each key's allowed values, the rules across keys) and `conf/`"
+        ),
         "# Configuration reference\n",
         "Every key of the run configuration, as typed on the command line "
         "(`python -m pipelines.train KEY=VALUE ...`, or `pbrl train KEY=VALUE ...`). "
         "The schema is `pbrl.config.RunConfig`; Hydra rejects unknown keys and wrong types, and "
-        "`pbrl.config.validate` rejects the values outside *allowed*, with a one-line error naming the key, before any compute. "
+        "`pbrl.config.validate` rejects the values outside *allowed* and those that break a [rule across keys](#rules-across-keys), "
+        "with a one-line error naming the key, before any compute. "
         "Every float must be finite, except where *allowed* says `inf`.\n",
         "*Default* is what `python -m pipelines.train` runs with no overrides: the schema's defaults with the config groups' "
         "default options (`task=copy_memory`, `condition=return_model`, `teacher=oracle`, `query=uniform`, "
         "`schedule=early_stopping`; see [Config groups](#config-groups) for what each option changes). "
-        "Allowed values that depend on other keys are shown as they come out with these defaults.\n",
+        "*Rules* are the numbers of the rules across keys that also constrain the key.\n",
     ]
     hints = typing.get_type_hints(RunConfig)
-    top = {f.name for f in dataclasses.fields(RunConfig) if not dataclasses.is_dataclass(hints[f.name])}
+    sections = [f.name for f in dataclasses.fields(RunConfig) if dataclasses.is_dataclass(hints[f.name])]
+    by_section: dict[str, list] = {}
+    for k in run_keys():
+        by_section.setdefault(k.name.split(".")[0] if "." in k.name else "", []).append(k)
     out.append("## Top level\n")
-    out += _key_table("", RunConfig, flat, comments, allowed, only=top)
-    for section in dataclasses.fields(RunConfig):
-        kind = hints[section.name]
-        if section.name in top:
-            continue
-        out.append(f"## `{section.name}`\n")
-        out.append(group_intro(kind) + "\n")
-        out += _key_table(section.name + ".", kind, flat, comments, allowed)
+    out += _key_table(by_section[""], flat)
+    for name in sections:
+        out += [f"## `{name}`\n", group_intro(hints[name]) + "\n"]
+        out += _key_table(by_section[name], flat)
+    out += rules_section()
     out += groups_section(flat)
     return "\n".join(out).rstrip() + "\n"
 
 
-def _key_table(prefix: str, cls: type, flat: dict, comments: dict, allowed: dict, only: set | None = None) -> list[str]:
-    rows = ["| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        if only is not None and f.name not in only:
-            continue
-        key = prefix + f.name
-        if dataclasses.is_dataclass(hints[f.name]):
-            sub = hints[f.name]
-            for g in dataclasses.fields(sub):
-                k = f"{key}.{g.name}"
-                meaning = comments.get((sub.__name__, g.name)) or ""
-                where = comments.get((cls.__name__, f.name), "")
-                rows.append(
-                    _row(
-                        k,
-                        flat.get(k),
-                        allowed.get(k),
-                        typing.get_type_hints(sub)[g.name],
-                        f"{where}: {meaning}" if where else meaning,
-                    )
-                )
-            continue
-        meaning = comments.get((cls.__name__, f.name), "")
+def _key_table(keys: list, flat: dict) -> list[str]:
+    rows = ["| key | default | allowed | meaning | rules |", "| --- | --- | --- | --- | --- |"]
+    for k in keys:
+        meaning = k.spec.doc
+        *parents, _ = k.name.split(".")
+        if len(parents) == 2:  # a nested section's key (task.return_model.channels): say which section
+            cls = typing.get_type_hints(RunConfig)[parents[0]]
+            meaning = f"{section_doc(cls, parents[1])}: {meaning}"
         if not meaning:
-            raise SystemExit(f"pbrl/config.py: {cls.__name__}.{f.name} ({key}) has no comment saying what it means")
-        rows.append(_row(key, flat.get(key), allowed.get(key), hints[f.name], meaning))
+            raise SystemExit(f"pbrl/config/schema.py: {k.name} has no doc saying what it means")
+        numbers = ", ".join(f"[{i}](#rule-{i})" for i in rules_of(k.name))
+        rows.append(
+            f"| {code(k.name)} | {code(cli_value(flat.get(k.name)))} | {cell(describe(k.spec, k.hint))} | {cell(meaning)} | {numbers} |"
+        )
     return rows + [""]
 
 
-def _row(key: str, default, allowed: list[str] | None, hint, meaning: str) -> str:
-    allow = "; ".join(allowed) if allowed else type_default_allowed(hint)
-    return f"| {code(key)} | {code(cli_value(default))} | {cell(allow)} | {cell(meaning)} |"
+def rules_section() -> list[str]:
+    """The rules across keys and the derived limits (pbrl.config.rules), numbered."""
+    out = [
+        "## Rules across keys\n",
+        "Checked by `pbrl.config.validate` after every key's own allowed values, in this order; the error names the keys. "
+        "The limits on a generation's work and memory are orders of magnitude above the paper's settings: they keep a "
+        "generation to seconds and about a GiB, so that a stop request is honoured within a SLURM grace period. "
+        "*Sized* rules need the task's episode length and dimensions: a built-in task's are known at once, a gymnasium "
+        "env's once it is inspected (still before any compute).\n",
+        "| # | keys | rule |",
+        "| ---: | --- | --- |",
+    ]
+    for i, r in enumerate(RULES, start=1):
+        sized = " (sized)" if r.sized else ""
+        out.append(f'| <a id="rule-{i}"></a>{i} | {", ".join(code(k) for k in r.keys)} | {cell(r.doc)}{sized} |')
+    return out + [""]
 
 
 def groups_section(default_flat: dict) -> list[str]:
@@ -441,7 +307,7 @@ def log_page() -> str:
 
 
 def schema_comments() -> dict[tuple[str, str], str]:
-    """(topic, field) -> the comment on the line of the field's tuple in TOPICS."""
+    """(topic, field) -> the comment on the lines of the field's tuple in TOPICS (the formatter may wrap it)."""
     path = Path(schema.__file__)
     comments = comments_by_line(path)
     tree = ast.parse(path.read_text())
@@ -452,11 +318,12 @@ def schema_comments() -> dict[tuple[str, str], str]:
     for key, value in zip(topics.keys, topics.values):
         for item in value.elts[1].elts:
             name = item.elts[0].value
-            if item.lineno not in comments:
+            lines = [n for n in range(item.lineno, item.end_lineno + 1) if n in comments]
+            if not lines:
                 raise SystemExit(
                     f"{path}: {key.value} field {name!r} (line {item.lineno}) has no comment saying what it means"
                 )
-            out[key.value, name] = comments[item.lineno]
+            out[key.value, name] = " ".join(comments[n] for n in lines)
     return out
 
 

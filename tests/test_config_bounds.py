@@ -3,9 +3,9 @@ checked before any compute, with the key and the allowed range in the message (p
 
 from __future__ import annotations
 
-import dataclasses
 import subprocess
 import sys
+import typing
 from pathlib import Path
 
 import pytest
@@ -16,48 +16,39 @@ from pbrl.config import ConfigError, RunConfig, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Numeric keys that do not set how much a generation computes or holds, and why.
+# Numeric keys with no upper bound, and why none is needed: they do not set how much a generation computes or holds.
 NOT_WORK = {
-    "seed": "names random streams",
     "task.sigma": "a mutation scale",
     "task.return_scale": "a scale for the teacher",
     "task.skip_below": "a return threshold",
-    "condition.history": "checked as task.history is (the condition's override of it)",
-    "model.dropout": "a probability",
+    "task.observe": "indices into the env's observation, checked against it",
     "train.lr": "a step size",
-    "train.label_noise": "a probability",
-    "teacher.gamma": "a discount",
     "teacher.skip_below": "a return threshold",
     "teacher.beta": "a temperature",
     "teacher.return_scale": "a scale",
-    "teacher.eps_mistake": "a probability",
     "teacher.eps_equal": "a fraction",
-    "teacher.port": "a port",
+    "teacher.grades": "return thresholds (at most 3)",
     "teacher.timeout_s": "how long a person may take (a wait, checked by the stop request)",
-    "task.observe": "indices into the env's observation, checked against it",
     "checkpoint.every": "how often state is saved: the same work in any generation",
 }
+KEYS = {k.name: k for k in C.run_keys()}
+BOUNDED = sorted(name for name, k in KEYS.items() if k.spec.bounded)
 
 
-def _numeric_keys(node=RunConfig(), prefix: str = "") -> list[str]:
-    out = []
-    for f in dataclasses.fields(node):
-        value, key = getattr(node, f.name), f"{prefix}{f.name}"
-        if dataclasses.is_dataclass(value):
-            out += _numeric_keys(value, f"{key}.")
-        elif f.type in ("int", "float", "Optional[int]", "Optional[float]", "list[int]", "Optional[list[int]]"):
-            out.append(key)
-    return out
+def _is_numeric(hint) -> bool:
+    args = [a for a in typing.get_args(hint) if a is not type(None)] or [hint]
+    inner = typing.get_args(args[0]) if typing.get_origin(args[0]) is list else args
+    return inner[0] in (int, float)
 
 
 def test_every_numeric_key_is_bounded_or_listed_as_no_work():
-    keys = set(_numeric_keys())
-    assert keys, "no numeric keys found: the schema's annotations changed"
-    unbounded = keys - set(C.BOUNDS) - set(NOT_WORK)
-    assert not unbounded, (
-        f"keys that may set a generation's work with no bound in pbrl.config.BOUNDS: {sorted(unbounded)}"
+    numeric = {name for name, k in KEYS.items() if _is_numeric(k.hint)}
+    assert len(numeric) > 40, "too few numeric keys found: the schema's annotations changed"
+    unbounded = numeric - set(BOUNDED)
+    assert unbounded <= set(NOT_WORK), (
+        f"keys that may set a generation's work with no upper bound in their declaration: {sorted(unbounded - set(NOT_WORK))}"
     )
-    assert set(C.BOUNDS) <= keys and not set(C.BOUNDS) & set(NOT_WORK)
+    assert set(NOT_WORK) <= unbounded, f"bounded or gone, drop from NOT_WORK: {sorted(set(NOT_WORK) - unbounded)}"
 
 
 def _with(cfg: RunConfig, key: str, value) -> RunConfig:
@@ -69,26 +60,51 @@ def _with(cfg: RunConfig, key: str, value) -> RunConfig:
     return cfg
 
 
-def _at_bound(key: str):
-    """The bound's largest value, typed as the key is."""
-    hi = C.BOUNDS[key][1]
-    default = C._get(RunConfig(), key)
-    sample = default[0] if isinstance(default, list) else default
-    return float(hi) if isinstance(sample, float) else int(hi)
+def _float_key(key: str) -> bool:
+    hint = KEYS[key].hint
+    return float in typing.get_args(hint) or hint is float or hint == list[float]
 
 
-@pytest.mark.parametrize("key", sorted(C.BOUNDS))
+@pytest.mark.parametrize("key", BOUNDED)
 def test_each_bound_names_the_key_and_its_range(key):
-    lo, hi = C.BOUNDS[key]
-    at = _at_bound(key)
+    spec = KEYS[key].spec
+    hi = spec.max if spec.max is not None else spec.lt
+    over = float(hi) * 10 if _float_key(key) else int(hi) + 1
     with pytest.raises(ConfigError) as err:
-        validate(_with(compose_run([]), key, at * 10 if isinstance(at, float) else at + 1))
+        validate(_with(compose_run([]), key, over))
     message = str(err.value)
-    assert message.startswith(f"invalid config: {key}=") and f"[{lo:g}, {hi:g}]" in message, message
-    try:  # at its bound the key passes its own check (a derived limit may still refuse the combination)
-        C._validate_bounds(_with(compose_run([]), key, at))
-    except ConfigError as err:
-        assert not str(err).startswith(f"invalid config: {key}="), err
+    shown = f"{hi:g}" if isinstance(hi, float) else str(hi)
+    assert message.startswith(f"invalid config: {key}=") and f", {shown}" in message, message
+    if spec.max is not None:  # at its bound the key passes its own check (a rule may still refuse the combination)
+        at = float(hi) if _float_key(key) else int(hi)
+        C.check_key(KEYS[key], [at] if isinstance(KEYS[key].default, list) else at)
+
+
+@pytest.mark.parametrize(
+    "override,message",
+    [  # written by hand from the declarations in pbrl/config/schema.py
+        ("task.population=4097", "task.population=4097; allowed: an integer in [1, 4096]"),
+        ("model.ensemble=65", "model.ensemble=65; allowed: an integer in [1, 64]"),
+        ("task.hidden=[16,5000]", "task.hidden=[16, 5000]; allowed: a list of 1 to 16 integers in [1, 4096]"),
+        ("task.hidden=[]", "task.hidden=[]; allowed: a list of 1 to 16 integers in [1, 4096]"),
+        ("log.chunk_size=1000", "log.chunk_size=1000; allowed: an integer in [1024, 1073741824]"),
+        ("schedule.episodes_per_preference=0", "schedule.episodes_per_preference=0.0; allowed: a number in (0, 1e+09]"),
+        ("teacher.gamma=0", "teacher.gamma=0.0; allowed: a number in (0, 1]"),
+        ("model.dropout=1", "model.dropout=1.0; allowed: a number in [0, 1)"),
+        ("condition.history=2000", "condition.history=2000; allowed: null (task.history) or an integer in [1, 1024]"),
+        (
+            "teacher.grades=[0.5,0.1]",
+            "teacher.grades=[0.5, 0.1]; allowed: [] or a list of 1 to 3 strictly increasing numbers >= 0",
+        ),
+        ("teacher.beta=nan", "teacher.beta=nan; allowed: a finite number, or inf"),
+        ("task.sigma=inf", "task.sigma=inf; allowed: a finite number"),
+        ("query.name=best", "query.name='best'; allowed: uniform, disagreement, entropy"),
+    ],
+)
+def test_a_keys_own_check_says_what_it_allows(override, message):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_run([override]))
+    assert str(err.value) == f"invalid config: {message}"
 
 
 @pytest.mark.parametrize(

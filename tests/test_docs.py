@@ -81,13 +81,26 @@ def test_config_reference_has_every_key_with_its_default(pages):
 
 
 def test_config_reference_allowed_values_are_what_validate_says(pages):
-    # a few checks of pbrl.config.validate, copied here by hand from its source
+    # a few of the keys' allowed values and rules across keys, copied here by hand from pbrl/config/schema.py and rules.py
     rows = {line.split(" | ")[0][3:-1]: line for line in pages["config"].splitlines() if line.startswith("| `")}
     assert "a number in [0, 1)" in rows["model.dropout"]
     assert "normal_0.01, cited_code" in rows["model.init"]
-    assert "an integer in [1, task.population=16]" in rows["eval.n_best"]  # an f-string, filled in with the defaults
-    assert "model.ensemble >= 2 for query={query.name}" in rows["query.name"]  # in a branch the defaults do not take
     assert "zstd, lz4, none" in rows["log.compression"]
+    assert "a number > 0, or inf" in rows["teacher.beta"]
+    # every bound validate enforces is on the page (the issue: population's 4096 was missing)
+    assert "an integer in [1, 4096]" in rows["task.population"]
+    assert "an integer in [1, 64]" in rows["model.ensemble"]
+    assert "a list of 1 to 16 integers in [1, 4096]" in rows["task.hidden"]
+    assert "an integer in [1024, 1073741824]" in rows["log.chunk_size"]
+    assert "null (all) or an integer in [1, 1000000]" in rows["query.candidates"]
+    # the rules across keys, numbered, linked from each key they constrain
+    rules = {line.split(" | ")[1]: line for line in pages["config"].splitlines() if line.startswith('| <a id="rule-')}
+    assert "at most task.population" in rules["`eval.n_best`"]
+    n_best = rows["eval.n_best"].split(" | ")[4]
+    assert rules["`eval.n_best`"].startswith(f'| <a id="rule-{n_best[1:].split("]")[0]}">')
+    assert "model.ensemble >= 2 for query=disagreement or entropy" in rules["`query.name`, `model.ensemble`"]
+    steps = next(line for key, line in rules.items() if key.startswith("`task.population`"))
+    assert "at most 16777216 episode steps per generation" in steps  # 1 << 24, a derived limit
 
 
 def test_config_groups_list_every_option_with_what_it_changes(pages):

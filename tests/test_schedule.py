@@ -7,6 +7,7 @@ import math
 import numpy as np
 from helpers import compose_run
 
+from pbrl.config import owed
 from pbrl.feedback import query, schedule
 
 
@@ -54,10 +55,10 @@ def test_fixed_rate_is_floor_of_episodes_over_rate():
 def test_anneal_is_rl_teachers_label_annealer():
     cfg = compose_run(["schedule=anneal", "schedule.total=300", "schedule.pretrain=30", "budget.episodes=3200"])
     # hand computation: L (p + (1 - p)(1 - 0.01^(E / E_max))), L = 300, p = 0.1
-    assert schedule.owed(cfg, 0) == 30
-    assert schedule.owed(cfg, 1600) == math.floor(300 * (0.1 + 0.9 * (1 - 0.1)))  # 0.01^0.5 = 0.1 -> 273
-    assert schedule.owed(cfg, 3200) == math.floor(300 * (0.1 + 0.9 * 0.99))  # 297
-    assert _ask(cfg, [1.0] * 99, preferences=0, episodes=32)[0] == schedule.owed(cfg, 32)
+    assert owed(cfg, 0) == 30
+    assert owed(cfg, 1600) == math.floor(300 * (0.1 + 0.9 * (1 - 0.1)))  # 0.01^0.5 = 0.1 -> 273
+    assert owed(cfg, 3200) == math.floor(300 * (0.1 + 0.9 * 0.99))  # 297
+    assert _ask(cfg, [1.0] * 99, preferences=0, episodes=32)[0] == owed(cfg, 32)
 
 
 def test_uniform_pair_is_uniform_over_distinct_ordered_pairs():

@@ -9,7 +9,10 @@ from pbrl.config import SEED_MAX, ConfigError, validate
 
 @pytest.mark.parametrize("seed", [2**63, 2**64, -1])
 def test_a_seed_outside_int64_is_refused_naming_the_key(seed):
-    with pytest.raises(ConfigError, match=r"invalid config: seed=.*allowed: an integer in \[0, 2\*\*63 - 1"):
+    with pytest.raises(
+        ConfigError,
+        match=r"invalid config: seed=.*allowed: an integer in \[0, 9223372036854775807\] \(2\*\*63 - 1: int64",
+    ):
         validate(compose_run([f"seed={seed}"]))
 
 

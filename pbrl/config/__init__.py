@@ -13,7 +13,7 @@ import dataclasses
 
 from pbrl.config.checks import get, run_keys, validate, validate_size
 from pbrl.config.choices import INITS, MODEL_INPUTS, MODEL_VARIANTS
-from pbrl.config.keys import ConfigError, Key, Spec, check_path_part, describe
+from pbrl.config.keys import ConfigError, Key, Spec, check_key, check_path_part, describe
 from pbrl.config.rules import RULES, TASKS, owed, queries_per_generation
 from pbrl.config.schema import (
     SEED_MAX,
@@ -58,6 +58,7 @@ __all__ = [
     "Spec",
     "TaskConfig",
     "TeacherConfig",
+    "check_key",
     "check_path_part",
     "describe",
     "get",

@@ -143,6 +143,8 @@ def describe(spec: Spec, hint) -> str:
         text = spec.allowed
     elif spec.choices is not None:
         text = ", ".join(spec.choices)
+    elif spec.path:
+        text = "a non-empty name without a path separator (/ or \\) or '..'"
     elif is_list:
         order = " strictly increasing" if spec.increasing else " distinct" if spec.distinct else ""
         item = _range(spec, "")

@@ -261,7 +261,7 @@ def queries_per_generation(cfg: RunConfig) -> int:
 
 @rule(
     "schedule.episodes_per_preference",
-    f"schedule=fixed_rate: at least task.children + task.population / {MAX_QUERIES} (at most {MAX_QUERIES} preferences per generation)",
+    f"schedule=fixed_rate: at least (task.children + task.population) / {MAX_QUERIES}: at most {MAX_QUERIES} preferences per generation",
 )
 def _rate(cfg: RunConfig) -> None:
     s, n = cfg.schedule, cfg.episodes_per_generation
