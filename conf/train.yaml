@@ -10,10 +10,7 @@ defaults:
   - schedule: early_stopping
   - _self_
 
-seed: 0
-threads: 1
-budget:
-  episodes: 100000  # training episodes (children + parents), eval episodes not counted
+# seed, threads, budget.episodes, ...: the schema's defaults (docs/reference/config.md).
 
 hydra:
   run:

@@ -2,4 +2,3 @@
 name: true_return
 selection: true_return
 model: null
-history: null

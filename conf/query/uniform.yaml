@@ -1,3 +1,3 @@
 # The paper's queries: two distinct training episodes of this generation drawn uniformly.
-name: uniform
-candidates: null
+#
+# Every key is the schema's default (pbrl.config.QueryConfig).

@@ -1,6 +1,2 @@
-# One preference per episodes_per_preference training episodes (the paper observed 13-15).
-defaults:
-  - early_stopping
-  - _self_
+# One preference per episodes_per_preference training episodes (the schema's default 14; the paper observed 13-15).
 name: fixed_rate
-episodes_per_preference: 14.0

@@ -6,6 +6,5 @@ env_id: CartPole-v1
 observe: [0, 2]
 history: 4
 hidden: [16, 16]
-sigma: 0.1
 return_model: {channels: 8, levels: 3, kernel_size: 7}
 reward_model: {channels: 16, levels: 3, kernel_size: 1}

@@ -4,16 +4,12 @@
 # observe: the indices of the observation vector the agent and the model see (null: all; a
 #   Discrete observation is one-hot first). max_steps: the time limit (null: the env's registered one).
 # vector: sync (gymnasium's SyncVectorEnv) or async (AsyncVectorEnv, a process per sub-env).
+# task.env_id is required (pipelines.train names it when it is missing; observe, max_steps and vector
+# keep the schema's defaults: null, null, sync).
 # The hyperparameters below are ours (not the paper's): Pendulum-xy's policy and model sizes.
 name: ${task.env_id}   # the task's name in logs, run folders and figure panels
-env_id: ???
-observe: null
-max_steps: null
-vector: sync
 history: 8
 hidden: [32, 32]
 sigma: 0.1
-population: 16
-children: 16
 return_model: {channels: 12, levels: 3, kernel_size: 7}
 reward_model: {channels: 32, levels: 3, kernel_size: 1}

@@ -6,8 +6,3 @@ name: lunarlander_no_velocity
 env_id: LunarLander-v3
 observe: [0, 1, 4, 6, 7]
 max_steps: 400
-history: 8
-hidden: [32, 32]
-sigma: 0.1
-return_model: {channels: 12, levels: 3, kernel_size: 7}
-reward_model: {channels: 32, levels: 3, kernel_size: 1}

@@ -6,8 +6,6 @@ name: mountaincar_position
 env_id: MountainCarContinuous-v0
 observe: [0]
 max_steps: 300
-history: 8
 hidden: [16, 16]
-sigma: 0.1
 return_model: {channels: 8, levels: 3, kernel_size: 7}
 reward_model: {channels: 16, levels: 3, kernel_size: 1}

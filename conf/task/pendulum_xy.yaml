@@ -1,10 +1,8 @@
-# Pendulum-xy, Table 1.
+# Pendulum-xy, Table 1 (population 16 and children 16 are the schema's defaults).
 name: pendulum_xy
 history: 8
 hidden: [32, 64]
 sigma: 0.1
-population: 16
-children: 16
 return_model: {channels: 12, levels: 3, kernel_size: 7}  # 5497 parameters, receptive field 43
 reward_model: {channels: 32, levels: 3, kernel_size: 1}  # 5761 parameters, receptive field 1
 return_scale: 200.0  # the teacher's s (docs/feedback.md, "Teachers"): a typical spread of returns within one generation

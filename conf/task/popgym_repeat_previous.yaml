@@ -3,8 +3,5 @@
 defaults: [gym]
 name: popgym_repeat_previous
 env_id: popgym-RepeatPreviousEasy-v0
-history: 8
-hidden: [32, 32]
-sigma: 0.1
 return_model: {channels: 8, levels: 3, kernel_size: 7}
 reward_model: {channels: 16, levels: 3, kernel_size: 1}
