@@ -1,7 +1,7 @@
 """Pendulum-xy (paper sec. 4.1): gymnasium's Pendulum-v1 with the angular velocity hidden.
 
 Observation [cos θ, sin θ] float32; the dynamics, reward and reset match Pendulum-v1 bit for bit
-(the float32 torque square included: see `_powf_square`).
+(the float32 torque square included: see `powf_square`).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def pendulum_reward(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> np.ndar
 
     θ² and θ̇² go through libm ``pow`` (``np.float_power``) like gymnasium's numpy-scalar ``x**2``,
     since ``x*x`` differs from it in the last bit now and then. For float32 u, gymnasium's ``u**2``
-    is libm ``powf``; see `_powf_square` for how it is matched without a Python loop over all
+    is libm ``powf``; see `powf_square` for how it is matched without a Python loop over all
     elements. Elementwise only, so a whole episode's rewards can be computed in one call.
     """
     a = th + np.pi
@@ -67,7 +67,7 @@ def pendulum_reward(th: np.ndarray, thdot: np.ndarray, u: np.ndarray) -> np.ndar
     reward = np.float_power(thdot, 2.0)
     reward *= -0.1
     reward -= a
-    u2 = _powf_square(u) if u.dtype == np.float32 else np.float_power(u, 2.0)
+    u2 = powf_square(u) if u.dtype == np.float32 else np.float_power(u, 2.0)
     u2 *= -0.001
     reward += u2
     return reward
@@ -125,7 +125,7 @@ _libm.powf.restype = ctypes.c_float
 _libm.powf.argtypes = (ctypes.c_float, ctypes.c_float)
 
 
-def _powf_square(u: np.ndarray) -> np.ndarray:
+def powf_square(u: np.ndarray) -> np.ndarray:
     """libm ``powf(u, 2)`` for a float32 array (any shape), bit for bit, vectorised.
 
     u² is exact in float64 (a 24-bit mantissa squared fits in 53 bits), so rounding it to float32
@@ -289,7 +289,7 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
 
     # Whole episodes (pbrl.tasks.whole_episodes): the arithmetic of `step` in one compiled loop
     # (`_play_kernel`); the rewards, which nothing in the episode reads, in one numpy call at the
-    # end from the states kept per step, so the float32 torque square stays libm's (`_powf_square`).
+    # end from the states kept per step, so the float32 torque square stays libm's (`powf_square`).
     def play(self, policy, steps, obs_out, actions_out, rewards_out):
         check_play(self._needs_reset, self._t, steps, self.max_episode_steps)
         history = policy.spec.history

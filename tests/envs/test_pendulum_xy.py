@@ -57,7 +57,7 @@ def test_torque_square_is_libm_powf_bit_for_bit() -> None:
     import ctypes
     import ctypes.util
 
-    from pbrl.tasks.pendulum_xy import _powf_square
+    from pbrl.tasks.pendulum_xy import powf_square
 
     libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
     libm.powf.restype, libm.powf.argtypes = ctypes.c_float, (ctypes.c_float, ctypes.c_float)
@@ -66,11 +66,11 @@ def test_torque_square_is_libm_powf_bit_for_bit() -> None:
     ref = np.array([libm.powf(float(x), 2.0) for x in u], dtype=np.float32)
     naive = (u.astype(np.float64) ** 2).astype(np.float32)
     assert (naive != ref).sum() > 50  # the case this guards against does occur
-    np.testing.assert_array_equal(_powf_square(u).view(np.int32), ref.view(np.int32))
+    np.testing.assert_array_equal(powf_square(u).view(np.int32), ref.view(np.int32))
     # any shape and memory order (a lockstep episode squares a (steps, N) block at once)
     block = u[:96_000].reshape(-1, 32)
     for arr, want in ((block, ref[:96_000].reshape(-1, 32)), (block.T, ref[:96_000].reshape(-1, 32).T)):
-        np.testing.assert_array_equal(_powf_square(arr).view(np.int32), want.view(np.int32))
+        np.testing.assert_array_equal(powf_square(arr).view(np.int32), want.view(np.int32))
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # Pendulum-v1's own [-2, 2]

@@ -42,3 +42,12 @@ def test_bad_input_names_the_key_and_computes_nothing(tmp_path):
     out = _train("task.sigma=-1", f"hydra.run.dir={tmp_path / 'b'}")
     assert out.returncode == 2 and "task.sigma" in out.stdout + out.stderr
     assert not (tmp_path / "b" / "log.mcap").exists()
+
+
+def test_task_gym_without_env_id_is_one_line_naming_the_key(tmp_path):
+    out = _train("task=gym", f"hydra.run.dir={tmp_path / 'job'}")
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert out.returncode == 2 and lines == [
+        "error: invalid config: task.env_id is required for task=gym (task.env_id=ID, any registered gymnasium id)"
+    ], out.stdout + out.stderr
+    assert not (tmp_path / "job" / "log.mcap").exists()
