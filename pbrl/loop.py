@@ -1,7 +1,7 @@
 """The method (Fülle et al. 2023): a GA evolves memory policies, selecting on a TCN's predicted
 returns (or on the true return), while a synthetic teacher's preferences train the TCN. Reads top
 to bottom: `first_state`, then `generation` once per generation. The job around it (resume,
-checkpoints, stop requests, artifacts, the log's end) is pbrl/job/supervisor.py's.
+checkpoints, stop requests, artifacts, the log's end) is pbrl/supervisor.py's.
 
 Per generation g:
   1. 16 children = uniformly drawn parents + N(0, sigma^2) noise (appendix A.1);
@@ -26,17 +26,17 @@ import numpy as np
 
 import pbrl
 from pbrl import rng as rngs
+from pbrl import supervisor
 from pbrl.config import RunConfig, to_dict
 from pbrl.evolution import ga
 from pbrl.evolution.policy import PolicySpec, init_population
 from pbrl.evolution.rollout import Episodes, rollout
 from pbrl.feedback import gather, shapes
 from pbrl.job import directory as jobdir
-from pbrl.job import supervisor
-from pbrl.job.supervisor import RunInterrupted, Summary
 from pbrl.log.writer import EpisodeRecords
 from pbrl.loop_state import LoopState, Parts
 from pbrl.models.return_model import NonFiniteError, SelectionSignal
+from pbrl.supervisor import RunInterrupted, Summary
 from pbrl.tasks.registry import TaskEnv
 
 __all__ = ["CHOICES", "NonFiniteError", "RunInterrupted", "Summary", "first_state", "generation", "metadata", "run"]

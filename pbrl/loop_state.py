@@ -19,7 +19,7 @@ from pbrl.tasks.registry import TaskEnv
 
 @dataclass(frozen=True)
 class Parts:
-    """What every generation uses, made once by the supervisor (pbrl/job/supervisor.py)."""
+    """What every generation uses, made once by the supervisor (pbrl/supervisor.py)."""
 
     cfg: RunConfig
     spec: PolicySpec

@@ -30,6 +30,7 @@ from analysis.cli import Parser, UsageError, one_line_errors, positive
 from pbrl import rng as rngs
 from pbrl.job import artifacts
 from pbrl.log.reader import read_metadata
+from pbrl.models import model_input
 
 
 def parser() -> argparse.ArgumentParser:
@@ -218,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
         f"true return over {args.episodes} episodes (seed {args.seed}): {returns.mean():.4f} ± {returns.std(ddof=1) if args.episodes > 1 else 0.0:.4f} (mean ± sd)"
     )
     if art.model_state:
-        predicted = artifacts.predict_returns(artifacts.model_from(art), *eps.features(artifacts.model_input_of(art)))
+        predicted = artifacts.predict_returns(
+            artifacts.model_from(art), *model_input.of_episodes(artifacts.model_input_of(art), eps)
+        )
         sd = predicted.std(ddof=1) if args.episodes > 1 else 0.0
         r = (
             np.corrcoef(predicted, returns)[0, 1]

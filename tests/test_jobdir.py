@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from pbrl.config.diff import comparable_config
 from pbrl.job import checkpoint
 from pbrl.job import directory as jobdir
 from pbrl.log.reader import scan_log
@@ -51,7 +52,7 @@ def _log(path, generations: int, config=CONFIG, close: str | None = None):
 def _checkpoint(d, generation: int, config=CONFIG):
     payload = {
         "format": checkpoint.FORMAT,
-        "config": checkpoint.comparable_config(config),
+        "config": comparable_config(config),
         "state": {"generation": generation},
     }
     checkpoint.write_atomic(d / checkpoint.NAME, payload)

@@ -57,7 +57,7 @@ The other tables (`runs.py`, `rollouts.py`, `memory.py`):
 - logging overhead of the return-model run, two ways: the wall time spent inside `RunLog`'s
   methods over the time outside them (timed in the run itself: immune to the machine's speed
   drifting between runs), and the difference to runs with `RunLog` replaced by a writer that does
-  nothing (`NullRunLog`, patched into `pbrl.job.supervisor` here; pbrl itself is unchanged), on/off pairs
+  nothing (`NullRunLog`, patched into `pbrl.supervisor` here; pbrl itself is unchanged), on/off pairs
   interleaved, the fastest of each kept;
 - rollouts: one generation's Pendulum-xy training rollouts (32 episodes x 200 steps, memory policy
   H 8, hidden 32-64) with `pbrl.evolution.rollout.rollout`, then right after it the step-loop baseline

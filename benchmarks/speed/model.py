@@ -34,7 +34,7 @@ def model_throughput(
     from pbrl import rng as rngs
     from pbrl.evolution.policy import PolicySpec, init_population
     from pbrl.evolution.rollout import rollout
-    from pbrl.models import factory
+    from pbrl.models import factory, model_input
     from pbrl.tasks.registry import make_vec, task_env
 
     cfg = compose(task, condition, EPISODES_PER_GENERATION, seed)
@@ -53,7 +53,7 @@ def model_throughput(
         te.steps,
     )
     env.close()
-    features, lengths = eps.features(model.input)  # (n, T', C): T' = T + 1 with the paper's input
+    features, lengths = model_input.of_episodes(model.input, eps)  # (n, T', C): T' = T + 1 with the paper's input
     steps = features.shape[1]  # the steps the TCN reads
     pick = np.random.default_rng(seed)
     a, b = pick.integers(0, n, 256), pick.integers(0, n, 256)

@@ -107,8 +107,8 @@ def timed_run(
     wall seconds spent inside the log's methods. population P: P parents and P children
     (`task.population=P task.children=P`) instead of the task's; steps: every episode this long
     (`episode_length`, Pendulum-xy only) instead of the task's."""
-    import pbrl.job.supervisor
     import pbrl.loop
+    import pbrl.supervisor
 
     per_generation = EPISODES_PER_GENERATION if population is None else 2 * population
     if population is not None:
@@ -117,7 +117,7 @@ def timed_run(
     log_class = _timed_run_log() if logging else NullRunLog
     with (
         tempfile.TemporaryDirectory(prefix="pbrl-bench-") as tmp,
-        mock.patch.object(pbrl.job.supervisor, "RunLog", log_class),
+        mock.patch.object(pbrl.supervisor, "RunLog", log_class),
         episode_length(task, steps),
     ):
         job = Path(tmp) / "job"
@@ -159,13 +159,13 @@ def episode_length(task: str, steps: int | None):
     """Inside it, every episode of the built-in task has `steps` steps (None: unchanged), for the
     benchmark only: the task registry's entry (`pbrl.tasks.registry.BUILTIN`, which `task_env` reads) gets
     a `dataclasses.replace`d TaskEnv, and `make_vec` (in pbrl.tasks.registry and where it was imported by
-    name, pbrl.job.supervisor) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
+    name, pbrl.supervisor) builds `PendulumXYVecEnv(num_envs, max_episode_steps=steps)`."""
     if steps is None:
         yield
         return
     if task != "pendulum_xy":
         raise ValueError(f"episode length is patched for pendulum_xy only, not {task!r}")
-    import pbrl.job.supervisor
+    import pbrl.supervisor
     import pbrl.tasks.registry
     from pbrl.tasks.pendulum_xy import PendulumXYVecEnv
 
@@ -187,7 +187,7 @@ def episode_length(task: str, steps: int | None):
 
     with contextlib.ExitStack() as stack:
         stack.enter_context(mock.patch.dict(pbrl.tasks.registry.BUILTIN, {task: patched}))
-        for module in (pbrl.tasks.registry, pbrl.job.supervisor):
+        for module in (pbrl.tasks.registry, pbrl.supervisor):
             for name, function in (("make_vec", make_vec), ("task_env", task_env)):
                 if hasattr(module, name):
                     stack.enter_context(mock.patch.object(module, name, function))

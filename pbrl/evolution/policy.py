@@ -58,7 +58,7 @@ class BatchForward:
     it is in use.
 
     Call it with x (P, 1, obs_dim * H) (a view is fine): it returns its own (P, 1, act_dim) output
-    buffer, overwritten by the next call. Whole-episode kernels (`pbrl.tasks.whole_episodes`) call
+    buffer, overwritten by the next call. Whole-episode kernels (`pbrl.evolution.whole_episodes`) call
     `forward_row` with its parts directly: `params` (P, D) float32, `layout` (`layout_array`) and
     the hidden-activation scratch `hidden` (2, widest hidden layer) float32.
     """

@@ -4,7 +4,7 @@ Gymnasium sits at the edge: the vector env steps all N episodes in one call; the
 forward pass is one compiled call for all of them (`pbrl.evolution.policy.BatchForward`). Per-step arrays
 are float32, returns float64.
 
-Envs of `pbrl.tasks` play whole episodes in one compiled loop instead (`pbrl.tasks.whole_episodes`):
+Envs of `pbrl.tasks` play whole episodes in one compiled loop instead (`pbrl.evolution.whole_episodes`):
 the same numbers as the ``env.step`` loop; any other vector env goes through ``env.step``.
 
 Any other env (gymnasium's vector envs over `pbrl.tasks.gym_task` envs): episodes may end early.
@@ -24,8 +24,7 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
 from pbrl.evolution.policy import BatchForward, PolicySpec
-from pbrl.models import model_input
-from pbrl.tasks.whole_episodes import WholeEpisodes
+from pbrl.evolution.whole_episodes import WholeEpisodes
 
 
 @dataclass
@@ -58,11 +57,6 @@ class Episodes:
     def returns(self) -> np.ndarray:
         """(N,) float64 true returns: rewards accumulated in float64."""
         return self.rewards.sum(axis=1, dtype=np.float64)
-
-    def features(self, mode: str) -> tuple[np.ndarray, np.ndarray]:
-        """The return model's input for `model.input` = mode (`pbrl.models.model_input`): features
-        (N, T', obs_dim + act_dim) float32 and their lengths (N,) int64."""
-        return model_input.features(mode, self.obs, self.actions, self.final_obs, self.lengths)
 
 
 def rollout(env: gym.vector.VectorEnv, spec: PolicySpec, params: np.ndarray, seeds: np.ndarray, steps: int) -> Episodes:

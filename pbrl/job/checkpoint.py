@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from pbrl.config.diff import comparable_config, config_diff
+
 FORMAT = "pbrl-checkpoint-2"  # 2: the signal (ReturnModel / TrueReturn) saves itself; a "teacher" stream  # the payload's format key
 MAGIC = b"pbrl-checkpoint-2"  # the file's header: magic, payload digest, config digest
 NAME = "checkpoint.pt"
@@ -28,17 +30,6 @@ NAME = "checkpoint.pt"
 
 class CheckpointError(RuntimeError):
     """A checkpoint that cannot be used: corrupt, of another format, or of another config."""
-
-
-def comparable_config(config: dict) -> str:
-    """The config as compared on resume: everything but what cannot change a result."""
-    config = json.loads(json.dumps(config))
-    for key in ("progress", "live", "live_addr"):  # the live view never changes the log (tested)
-        config.get("log", {}).pop(key, None)
-    for key in ("host", "port"):  # where the labelling page is served: a resume may use another port
-        config.get("teacher", {}).pop(key, None)
-    config.pop("checkpoint", None)
-    return json.dumps(config, sort_keys=True)
 
 
 def save(path: Path, config: dict, state: dict, rngs: dict[str, np.random.Generator], signal) -> None:
@@ -119,25 +110,9 @@ def load(path: Path, config: dict) -> dict:
     return payload
 
 
-def config_diff(a: dict, b: dict) -> list[str]:
-    """The dotted keys whose values differ between two configs, as compared on resume."""
-    fa, fb = _flatten(json.loads(comparable_config(a))), _flatten(json.loads(comparable_config(b)))
-    return sorted(k for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k))
-
-
 def restore(payload: dict, rngs: dict[str, np.random.Generator], signal) -> dict:
     """Put every stream and the signal back as saved; the loop's state as `save` was given it."""
     for name, g in rngs.items():
         g.bit_generator.state = json.loads(payload["rng"][name])
     signal.load_state_dict(payload["signal"])
     return {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in payload["state"].items()}
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out

@@ -40,6 +40,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pbrl.config.diff import config_diff
 from pbrl.job import checkpoint
 from pbrl.job.lock import JobLock, JobLocked, LockInfo, lock_holder
 from pbrl.job.signals import StopRequest
@@ -112,7 +113,7 @@ def prepare(out_dir: Path, config: dict) -> Job:
     log, ckpt, resume, prev = out_dir / LOG, out_dir / checkpoint.NAME, out_dir / RESUME, out_dir / RESUME_PREV
     notes: list[str] = []
     if log.exists() and is_complete(log):
-        diff = checkpoint.config_diff(config, json.loads(read_metadata(log)["config"]))
+        diff = config_diff(config, json.loads(read_metadata(log)["config"]))
         if diff:  # not this job's result: an error, not a skip
             raise checkpoint.CheckpointError(
                 f"{log} is complete but was made with another config (differs in {', '.join(diff)}); "
@@ -172,7 +173,7 @@ def _generations(path: Path, config: dict) -> int:
     if not path.exists():
         return -1
     try:
-        if checkpoint.config_diff(config, json.loads(read_metadata(path)["config"])):
+        if config_diff(config, json.loads(read_metadata(path)["config"])):
             return -1
         return scan_log(path).counts.get("/generation", 0)
     except (LogError, KeyError, ValueError):

@@ -63,3 +63,9 @@ def features(
 def _check(mode: str) -> None:
     if mode not in INPUTS:
         raise ValueError(f"model.input={mode!r}; allowed: {', '.join(INPUTS)}")
+
+
+def of_episodes(mode: str, eps) -> tuple[np.ndarray, np.ndarray]:
+    """`features` of a batch of `pbrl.evolution.rollout.Episodes` (anything with obs, actions,
+    final_obs and lengths): (N, T', obs_dim + act_dim) float32 and (N,) int64."""
+    return features(mode, eps.obs, eps.actions, eps.final_obs, eps.lengths)

@@ -132,7 +132,7 @@ class ReturnModel:
     # -- selection ---------------------------------------------------------------------------
     def predict(self, eps: Episodes, generation: int) -> Prediction:
         """N episodes -> the members' mean predicted return (N,) and each member's (K, N)."""
-        features, lengths = eps.features(self.input)
+        features, lengths = model_input.of_episodes(self.input, eps)
         x = torch.from_numpy(features)
         mask = None if (lengths == x.shape[1]).all() else torch.from_numpy(lengths)  # padded steps masked
         with torch.no_grad():

@@ -16,7 +16,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from pbrl.evolution.policy import forward_row
-from pbrl.tasks.whole_episodes import WholeEpisodes, check_play, padded_history
+from pbrl.evolution.whole_episodes import WholeEpisodes, check_play, padded_history
 
 N_RANDOM = 4  # observations O_0..O_3 are random
 EPISODE_LENGTH = 7  # steps per episode
@@ -99,7 +99,7 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
 
     Observations (num_envs, 1) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep (episodes have a fixed length).
-    ``play`` (`pbrl.tasks.whole_episodes`) plays one whole episode with the same numbers.
+    ``play`` (`pbrl.evolution.whole_episodes`) plays one whole episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -159,7 +159,7 @@ class CopyMemoryVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         terminated = (self._true if done else self._false).copy()
         return self._obs[:, t + 1 : t + 2].copy(), rewards, terminated, self._false.copy(), {}
 
-    # Whole episodes (pbrl.tasks.whole_episodes): the observations are known from the reset, so the
+    # Whole episodes (pbrl.evolution.whole_episodes): the observations are known from the reset, so the
     # policies act on all their windows in one compiled loop; the rewards follow with `step`'s
     # arithmetic in one call. The action space is unbounded: nothing is clipped.
     def play(self, policy, steps, obs_out, actions_out, rewards_out):

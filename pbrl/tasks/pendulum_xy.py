@@ -19,8 +19,8 @@ from gymnasium.envs.classic_control import utils
 from gymnasium.vector.utils import batch_space
 
 from pbrl.evolution.policy import forward_row
+from pbrl.evolution.whole_episodes import WholeEpisodes, check_play, padded_history
 from pbrl.tasks.copy_memory import reseed
-from pbrl.tasks.whole_episodes import WholeEpisodes, check_play, padded_history
 
 try:  # the clip ufunc itself: np.clip's Python wrapper costs more than the clipping
     from numpy._core.umath import clip as _clip
@@ -214,7 +214,7 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
 
     Observations (num_envs, 2) float32, actions (num_envs, 1), rewards (num_envs,) float64.
     All sub-envs run in lockstep and are truncated after ``max_episode_steps`` steps.
-    ``play`` (`pbrl.tasks.whole_episodes`) plays one whole episode with the same numbers.
+    ``play`` (`pbrl.evolution.whole_episodes`) plays one whole episode with the same numbers.
     """
 
     metadata: dict[str, Any] = {
@@ -287,7 +287,7 @@ class PendulumXYVecEnv(gymnasium.vector.VectorEnv, WholeEpisodes):
         truncated = (self._true if done else self._false).copy()
         return _observe(self._th), reward, self._false.copy(), truncated, {}
 
-    # Whole episodes (pbrl.tasks.whole_episodes): the arithmetic of `step` in one compiled loop
+    # Whole episodes (pbrl.evolution.whole_episodes): the arithmetic of `step` in one compiled loop
     # (`_play_kernel`); the rewards, which nothing in the episode reads, in one numpy call at the
     # end from the states kept per step, so the float32 torque square stays libm's (`powf_square`).
     def play(self, policy, steps, obs_out, actions_out, rewards_out):

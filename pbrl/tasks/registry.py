@@ -5,7 +5,7 @@ loops over the built-in tasks).
 
 Two kinds of task:
 - built-in (`BUILTIN`): the paper's Copy Memory and Pendulum-xy, natively batched numpy envs with a
-  compiled whole-episode fast path (`pbrl.tasks.whole_episodes`); every episode has exactly `steps` steps;
+  compiled whole-episode fast path (`pbrl.evolution.whole_episodes`); every episode has exactly `steps` steps;
 - generic (`task.env_id` set, `conf/task/gym.yaml` and the presets): any registered gymnasium env,
   run through gymnasium's own vector envs; `task_env(cfg.task)` inspects it
   (`pbrl.tasks.gym_task.inspect`), and its episodes may end early (`steps` is the longest).

@@ -10,6 +10,7 @@ from helpers import compose_run
 
 from pbrl.job import artifacts
 from pbrl.loop import run
+from pbrl.models import model_input
 from pipelines import evaluate
 
 
@@ -50,7 +51,9 @@ def test_evaluate_prints_true_and_predicted_returns_and_writes_a_gif(log_only, t
     art = artifacts.load(log_only)
     eps = artifacts.policy_from(art).play(evaluate.episode_seeds(7, 5))
     assert f"{eps.returns.mean():.4f} ± {eps.returns.std(ddof=1):.4f}" in out
-    predicted = artifacts.predict_returns(artifacts.model_from(art), *eps.features(artifacts.model_input_of(art)))
+    predicted = artifacts.predict_returns(
+        artifacts.model_from(art), *model_input.of_episodes(artifacts.model_input_of(art), eps)
+    )
     assert f"{predicted.mean():.4f} ± {predicted.std(ddof=1):.4f}" in out
     frames = iio.imread(gif, index=None)
     assert frames.shape[0] == 2 * 7  # one frame per step of each drawn episode
@@ -105,8 +108,8 @@ def test_a_gif_of_an_early_ending_episode_stops_at_its_end(cartpole, tmp_path, c
     assert iio.imread(gif, index=None).shape[0] == int(eps.lengths[:2].sum())  # not 2 x 500 padded frames
     # the saved model predicts with the padding masked, as selection did
     art = artifacts.load(cartpole)
-    features, lengths = eps.features(
-        artifacts.model_input_of(art)
+    features, lengths = model_input.of_episodes(
+        artifacts.model_input_of(art), eps
     )  # the log's model input, with the episodes' own lengths
     assert (lengths[:2] < features.shape[1]).all()
     masked = artifacts.predict_returns(artifacts.model_from(art), features, lengths)

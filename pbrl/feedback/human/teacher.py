@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pbrl.config import ConfigError, RunConfig, to_dict
+from pbrl.config.diff import config_diff
 from pbrl.feedback import grades as grading
 from pbrl.feedback.human.server import BindError, LabelServer
 from pbrl.feedback.human.session import Session
@@ -71,7 +72,7 @@ class HumanTeacher:
     def attach(
         self, stop_requested: Callable[[], bool], previous_logs: Iterable[Path] = (), start_generation: int = 0
     ) -> int:
-        """Called by the supervisor (pbrl/job/supervisor.py) before the first query: what tells a
+        """Called by the supervisor (pbrl/supervisor.py) before the first query: what tells a
         wait to give up (the run's stop request), and the logs of an interrupted run of this config,
         whose answers of generations >= start_generation are taken back; returns how many."""
         self.stop_requested = stop_requested
@@ -154,7 +155,6 @@ def answers_from_logs(paths: Iterable[Path], start_generation: int, config: dict
     newest log first; where several logs hold the same query the newest wins. A log cut short is
     read up to its last complete chunk. With `config`, a log made with another config (as compared
     on resume) is left out: its episodes are not this run's."""
-    from pbrl.job.checkpoint import config_diff
     from pbrl.log.reader import LogError, iter_log, read_metadata
 
     found: dict[tuple, dict] = {}
