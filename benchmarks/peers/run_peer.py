@@ -21,9 +21,10 @@ it applies; every value is written to the summary):
 - --reward true_reward: the same agent trained on the env's own reward (a reference, no preferences).
 
 The run stops when its schedule is done or when its training wall time reaches --wall-cap (checked at every
-vector-env step, every preference batch and every reward-model minibatch). The training clock starts after the
-setup (venv, agent, reward net: ``setup_s`` in the summary); evaluation time is not training time: the cap and
-the points' ``wall_s`` leave it out (``elapsed_s`` has it).
+vector-env step, every preference batch, every reward-model minibatch and every agent gradient step). The
+training clock starts after the setup (venv, agent, reward net: ``setup_s`` in the summary); evaluation time is
+not training time: the cap and the points' ``wall_s`` leave it out (``elapsed_s`` has it). The summary also
+gives CPU seconds (this process, all threads), which depend less on what else the machine runs.
 
 Evaluation: the policy (deterministic, as SB3's evaluate_policy) plays --eval-episodes fresh episodes, reset
 seeds drawn like pbrl's (integers in [0, 2^31) from PCG64 keyed by (seed, "eval_seeds"), as pbrl.rng.stream),
@@ -153,6 +154,8 @@ class Progress:
         self.env_steps = self.episodes = self.preferences = self.points = 0
         self.iteration = 0
         self.reward_accuracy = self.reward_loss = None
+        self.reward_train_s = self.reward_train_cpu_s = 0.0  # in the reward trainer, evaluations left out
+        self.reward_minibatches = 0
         self.eval_s = self.eval_cpu_s = 0.0
         self.cpu0 = time.process_time()
         self.evaluator: Evaluator | None = None
@@ -173,6 +176,10 @@ class Progress:
     def train_cpu_s(self) -> float:
         """This process's CPU time (all its threads) in training: load-independent where wall time is not."""
         return time.process_time() - self.cpu0 - self.eval_cpu_s
+
+    def check_cap(self) -> None:
+        if self.train_s() >= self.cap:
+            raise WallCap
 
     def tick(self) -> None:
         """Raise WallCap past the cap; else take a point if one is due."""
@@ -397,6 +404,15 @@ def run(args: argparse.Namespace) -> dict:
     cls, policy = (RecurrentPPO, "MlpLstmPolicy") if recurrent else (PPO, "MlpPolicy")
     agent = cls(policy, env, seed=args.seed, verbose=0, device="cpu", **agent_kwargs)
     progress.agent = agent
+    # The cap is also checked before each of the agent's gradient steps (RecurrentPPO's update of one rollout
+    # takes seconds); only checked there: a point taken mid-update would see a half-updated policy.
+    optimizer_step = agent.policy.optimizer.step
+
+    def capped_step(*a, **k):
+        progress.check_cap()
+        return optimizer_step(*a, **k)
+
+    agent.policy.optimizer.step = capped_step
     progress.evaluator = Evaluator(args.task, agent, recurrent, args.eval_episodes, args.seed)
 
     config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
@@ -421,10 +437,16 @@ def run(args: argparse.Namespace) -> dict:
 
             def _training_inner_loop(self, fragment_pairs, preferences):
                 progress.tick()
+                progress.reward_minibatches += 1
                 return super()._training_inner_loop(fragment_pairs, preferences)
 
             def train(self, dataset, epoch_multiplier: float = 1.0) -> None:
-                super().train(dataset, epoch_multiplier)
+                t, c, e, ec = time.perf_counter(), time.process_time(), progress.eval_s, progress.eval_cpu_s
+                try:
+                    super().train(dataset, epoch_multiplier)
+                finally:
+                    progress.reward_train_s += time.perf_counter() - t - (progress.eval_s - e)
+                    progress.reward_train_cpu_s += time.process_time() - c - (progress.eval_cpu_s - ec)
                 for key, value in self.logger.name_to_value.items():
                     if key.endswith("reward/final/train/accuracy"):
                         progress.reward_accuracy = float(value)
@@ -525,6 +547,9 @@ def run(args: argparse.Namespace) -> dict:
         "ties": gatherer.ties if gatherer is not None else 0,
         "query_schedule": args.schedule,
         "iterations_done": progress.iteration,
+        "reward_train_s": round(progress.reward_train_s, 4),
+        "reward_train_cpu_s": round(progress.reward_train_cpu_s, 4),
+        "reward_minibatches": progress.reward_minibatches,
         "reward_accuracy": progress.reward_accuracy,
         "reward_loss": progress.reward_loss,
         "points": progress.points,

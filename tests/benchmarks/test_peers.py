@@ -1,7 +1,7 @@
 """The imitation peer (benchmarks/peers/): its tasks are pbrl's bit for bit, and a tiny run writes what it should.
 
 Needs the peer venv (`python benchmarks/peers/make_env.py`, imitation 1.0.1 on gymnasium 0.29); skipped without
-it. Each side runs under its own interpreter: pbrl's envs under this one (pbrl's venv), the peer's
+it (all but the campaign plan, which needs none). Each side runs under its own interpreter: pbrl's envs under this one (pbrl's venv), the peer's
 (benchmarks/peers/peer_envs.py) under benchmarks/peers/.venv/bin/python, on the same reset seeds and actions.
 """
 
@@ -19,13 +19,11 @@ ROOT = Path(__file__).resolve().parents[2]
 PEERS = ROOT / "benchmarks" / "peers"
 PEER_PYTHON = PEERS / ".venv" / "bin" / "python"
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        not PEER_PYTHON.exists(),
-        reason="benchmarks/peers/.venv does not exist (make it with `python benchmarks/peers/make_env.py`)",
-    ),
-]
+pytestmark = pytest.mark.slow
+needs_peer_venv = pytest.mark.skipif(
+    not PEER_PYTHON.exists(),
+    reason="benchmarks/peers/.venv does not exist (make it with `python benchmarks/peers/make_env.py`)",
+)
 
 STEPS = {"copy_memory": 7, "pendulum_xy": 200}
 FIELDS = ("obs", "rewards", "terminated", "truncated")
@@ -53,6 +51,7 @@ def _play(python: str, side: str, task: str, inputs: Path, out: Path) -> dict[st
         return {k: f[k] for k in f.files}
 
 
+@needs_peer_venv
 @pytest.mark.parametrize("task", ["copy_memory", "pendulum_xy"])
 @pytest.mark.parametrize("dtype", [np.float32, np.float64], ids=["float32", "float64"])
 def test_peer_envs_match_pbrl_bit_for_bit(task, dtype, tmp_path):
@@ -75,6 +74,7 @@ def test_peer_envs_match_pbrl_bit_for_bit(task, dtype, tmp_path):
     )
 
 
+@needs_peer_venv
 def test_oracle_teacher_is_the_synthetic_gatherer_at_temperature_0():
     out = subprocess.run(
         [str(PEER_PYTHON), str(PEERS / "peer_teacher.py")], check=True, capture_output=True, text=True, timeout=120
@@ -123,6 +123,9 @@ SUMMARY_FIELDS = {
     "ties",
     "query_schedule",
     "iterations_done",
+    "reward_train_s",
+    "reward_train_cpu_s",
+    "reward_minibatches",
     "reward_accuracy",
     "reward_loss",
     "points",
@@ -149,6 +152,7 @@ RUNS = {
 }
 
 
+@needs_peer_venv
 @pytest.mark.parametrize("name", list(RUNS))
 def test_short_peer_run_writes_points_and_summary(name, tmp_path):
     args = RUNS[name]
@@ -180,3 +184,30 @@ def test_short_peer_run_writes_points_and_summary(name, tmp_path):
     else:
         assert summary["cap_reached"] and summary["preferences"] == 0
         assert config["wall_cap"] <= summary["train_wall_s"] < config["wall_cap"] + 5.0
+
+
+def test_campaign_plan_is_the_readme_grid():
+    out = subprocess.run(
+        [sys.executable, str(PEERS / "campaign.py"), "--dry-run", "--out", "/nonexistent/peers"],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    lines = [line.split() for line in out.stdout.splitlines()]
+    assert len(lines) == 32  # Pendulum-xy: 2 algos x 2 fragments x 4 seeds + 4 references; Copy Memory: 8 + 4
+
+    def arg(line, flag):
+        return line[line.index(flag) + 1] if flag in line else None
+
+    pref = [line for line in lines if arg(line, "--reward") == "preferences"]
+    assert len(pref) == 24 and all(int(arg(line, "--seed")) in range(4) for line in pref)
+    assert {int(arg(line, "--seed")) for line in lines if arg(line, "--reward") == "true_reward"} == {0, 1}
+    assert {arg(line, "--fragment") for line in pref if arg(line, "--task") == "copy_memory"} == {"whole"}
+    assert {(arg(line, "--task"), arg(line, "--wall-cap")) for line in lines} == {
+        ("copy_memory", "250"),
+        ("pendulum_xy", "950"),
+    }
+    budgets = {(arg(line, "--task"), int(arg(line, "--seed"))): int(arg(line, "--comparisons")) for line in pref}
+    assert all(7000 <= b <= 8000 for (task, _), b in budgets.items() if task == "copy_memory"), budgets
+    assert all(6500 <= b <= 7000 for (task, _), b in budgets.items() if task == "pendulum_xy"), budgets
