@@ -1,7 +1,9 @@
 # The documentation site: pip install -e '.[docs]'; python scripts/gen_docs.py; mkdocs build --strict
 # (or zensical build --strict: Material for MkDocs reaches end of life in May 2027, and zensical,
 # its makers' successor, builds this same file). Keep to what both build: no mkdocs-only plugins;
-# the reference pages are written by scripts/gen_docs.py before the build.
+# the configuration and log reference pages are written by scripts/gen_docs.py before the build;
+# the API reference (docs/reference/api/) is rendered from the docstrings by mkdocstrings, which
+# zensical 0.1.1 runs itself (checked: both builds render the same `::: module` pages, strict).
 site_name: pbrl
 site_description: Evolutionary preference-based RL for partially observable environments
 site_dir: site
@@ -17,6 +19,20 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]  # the repository root: analysis/ and pbrl/ import from here
+          options:
+            docstring_style: null  # the docstrings are plain prose and aligned tables, not Google/NumPy sections
+            show_root_heading: true
+            show_root_full_path: true
+            show_source: false
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -34,6 +50,14 @@ nav:
   - Reference:
       - Configuration: reference/config.md
       - Log records: reference/log.md
+      - API:
+          - reference/api/index.md
+          - "Tables: log → tables": reference/api/tables.md
+          - "Metrics: tables → numbers": reference/api/metrics.md
+          - "Figures: metrics → figures": reference/api/figures.md
+          - "The report": reference/api/report.md
+          - "The other commands": reference/api/commands.md
+          - "The log reader": reference/api/log-reader.md
   - Developing pbrl: developing.md
 validation:  # strict builds fail on any of these
   omitted_files: warn

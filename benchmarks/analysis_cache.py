@@ -98,8 +98,8 @@ def measure(cmd: list[str], child_load: bool = False) -> dict:
 
 def child_load(runs: Path, cache: str) -> None:
     """`--child-load`: time load_dir in this process and print {"load_s": ...}."""
-    from analysis.cache import Cache
-    from analysis.load import load_dir
+    from analysis.tables.cache import Cache
+    from analysis.tables.load import load_dir
 
     start = time.perf_counter()
     load_dir(runs, progress=False, cache=None if cache == "none" else Cache(Path(cache)))
@@ -127,7 +127,7 @@ def _folder_bytes(path: Path) -> int:
 
 
 def run(runs: Path, repeats: int) -> dict:
-    from analysis.load import find_logs
+    from analysis.tables.load import find_logs
     from benchmarks.speed import machine
 
     logs = find_logs(runs)

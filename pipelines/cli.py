@@ -24,6 +24,9 @@ COMMANDS: dict[str, tuple[str, tuple[str, ...]]] = {
     "runs": ("analysis.runs", ()),
     "export": ("analysis.export", ()),
     "label": ("analysis.label", ()),
+    "stuck": ("analysis.stuck", ()),
+    "variants": ("analysis.variants", ()),
+    "calibration": ("analysis.calibration_trained", ()),
 }
 SUMMARIES = {  # what the modules' docstrings do not say in their first line
     "train": "one run: `pbrl train task=pendulum_xy condition=return_model seed=3`",

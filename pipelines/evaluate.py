@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cli import Parser, UsageError, one_line_errors, positive
+from analysis.commands.cli import Parser, UsageError, one_line_errors, positive
 from pbrl import rng as rngs
 from pbrl.job import artifacts
 from pbrl.log.reader import read_metadata
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
                 art.meta["task"], policy.env_id, eps.obs[i, :t], eps.actions[i, :t], eps.rewards[i, :t], int(seeds[i])
             )
         fps = args.fps or (30 if art.meta["task"] == "pendulum_xy" else 2)
-        from analysis.outputs import partial_file
+        from analysis.commands.outputs import partial_file
 
         with partial_file(args.video) as tmp:
             write_video(tmp, images, fps, args.video.suffix)

@@ -26,7 +26,7 @@ import time
 from importlib.util import find_spec
 from pathlib import Path
 
-from analysis.cli import Parser, UsageError, one_line_errors
+from analysis.commands.cli import Parser, UsageError, one_line_errors
 
 # --launcher choice -> (config in hydra/launcher, plugin module it needs, extra to pip install)
 LAUNCHERS: dict[str, tuple[str, str | None, str | None]] = {

@@ -12,7 +12,7 @@ import time
 import pytest
 from helpers import compose_run
 
-from analysis.cache import FOLDER
+from analysis.tables.cache import FOLDER
 from benchmarks import analysis_cache
 from pbrl.loop import run
 

@@ -70,7 +70,7 @@ def test_live_stream_matches_the_log(tmp_path, task):
 
 
 def test_tabs_are_the_replays_auto_selection():
-    from analysis import selection
+    from analysis.commands import selection
 
     for n in (3, 20, 200, 3125):
         assert live.tab_generations(n) == selection.select("auto", list(range(n)))

@@ -16,8 +16,9 @@ from alter import patch_chunks, retype, rewrite, set_field, zero_crc
 from google.protobuf import descriptor_pb2
 from helpers import compose_run, messages
 
-from analysis import export, report, runs
-from analysis.load import RETURN_TOLERANCE, load_run
+from analysis.commands import export, runs
+from analysis.report import command as report
+from analysis.tables.load import RETURN_TOLERANCE, load_run
 from pbrl.log.reader import LogError
 from pbrl.loop import run
 

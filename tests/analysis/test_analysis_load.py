@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.writer import Writer as ProtobufWriter
 
-from analysis.load import (
+from analysis.tables.load import (
     IDENTITY,
     TABLES,
     TruncatedLogWarning,

@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import metrics
-from analysis.load import load_dir
+from analysis.metrics import paper as metrics
+from analysis.tables.load import load_dir
 
 
 @pytest.fixture(scope="module")

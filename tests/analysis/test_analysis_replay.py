@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import rerun.chunk
 
-from analysis import replay, selection
-from analysis.load import load_run
+from analysis.commands import replay, selection
+from analysis.tables.load import load_run
 
 ROOT = Path(__file__).resolve().parents[2]
 RERUN = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))

@@ -14,8 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import report, tables
-from analysis.load import load_dir
+from analysis.metrics import table1 as tables
+from analysis.report import command as report
+from analysis.report.table1 import table1_markdown
+from analysis.tables.load import load_dir
 from pbrl.log.reader import read_metadata
 
 pytestmark = pytest.mark.slow  # builds a whole report (figures, PDFs) over the shared runs
@@ -109,7 +111,7 @@ def test_table1_is_read_from_the_metadata(produced):
     # the paper's Table 1 counts, as the logs report them
     assert t1.loc[("Return (reward) model", "Parameters")].astype(int).tolist() == [441, 441, 5497, 5761]
     assert t1.loc[("Return (reward) model", "Kernel size K")].astype(int).tolist() == [7, 1, 7, 1]
-    md = tables.table1_markdown(tables.table1(load_dir(runs / "copy_memory", progress=False).runs))
+    md = table1_markdown(tables.table1(load_dir(runs / "copy_memory", progress=False).runs))
     assert (
         "| Neurons per layer | 4 (10) |" in md
         and "| Number of layers L | 2 (2) |" in md

@@ -9,8 +9,8 @@ import pytest
 from helpers import compose_run
 from mcap.reader import make_reader
 
-from analysis import report
-from analysis.load import load_dir
+from analysis.report import command as report
+from analysis.tables.load import load_dir
 from pbrl.job.lock import JobLock
 from pbrl.loop import run
 

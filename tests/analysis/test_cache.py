@@ -20,13 +20,13 @@ import pytest
 from helpers import compose_run
 from mcap.reader import make_reader
 
-import analysis.load as load
-from analysis import cache as cache_mod
-from analysis.cache import FOLDER, Cache, log_key
+import analysis.tables.load as load
 from analysis.export import main as export_main
-from analysis.load import TABLES, find_logs, load_dir, load_run
-from analysis.report import main as report_main
-from analysis.variants import finals
+from analysis.metrics.variants import finals
+from analysis.report.command import main as report_main
+from analysis.tables import cache as cache_mod
+from analysis.tables.cache import FOLDER, Cache, log_key
+from analysis.tables.load import TABLES, find_logs, load_dir, load_run
 from pbrl.job.lock import JobLock
 from pbrl.log import schema
 from pbrl.log.reader import iter_log

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from analysis import export, replay, report, runs
+from analysis.commands import export, replay, runs
+from analysis.report import command as report
 from pipelines import evaluate
 
 

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 from helpers import mounted_tmpfs
 
-from analysis import export, label, replay, report, runs, variants
+from analysis.commands import export, label, replay, runs, variants
+from analysis.report import command as report
 from pipelines import evaluate, reproduce
 
 ROOT = Path(__file__).resolve().parents[2]

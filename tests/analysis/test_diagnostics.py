@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import diagnostics
+from analysis.metrics import heldout as diagnostics
 
 
 def _evals(pred, true, generation=0, run="r"):

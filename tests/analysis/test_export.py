@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from helpers import messages
 
-from analysis import export
+from analysis.commands import export
 from pbrl.log.reader import scan_log
 
 

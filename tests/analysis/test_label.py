@@ -15,9 +15,9 @@ pytest.importorskip("uvicorn")
 
 from helpers import compose_run, messages
 
-import analysis.label as label_cli
-from analysis import human
-from analysis.report import main as report_main
+import analysis.commands.label as label_cli
+from analysis.metrics import human
+from analysis.report.command import main as report_main
 from pbrl.log.reader import iter_log
 from pbrl.loop import run
 
@@ -133,7 +133,7 @@ def test_bad_input(tmp_path, source):
 
 
 def test_random_pairs(source):
-    from analysis.load import load_run
+    from analysis.tables.load import load_run
 
     run_ = load_run(source / "run" / "log.mcap", tables=("episodes", "preferences"))
     pairs = label_cli.choose_pairs([run_], "random", 20, np.random.default_rng(0))

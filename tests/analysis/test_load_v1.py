@@ -10,8 +10,8 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from helpers import compose_run
 from mcap_protobuf.writer import Writer
 
-from analysis.load import load_run
-from analysis.report import main as report_main
+from analysis.report.command import main as report_main
+from analysis.tables.load import load_run
 from pbrl.log import schema
 from pbrl.log.reader import LogScan, iter_log, seal
 from pbrl.loop import run

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis.outputs import MARKER, OutputFolder, marked_files, partial_file
+from analysis.commands.outputs import MARKER, OutputFolder, marked_files, partial_file
 
 ROOT = Path(__file__).resolve().parents[2]
 

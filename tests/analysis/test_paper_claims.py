@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from analysis import paper_claims
+from analysis.metrics import claims as paper_claims
 
 
 def _gens(task, condition, seed, values):

@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from helpers import compose_run, messages
 from test_analysis_replay import _read, _verify
 
-from analysis import replay
+from analysis.commands import replay
 from pbrl.loop import run
 
 

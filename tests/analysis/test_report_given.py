@@ -10,10 +10,13 @@ import pandas as pd
 import pytest
 from helpers import compose_run, messages
 
-from analysis import feedback, figures, report
-from analysis.conditions import styles
-from analysis.final import describe
-from analysis.load import load_dir
+from analysis.figures import paper as figures
+from analysis.figures import settings as feedback
+from analysis.figures.styles import styles
+from analysis.metrics.final import describe
+from analysis.report import command as report
+from analysis.report import results
+from analysis.tables.load import load_dir
 from pbrl.loop import run
 
 
@@ -73,9 +76,9 @@ def test_long_runs_are_smoothed_by_default():
         return pd.DataFrame({"run": "r", "generation": np.arange(n)})
 
     assert (
-        report.auto_smooth(gens(300)) == 1
-        and report.auto_smooth(gens(301)) == 4
-        and report.auto_smooth(gens(3125)) == 32
+        results.auto_smooth(gens(300)) == 1
+        and results.auto_smooth(gens(301)) == 4
+        and results.auto_smooth(gens(3125)) == 32
     )
     assert report.parser().parse_args(["x", "-o", "y"]).smooth is None  # auto
     assert report.parser().parse_args(["x", "-o", "y", "--smooth", "1"]).smooth == 1  # the raw curves on request
@@ -93,7 +96,7 @@ def _bars_fill_the_panel(ax) -> None:
 
 
 def test_figure4_has_no_empty_space(runs_dir):
-    from analysis import metrics
+    from analysis.metrics import paper as metrics
 
     ds = load_dir(runs_dir / "copy_memory", progress=False)
     fig = figures.figure4(metrics.model_metrics(ds.preferences, ds.models), styles(ds.identity))

@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from analysis import runs
+from analysis.commands import runs
 from pbrl.log.reader import LogScan, iter_log
 
 

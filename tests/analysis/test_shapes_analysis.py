@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 from helpers import compose_run, messages
 
-from analysis import report, shapes
-from analysis.load import load_dir
+from analysis.metrics import shapes
+from analysis.report import results
+from analysis.report import write as report_write
+from analysis.tables.load import load_dir
 from pbrl.loop import run
 
 SHAPES = {
@@ -47,7 +49,7 @@ def _tau(x, y) -> float:
 def test_effort_and_fresh_ranking_metrics(shaped):
     ds = load_dir(shaped, progress=False, jobs=1)
     ds.tables["rankings"] = shapes.load_rankings(ds.runs)
-    res = report.compute(ds)
+    res = results.compute(ds)
     gens = res.generations
     last = gens.sort_values("generation").groupby("run").tail(1).set_index("run")
     logs = {name: messages(shaped / name / "log.mcap")[1] for name in SHAPES}
@@ -91,8 +93,8 @@ def test_effort_and_fresh_ranking_metrics(shaped):
 
 def test_weighted_accuracy_and_eval_tau_and_the_report_section(shaped, tmp_path):
     ds = load_dir(shaped, progress=False, jobs=1)
-    res = report.compute(ds)
-    report.write(ds, res, tmp_path, ("png",), 50, 60, False)
+    res = results.compute(ds)
+    report_write.write(ds, res, tmp_path, ("png",), 50, 60, False)
     text = (tmp_path / "report.md").read_text()
     assert "## Rankings and graded preferences" in text
     runs = shapes.per_run(ds, res.generations, shapes.fresh(ds.tables["rankings"])).set_index("run")

@@ -9,8 +9,9 @@ import pandas as pd
 import pytest
 from helpers import compose_run
 
-from analysis import calibration_trained, stuck
-from analysis.load import load_run
+from analysis.metrics import stuck
+from analysis.metrics import trained_calibration as calibration_trained
+from analysis.tables.load import load_run
 from pbrl.job import artifacts
 from pbrl.loop import run
 
@@ -53,7 +54,7 @@ def test_trained_pairs_are_predicted_by_the_next_checkpoints_model(tmp_path):
 
 
 def test_rank_sum_p_by_hand():
-    from analysis.stats import rank_sum_p
+    from analysis.metrics.stats import rank_sum_p
 
     assert rank_sum_p([1, 2], [3, 4]) == pytest.approx(2 / 6)  # the most extreme of C(4, 2) = 6 splits, both tails
     assert rank_sum_p([1, 2, 3], [4, 5, 6]) == pytest.approx(2 / 20)

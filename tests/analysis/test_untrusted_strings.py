@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from helpers import compose_run
 
-from analysis import replay, report
+from analysis.commands import replay
+from analysis.report import command as report
 from pbrl.log import schema
 from pbrl.log.reader import iter_log, read_metadata
 from pbrl.log.writer import RunLog
@@ -74,7 +75,7 @@ def test_replay_stays_inside_out(evil_dir):
 
 
 def _run(name: str, task: str = "copy_memory", seed: int = 0):
-    from analysis.load import Run
+    from analysis.tables.load import Run
 
     return Run(
         path=Path(name) / "log.mcap",
@@ -97,7 +98,7 @@ def test_replay_names_never_collide(tmp_path):
 
 def test_the_path_guard_is_a_real_check_also_under_python_O(tmp_path):
     code = (
-        "import sys; from pathlib import Path; from analysis import replay; from analysis.load import Run\n"
+        "import sys; from pathlib import Path; from analysis import replay; from analysis.tables.load import Run\n"
         "replay.safe_file_name = lambda text, limit=150: '../outside'\n"
         "run = Run(Path('r/log.mcap'), 'r', {'task': 't', 'condition': 'c', 'seed': '0'}, {}, True, '', {})\n"
         "try:\n    replay.outputs([run, run], Path(sys.argv[1]))\nexcept ValueError as err:\n    print('refused:', err)\n"

@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 from helpers import messages
 
-from analysis import variants
+from analysis.commands import variants as variants_command
+from analysis.metrics import variants
 
 
 def test_final_at_an_episode_budget_is_the_mean_of_the_last_generations_up_to_it(runs_dir):
@@ -28,6 +29,6 @@ def test_runs_that_never_reach_the_budget_are_left_out(runs_dir):
 
 def test_command_writes_both_csvs(runs_dir, tmp_path):
     out = tmp_path / "v.csv"
-    assert variants.main([str(runs_dir / "copy_memory"), "--keys", "model.dropout", "-o", str(out)]) == 0
+    assert variants_command.main([str(runs_dir / "copy_memory"), "--keys", "model.dropout", "-o", str(out)]) == 0
     table, per_run = pd.read_csv(out), pd.read_csv(out.with_suffix(".runs.csv"))
     assert len(per_run) == 6 and set(table["condition"]) == {"return_model", "reward_model", "true_return", "no_memory"}

@@ -29,8 +29,8 @@ pytest.importorskip("uvicorn")
 from helpers import compose_run, messages
 
 import pbrl.feedback.human.teacher as human_teacher
-from analysis import human
-from analysis.load import load_dir
+from analysis.metrics import human
+from analysis.tables.load import load_dir
 from pbrl.config import ConfigError
 from pbrl.loop import run
 

@@ -26,6 +26,9 @@ EXPECTED = {  # by hand: the issue's list, each with the module it aliases
     "export": ["-m", "analysis.export"],
     "label": ["-m", "analysis.label"],
     "reproduce": ["-m", "pipelines.reproduce"],
+    "stuck": ["-m", "analysis.stuck"],
+    "variants": ["-m", "analysis.variants"],
+    "calibration": ["-m", "analysis.calibration_trained"],
 }
 
 
@@ -53,6 +56,20 @@ def test_help_lists_every_subcommand_and_unknown_ones_are_an_error():
         ), name
     bad = subprocess.run([*PBRL, "trian"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "unknown subcommand 'trian'" in bad.stderr and bad.stdout == ""
+
+
+def test_every_command_module_is_a_subcommand():
+    """Every module of analysis/ and pipelines/ that runs as `python -m` (has a `__main__` block, or is
+    a package's __main__) is reachable through `pbrl`; found from the sources, not from cli.COMMANDS."""
+    found = set()
+    for path in [*(ROOT / "analysis").rglob("*.py"), *(ROOT / "pipelines").glob("*.py")]:
+        text = path.read_text()
+        module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+        if path.name == "__main__.py":
+            found.add(module.removesuffix(".__main__"))
+        elif 'if __name__ == "__main__":' in text and module != "pipelines.cli":
+            found.add(module)
+    assert {module for module, _ in cli.COMMANDS.values()} == found
 
 
 def test_subcommand_help_is_the_modules_own():

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from analysis.cache import FOLDER, Cache
+from analysis.tables.cache import FOLDER, Cache
 
 
 class UsageError(ValueError):

@@ -22,8 +22,8 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from analysis import final as finals
-from analysis.load import IDENTITY
+from analysis.metrics import final as finals
+from analysis.tables.load import IDENTITY
 
 GROUP = ["task", "condition", "group"]
 

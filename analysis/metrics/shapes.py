@@ -24,20 +24,30 @@ seed form one shape.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from analysis import figures, markdown, metrics
-from analysis import final as finals
-from analysis.feedback import REACH_SMOOTH
+from analysis.metrics import final as finals
+from analysis.metrics import paper as metrics
+from analysis.metrics.ranks import (
+    LABELS,
+    UNRANKED,
+    correct,
+    equivalents,
+    kendall_tau,
+    log_prob_orders,
+    loss,
+    pair_hits,
+    pair_targets,
+)
+from analysis.metrics.settings import REACH_SMOOTH
 from pbrl.feedback.grades import weighted_accuracy
-from pbrl.feedback.ranking import equivalents, kendall_tau, pair_hits
 from pbrl.log.reader import LogError, iter_log
-from pbrl.models.plackett_luce import UNRANKED, log_prob_orders, pair_targets
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
+
+
 RANKING_FIELDS = (
     "generation",
     "preference",
@@ -167,15 +177,11 @@ def _nanmean(x) -> float:
 
 def _log_likelihood(predicted: np.ndarray, ranks: np.ndarray) -> float:
     """log P of the given ranking: for a strict full ranking the Plackett-Luce log-probability; with
-    ties or top-m, minus the loss of pbrl/models/plackett_luce.py (ties as shared stages)."""
-    import torch
-
-    from pbrl.models.plackett_luce import loss
-
+    ties or top-m, minus the loss of `analysis.metrics.ranks.loss` (ties as shared stages)."""
     if len(set(ranks.tolist())) == len(ranks) and (ranks < UNRANKED).all():
         order = np.argsort(ranks)
         return float(log_prob_orders(predicted, order[None])[0])
-    return -float(loss(torch.from_numpy(predicted), torch.from_numpy(ranks)))
+    return -float(loss(predicted, ranks))
 
 
 def with_effort(gens: pd.DataFrame, rankings: pd.DataFrame | None, preferences: pd.DataFrame) -> pd.DataFrame:
@@ -242,8 +248,6 @@ def _ece(confidence: np.ndarray, hit: np.ndarray, bins: int = 20) -> float:
 
 def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
     """One row per model run (module docstring)."""
-    from pbrl.models.bradley_terry import LABELS, correct
-
     runs = [r for r in ds.runs if r.metadata.get("ensemble")]  # model conditions
     g = gens[gens["run"].isin([r.run for r in runs])].dropna(subset=["mean_best8"])
     last = g.sort_values("generation").groupby("run", observed=True).tail(1).set_index("run")
@@ -371,58 +375,3 @@ def compute(
         "curve_equivalents": curves["equivalents"],
         "curve_implied_pairs": curves["implied_pairs"],
     }
-
-
-def section(
-    ds,
-    out: Path,
-    gens: pd.DataFrame,
-    levels: dict[str, float] | None = None,
-    formats: tuple[str, ...] = ("png", "pdf"),
-    dpi: int = 150,
-    final_generations: int = finals.GENERATIONS,
-) -> list[str]:
-    """Writes shapes_*.csv and the curves' figures into `out`; returns the report's section (markdown
-    lines), [] without rankings or grades."""
-    from analysis.feedback import curves_figure
-
-    tables = compute(ds, gens, levels, final_generations)
-    if tables is None:
-        return []
-    for name, frame in tables.items():
-        frame.to_csv(Path(out) / f"shapes_{name}.csv", index=False)
-    for x, label in (
-        ("equivalents", "preference-equivalents asked"),
-        ("implied_pairs", "implied pairwise comparisons asked"),
-    ):
-        figures.save(curves_figure(tables[f"curve_{x}"], x, label), out, f"shapes_curves_{x}", formats, dpi)
-    image = "png" if "png" in formats else formats[0]
-    show = {k: v.round(3) for k, v in tables.items()}
-    return [
-        "## Rankings and graded preferences",
-        "",
-        "Per task and query shape (mean over seeds). Effort counted three ways: `preferences` (queries: a pair or a ranking is one), "
-        "`equivalents` (a ranking of K counts K - 1, a top-m one m) and `implied_pairs` (the pairwise comparisons a query implies). "
-        f"{finals.describe(final_generations)}; eval_kendall: Kendall's tau-b between predicted and true "
-        "returns of each generation's held-out eval episodes, mean over the same generations. accuracy: the model's fresh predictions "
-        "(before training on them) over the implied pairs of each answer, ties left out; weighted_accuracy: the same weighted by the "
-        "pair's grade (section 5.4); accuracy_oracle: against the oracle's answer (for rankings its full ranking); teacher_agreement: "
-        "the teacher's answers (a ranking's implied pairs) equal to the oracle's; kendall_given: tau-b between the model's order "
-        "and the given one; log_likelihood: of the given ranking (Plackett-Luce, ties as shared stages); ece: expected calibration "
-        "error of the implied pairs (20 equal-count bins). Data: `shapes_summary.csv`, per run `shapes_runs.csv`.",
-        "",
-        markdown.table(show["summary"]),
-        "",
-        f"Effort needed: the counts when a run's mean-of-best-8, as a rolling mean over {REACH_SMOOTH} generations, first reached "
-        "the task's `level`; mean and sd over the runs that reached it (`reached` of `runs`). Data: `shapes_reach.csv`.",
-        "",
-        markdown.table(show["reach"]),
-        "",
-        f"![Return against preference-equivalents](shapes_curves_equivalents.{image})",
-        "",
-        f"![Return against implied pairwise comparisons](shapes_curves_implied_pairs.{image})",
-        "",
-        "Curves: mean-of-best-8 against the effort so far, mean over runs, interquartile range shaded; data "
-        "`shapes_curve_equivalents.csv`, `shapes_curve_implied_pairs.csv`.",
-        "",
-    ]

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from analysis.metrics.order import ordered_groups
+
 KERNEL_COLOURS = {7: "tab:orange", 1: "tab:blue", None: "tab:green"}
 OTHER_COLOURS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
-# Paper order of the lines and bars; unknown conditions follow, sorted.
-ORDER = ("return_model", "reward_model", "true_return", "no_memory")
 
 
 @dataclass(frozen=True)
@@ -46,21 +46,6 @@ def style(
     kernel = f"K={k if k is not None else 'N/A'}"
     name = group or condition
     return Style(f"{name} ({kernel}, {memory})", f"{name}\n{kernel}", colour, "--" if history == 1 else "-")
-
-
-def ordered(conditions) -> list[str]:
-    """Conditions in the paper's order, unknown ones after it."""
-    conditions = list(dict.fromkeys(conditions))
-    known = [c for c in ORDER if c in conditions]
-    return known + sorted(c for c in conditions if c not in ORDER)
-
-
-def ordered_groups(frame: pd.DataFrame) -> list[str]:
-    """The groups of a frame with condition and group columns: by condition in the paper's order,
-    then by label."""
-    pairs = frame[["condition", "group"]].drop_duplicates()
-    rank = {c: i for i, c in enumerate(ordered(pairs["condition"]))}
-    return [g for _, g in sorted(zip(pairs["condition"].map(rank), pairs["group"]))]
 
 
 def styles(identity: pd.DataFrame) -> dict[tuple[str, str], Style]:

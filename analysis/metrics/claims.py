@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from analysis import final as finals
+from analysis.metrics import final as finals
 
 TASKS = ("copy_memory", "pendulum_xy")
 CONDITIONS = ("true_return", "return_model", "reward_model", "no_memory")

@@ -40,7 +40,7 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
-from analysis.cache import Cache, log_key
+from analysis.tables.cache import Cache, log_key
 from pbrl.job.lock import lock_holder
 from pbrl.log import schema
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -422,7 +422,7 @@ def load_dir(
 def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
     """{log: group label} (`analysis.groups`) from the metadata alone of every log whose metadata
     can be read, without reading their records (for commands that read one log at a time)."""
-    from analysis import groups
+    from analysis.tables import groups
 
     found = {}
     for log in logs:
@@ -438,7 +438,7 @@ def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
 
 def group_runs(runs: list[Run]) -> None:
     """Set each run's `group`: runs are pooled only over seeds (`analysis.groups`)."""
-    from analysis import groups
+    from analysis.tables import groups
 
     labels = groups.of_runs(runs)
     for r in runs:

@@ -20,7 +20,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from analysis.conditions import Style, ordered_groups  # noqa: E402
+from analysis.figures.styles import Style  # noqa: E402
+from analysis.metrics.order import ordered_groups  # noqa: E402
 from pbrl.tasks.registry import BUILTIN  # noqa: E402
 
 TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks/registry.py)

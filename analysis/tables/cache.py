@@ -38,7 +38,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 FORMAT = "1"  # bump when the cache's layout changes in a way SOURCES does not show
-SOURCES = ("analysis.load", "analysis.cache", "pbrl.log.reader", "pbrl.log.schema")  # what derives the tables
+SOURCES = (
+    "analysis.tables.load",
+    "analysis.tables.cache",
+    "pbrl.log.reader",
+    "pbrl.log.schema",
+)  # what derives the tables
 FOLDER = ".pbrl-cache"
 _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER = struct.Struct("<BQQQI")  # opcode 0x02, length, summary_start, summary_offset_start, summary_crc

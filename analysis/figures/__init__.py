@@ -1,0 +1,1 @@
+"""Metrics -> figures: matplotlib (Agg) drawings of the tables of `analysis.metrics`."""

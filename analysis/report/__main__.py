@@ -1,0 +1,7 @@
+"""`python -m analysis.report`: see `analysis.report`."""
+
+import sys
+
+from analysis.report.command import main
+
+sys.exit(main())
