@@ -1,11 +1,12 @@
 """`python -m analysis.export DIR -o OUT [--format parquet|csv]`: every run's records as tables.
 
-Writes OUT/episodes, OUT/preferences, OUT/models, OUT/generations (`.parquet` or `.csv`), one row per
+Writes OUT/episodes, OUT/preferences, OUT/models, OUT/generations, OUT/rankings (`.parquet` or `.csv`), one row per
 logged record with the run's identity in front (`run`, `task`, `condition`, `seed`, `kernel_size`,
 `history`), then the record's fields as in the log (docs/reference/log.md). Episodes keep their
 arrays as list columns, flat and row-major as logged: `observations` (steps * obs_dim float32),
 `actions` (steps * act_dim), `rewards` (steps). In CSV (which has no lists) they are JSON arrays of
-the float32 values, which parse back to the same float32 numbers. `--no-arrays` leaves the arrays
+the float32 values, which parse back to the same float32 numbers; a ranking's lists (`episodes`,
+`order`, `groups`, `returns`, `predicted`, ...) are list columns too (JSON arrays in CSV). `--no-arrays` leaves the arrays
 out; the tables then come from the cache of derived tables where it is valid (`analysis.cache`).
 
 Runs are read and written one at a time (a Parquet row group per run), so memory stays that of one
@@ -43,11 +44,19 @@ from analysis.tables.load import (
     group_labels,
     load_run,
     scalar_dtypes,
+    table_fields,
     warning_lines,
 )
+from pbrl.log import schema
 
 ARRAYS = ("observations", "actions", "rewards")
 _ARROW = {"int64": pa.int64(), "float64": pa.float64(), "object": pa.string(), "bool": pa.bool_()}
+_LIST_OF = {
+    "uint64[]": pa.int64(),
+    "uint32[]": pa.int64(),
+    "double[]": pa.float64(),
+    "float[]": pa.float32(),
+}  # a ranking's lists
 
 
 def schema_of(table: str, arrays: bool = True) -> pa.Schema:
@@ -62,7 +71,13 @@ def schema_of(table: str, arrays: bool = True) -> pa.Schema:
         pa.field("kernel_size", pa.int64()),
         pa.field("history", pa.int64()),
     ]
-    fields += [pa.field(name, _ARROW[dtype]) for name, dtype in scalar_dtypes(TABLES[table]).items()]
+    topic = TABLES[table]
+    kinds = dict(schema.TOPICS[topic][1])
+    scalar = scalar_dtypes(topic)
+    fields += [
+        pa.field(name, _ARROW[scalar[name]] if name in scalar else pa.list_(_LIST_OF[kinds[name]]))
+        for name in table_fields(topic)
+    ]
     if table == "episodes" and arrays:
         fields += [pa.field(name, pa.list_(pa.float32())) for name in ARRAYS]
     return pa.schema(fields)
@@ -85,6 +100,8 @@ def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
         col = frame[f.name]
         if f.name in ARRAYS:
             columns.append(_list_column(col))
+        elif pa.types.is_list(f.type):  # a ranking's lists (tuples)
+            columns.append(pa.array([list(v) for v in col], type=f.type))
         elif f.name == "kernel_size":
             columns.append(pa.array(col.astype("Int64"), type=pa.int64()))  # NA without a model: null
         elif f.type == pa.string():  # pandas strings, categories (role) or str objects
@@ -95,15 +112,17 @@ def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
 
 
 def _csv_ready(t: pa.Table) -> pa.Table:
-    """List columns as JSON text, for CSV."""
-    for name in ARRAYS:
-        if name in t.column_names:
-            i = t.column_names.index(name)
+    """List columns as JSON text, for CSV (the episodes' arrays as float32 values)."""
+    for i, f in enumerate(t.schema):
+        if not pa.types.is_list(f.type):
+            continue
+        if f.name in ARRAYS:
             text = [
-                json.dumps(np.asarray(v, dtype=np.float32).tolist())
-                for v in t.column(name).to_numpy(zero_copy_only=False)
+                json.dumps(np.asarray(v, dtype=np.float32).tolist()) for v in t.column(i).to_numpy(zero_copy_only=False)
             ]
-            t = t.set_column(i, pa.field(name, pa.string()), pa.array(text, type=pa.string()))
+        else:
+            text = [json.dumps(v) for v in t.column(i).to_pylist()]
+        t = t.set_column(i, pa.field(f.name, pa.string()), pa.array(text, type=pa.string()))
     return t
 
 

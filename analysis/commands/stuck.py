@@ -29,7 +29,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.metrics.stuck import FINAL_GENERATIONS, per_step, stuck_at, windows
-from analysis.tables.load import LogError, find_logs, load_run
+from analysis.tables.load import find_logs, load_dir
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,17 +44,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.window < 1:
         p.error(f"--window {args.window}: must be >= 1")
     try:
-        logs = find_logs(args.folder)
+        find_logs(args.folder)  # a missing folder: one line
     except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    ds = load_dir(args.folder, arrays=True, want_arrays=lambda g, role: role == "eval", progress=False)
+    for bad in ds.bad:
+        print(f"skipped: {bad.reason}", file=sys.stderr)
     tables = []
-    for path in logs:
-        try:
-            run = load_run(path, root=args.folder, arrays=True, want_arrays=lambda g, role: role == "eval")
-        except LogError as err:
-            print(f"skipped: {err}", file=sys.stderr)
-            continue
+    for run in ds.runs:
         if not run.complete or not run.metadata["kernel_size"]:
             continue
         gens = run.tables["generations"].set_index("generation")["mean_best8"]

@@ -12,12 +12,8 @@ Per task, origin (`live` run or `offline` labels file) and labeler, and over all
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
-
-from pbrl.log.reader import LogError, iter_log, scan_log
 
 COLUMNS = [
     "task",
@@ -33,37 +29,6 @@ COLUMNS = [
 ]
 
 
-def labels_files(paths: list[Path]) -> list[Path]:
-    """The labels files among other MCAP files (those with a `pbrl_labels` metadata record)."""
-    out = []
-    for p in paths:
-        try:
-            if "pbrl_labels" in scan_log(p).metadata:
-                out.append(p)
-        except (LogError, OSError):
-            continue
-    return out
-
-
-def read_labels(path: Path) -> pd.DataFrame:
-    from google.protobuf.json_format import MessageToDict
-
-    rows = [
-        MessageToDict(
-            m,
-            preserving_proto_field_name=True,
-            always_print_fields_with_no_presence=True,
-            unquote_int64_if_possible=True,
-        )
-        for topic, m, _ in iter_log(path, topics={"/label"})
-    ]
-    frame = pd.DataFrame(rows)
-    if len(frame):
-        frame["prob_first"] = pd.to_numeric(frame["prob_first"], errors="coerce")
-        frame["response_s"] = pd.to_numeric(frame["response_s"], errors="coerce")
-    return frame
-
-
 def answers(ds) -> pd.DataFrame:
     """Every human answer: task, origin, labeler, label, oracle_label, prob_first, response_s."""
     cols = ["task", "origin", "labeler", "label", "oracle_label", "prob_first", "response_s"]
@@ -72,10 +37,9 @@ def answers(ds) -> pd.DataFrame:
     if len(p) and "source" in p:
         live = p[p["source"] == "human"].assign(origin="live")
         parts.append(live[[c for c in cols]])
-    for path in labels_files(ds.others):
-        frame = read_labels(path)
-        if len(frame):
-            parts.append(frame.assign(origin="offline")[cols])
+    offline = ds.tables.get("labels")
+    if offline is not None and len(offline):
+        parts.append(offline.assign(origin="offline")[cols])
     if not parts:
         return pd.DataFrame(columns=cols)
     out = pd.concat(parts, ignore_index=True)

@@ -2,7 +2,7 @@
 
 Recomputed from the logs' raw records:
 
-    rankings       one row per /ranking record (runs with query.k > 2), read by `load_rankings`,
+    rankings       one row per /ranking record (runs with query.k > 2; the loader's `rankings` table),
                    with the model's fresh metrics at the moment of asking: its accuracy over the
                    implied pairs (against the given ranking and the oracle's), Kendall's tau-b
                    between its order and the given one, and the Plackett-Luce log-likelihood of the
@@ -43,28 +43,8 @@ from analysis.metrics.ranks import (
 )
 from analysis.metrics.settings import REACH_SMOOTH
 from pbrl.feedback.grades import weighted_accuracy
-from pbrl.log.reader import LogError, iter_log
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
-
-
-RANKING_FIELDS = (
-    "generation",
-    "preference",
-    "episodes",
-    "label",
-    "order",
-    "groups",
-    "returns",
-    "oracle_order",
-    "oracle_groups",
-    "predicted",
-    "top",
-    "source",
-    "query_score",
-    "response_s",
-    "labeler",
-)
 
 
 def shape_label(config: dict) -> str:
@@ -89,26 +69,6 @@ def shape_label(config: dict) -> str:
         else f" {s.get('name', 'early_stopping')}"
     )
     return label + rate
-
-
-def load_rankings(runs) -> pd.DataFrame:
-    """One row per /ranking record of the runs whose config has query.k > 2 (others are not read)."""
-    rows = []
-    for r in runs:
-        if r.config.get("query", {}).get("k", 2) <= 2:
-            continue
-        try:
-            for _, m, _ in iter_log(r.path, topics={"/ranking"}):
-                rows.append(
-                    {"run": r.run, "task": r.metadata["task"], **{f: _value(getattr(m, f)) for f in RANKING_FIELDS}}
-                )
-        except LogError:  # a cut or damaged log: its intact records were read (the run is listed as such)
-            pass
-    return pd.DataFrame(rows, columns=["run", "task", *RANKING_FIELDS])
-
-
-def _value(v):
-    return v if isinstance(v, (int, float, str)) else tuple(v)
 
 
 def fresh(rankings: pd.DataFrame) -> pd.DataFrame:

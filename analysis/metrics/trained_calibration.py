@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.metrics import paper as metrics
-from analysis.tables.load import LogError, find_logs, load_run
+from analysis.tables.load import load_dir
 from pbrl.job import artifacts
 from pbrl.models import model_input
 
@@ -59,17 +59,15 @@ def expected_calibration_error(bins: pd.DataFrame) -> float:
 
 def both_curves(folder: Path, bins: int = 20) -> pd.DataFrame:
     fresh, trained = [], []
-    for path in find_logs(folder):
-        try:
-            run = load_run(path, root=folder, arrays=True, want_arrays=lambda g, role: role != "eval")
-        except LogError as err:
-            print(f"skipped: {err}", file=sys.stderr)
-            continue
+    ds = load_dir(folder, arrays=True, want_arrays=lambda g, role: role != "eval", progress=False)
+    for bad in ds.bad:
+        print(f"skipped: {bad.reason}", file=sys.stderr)
+    for run in ds.runs:
         if not run.complete or not run.metadata["kernel_size"]:
             continue
-        ident = {"run": run.run, "task": run.metadata["task"], "condition": run.metadata["condition"]}
+        ident = {k: run.identity[k] for k in ("run", "task", "condition", "group")}
         fresh.append(run.tables["preferences"].assign(**ident))
-        trained.append(trained_predictions(path, run).assign(**ident))
+        trained.append(trained_predictions(run.path, run).assign(**ident))
     parts = []
     for name, frames in (("fresh", fresh), ("trained", trained)):
         if frames:

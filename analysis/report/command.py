@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             keep = [r for r in ds.runs if r.complete]
             group_runs(keep)
             ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})
-            ds.tables = {name: concat(keep, name) for name in TABLES}
+            ds.tables = {**{name: concat(keep, name) for name in TABLES}, "labels": ds.labels}
         res = compute(ds, args.bins, args.window, args.points, args.smooth, args.final_generations)
         write(ds, res, stage, args.formats, args.window, args.dpi, progress, dict(args.level))
         folder.commit()

@@ -102,8 +102,6 @@ def compute(
 ) -> Results:
     """All metric tables of a loaded Dataset (curves smoothed by a per-run rolling mean over `smooth`
     generations; None: `auto_smooth`)."""
-    if "rankings" not in ds.tables:  # /ranking records of runs with query.k > 2 (analysis/shapes.py)
-        ds.tables["rankings"] = shapes.load_rankings(ds.runs)
     gens = shapes.with_effort(
         metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences
     )

@@ -1,9 +1,9 @@
-"""A per-log cache of the tables `analysis.load.load_run` derives from a log, as Parquet files, so
+"""A per-log cache of the tables `analysis.tables.load.load_run` derives from a log, as Parquet files, so
 that a second analysis of the same logs skips reading them. The log stays the single source of
 truth: the cache is derived, never required, and may be deleted at any time.
 
 Where: beside each log, `<log's folder>/.pbrl-cache/<log name>.<table>.parquet` (one file per table
-of `analysis.load.TABLES`: the records' scalar fields, no per-step arrays), or under one folder
+of `analysis.tables.load.TABLES`: the records' scalar fields, no per-step arrays), or under one folder
 given as `Cache(folder)` (`--cache-dir`): `<folder>/<digest of the log's absolute path>/...`.
 
 Key (`log_key`), computed from the log at every use: SHA-256 of FORMAT, the source of the modules
@@ -100,7 +100,7 @@ def _key(fd: int, size: int, mtime_ns: int) -> str | None:
 
 @dataclass(frozen=True)
 class Hit:
-    """A log's cached tables (the keys of `analysis.load.TABLES` asked for) and metadata records."""
+    """A log's cached tables (the keys of `analysis.tables.load.TABLES` asked for) and metadata records."""
 
     metadata: dict[str, str]
     end: dict[str, str]
@@ -156,15 +156,17 @@ class Cache:
 
 
 def _to_arrow(frame: pd.DataFrame) -> pa.Table:
-    """Column by column, values as they are (NaN stays NaN, not null; object columns hold strings)."""
-    return pa.table(
-        {
-            c: pa.array(col)
-            if col.dtype == "category"
-            else pa.array(col.to_numpy(), type=pa.string() if col.dtype == object else None)
-            for c, col in frame.items()
-        }
-    )
+    """Column by column, values as they are (NaN stays NaN, not null; object columns hold strings,
+    or tuples of numbers: a ranking's lists, stored as Arrow lists)."""
+    return pa.table({c: _column(col) for c, col in frame.items()})
+
+
+def _column(col: pd.Series) -> pa.Array:
+    if col.dtype == "category":
+        return pa.array(col)
+    if col.dtype == object and any(isinstance(v, tuple) for v in col):
+        return pa.array([list(v) for v in col])
+    return pa.array(col.to_numpy(), type=pa.string() if col.dtype == object else None)
 
 
 def _from_arrow(table: pa.Table, dtypes: dict[str, str]) -> pd.DataFrame:
@@ -174,6 +176,8 @@ def _from_arrow(table: pa.Table, dtypes: dict[str, str]) -> pd.DataFrame:
         col = table.column(name)
         if dtype == "category":
             columns[name] = col.to_pandas()
+        elif pa.types.is_list(col.type):  # tuples, as they were
+            columns[name] = pd.Series([tuple(v) for v in col.to_pylist()], dtype=object)
         else:  # numpy: int64, float64 and bool as stored; strings as Python str objects
             columns[name] = col.to_numpy(zero_copy_only=False)
     frame = pd.DataFrame(columns)

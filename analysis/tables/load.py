@@ -41,6 +41,7 @@ from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
 from analysis.tables.cache import Cache, log_key
+from analysis.tables.labels import load_labels_files
 from pbrl.job.lock import lock_holder
 from pbrl.log import schema
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -48,7 +49,14 @@ from pbrl.models import model_input
 
 LOG_NAME = "log.mcap"
 IDENTITY = ("run", "task", "condition", "group", "seed", "kernel_size", "history")  # group: analysis.groups
-TABLES = {"episodes": "/episode", "preferences": "/preference", "models": "/model", "generations": "/generation"}
+TABLES = {
+    "episodes": "/episode",
+    "preferences": "/preference",
+    "models": "/model",
+    "generations": "/generation",
+    "rankings": "/ranking",  # query.k > 2: one row per ranking query (its lists as tuples)
+}
+ARRAY_TOPICS = ("/episode",)  # whose list fields are per-step arrays: read only on request, never cached
 # The metadata keys the analysis reads; a log without them is not one it understands.
 READABLE_VERSIONS = (
     "1",
@@ -102,6 +110,26 @@ def scalar_fields(topic: str) -> list[str]:
 def scalar_dtypes(topic: str) -> dict[str, str]:
     """pandas dtype of each scalar field (so that an empty table has the same dtypes as a full one)."""
     return {name: _DTYPES[kind] for name, kind in schema.TOPICS[topic][1] if not kind.endswith("[]")}
+
+
+def list_fields(topic: str) -> list[str]:
+    """The repeated fields a topic's table holds (as tuples): none for ARRAY_TOPICS, whose arrays are
+    read only on request."""
+    if topic in ARRAY_TOPICS:
+        return []
+    return [name for name, kind in schema.TOPICS[topic][1] if kind.endswith("[]")]
+
+
+def table_fields(topic: str) -> list[str]:
+    """The columns of a topic's table (after IDENTITY), in schema order: its scalar and list fields."""
+    keep = set(scalar_fields(topic)) | set(list_fields(topic))
+    return [name for name, _ in schema.TOPICS[topic][1] if name in keep]
+
+
+def table_dtypes(topic: str) -> dict[str, str]:
+    """pandas dtype of each column of a topic's table (list fields: object, holding tuples)."""
+    scalar = scalar_dtypes(topic)
+    return {name: scalar.get(name, "object") for name in table_fields(topic)}
 
 
 @dataclass
@@ -201,6 +229,15 @@ class Dataset:
         return self.tables["generations"]
 
     @property
+    def rankings(self) -> pd.DataFrame:
+        return self.tables["rankings"]
+
+    @property
+    def labels(self) -> pd.DataFrame:
+        """The answers of the labels files among `others` (`analysis.tables.labels`)."""
+        return self.tables["labels"]
+
+    @property
     def identity(self) -> pd.DataFrame:
         """One row per run: the IDENTITY columns."""
         return _identity_frame([r.identity for r in self.runs])
@@ -240,7 +277,7 @@ def load_run(
         role)` is true (all of them when it is None); the others hold None there.
     tables: which of TABLES to read.
     progress: called with the number of messages read since the last call (every 4096).
-    cache: where the tables are cached (`analysis.cache`; default beside the log), None: no cache.
+    cache: where the tables are cached (`analysis.tables.cache`; default beside the log), None: no cache.
         Without arrays, a valid entry is read instead of the log; a complete read stores one.
     Raises LogError naming the file when it is not a readable pbrl log of this schema.
     """
@@ -251,74 +288,18 @@ def load_run(
     key = log_key(path) if cache is not None else None
     hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
     if hit is not None:
-        if progress is not None:
-            progress(sum(len(f) for f in hit.tables.values()))
-        return Run(
-            path,
-            _run_name(path, root),
-            hit.metadata,
-            hit.end,
-            True,
-            "",
-            hit.tables,
-            running=_running(path),
-            wall_s=_summary_wall_s(path),
-        )
+        return _cached_run(path, root, hit, progress)
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
-    wanted = {TABLES[t]: t for t in tables}
-    missing = schema.missing_fields(metadata["schema_version"])  # fields an older log lacks
-    stored = {topic: [f for f in scalar_fields(topic) if f not in missing.get(topic, {})] for topic in wanted}
-    getters = {topic: operator.attrgetter(*stored[topic]) for topic in wanted}
-    rows: dict[str, list[tuple]] = {topic: [] for topic in wanted}
-    arrays_of: list[tuple] = []
-    scan = LogScan(path)
-    read_arrays = arrays and "/episode" in wanted
-    since = 0
-    sums: list[tuple[float, float]] = []  # per episode read: float64 sum of its stored rewards, and of their magnitudes
-    first = last = None
-    try:
-        for topic, msg, log_time in iter_log(path, topics=set(wanted), scan=scan):
-            rows[topic].append(getters[topic](msg))
-            first = log_time if first is None else first
-            last = log_time
-            if topic == "/episode":
-                rewards = np.array(msg.rewards, dtype=np.float32)
-                sums.append((rewards.sum(dtype=np.float64), np.abs(rewards).sum(dtype=np.float64)))
-                if read_arrays:
-                    wanted_here = want_arrays is None or want_arrays(msg.generation, msg.role)
-                    arrays_of.append(_episode_arrays(msg, rewards) if wanted_here else (None,) * 4)
-            since += 1
-            if progress is not None and since == 4096:
-                progress(since)
-                since = 0
-    except LogError:
-        raise
-    except AttributeError as err:  # the file's schema lacks a field this analysis reads
-        raise LogError(f"{path}: schema mismatch ({err})") from err
-    except Exception as err:  # corrupt bytes in a chunk (zstd, protobuf decode), an unknown channel, ...
-        raise LogError(f"{path}: corrupt log ({type(err).__name__}: {err})") from err
-    if progress is not None and since:
-        progress(since)
-    if scan.altered:
-        raise LogError(f"{path}: altered log ({scan.damage})")
-    if "/episode" in wanted:
-        check_returns(path, rows["/episode"], stored["/episode"], sums)
-    frames = {}
-    for topic, name in wanted.items():
-        frame = pd.DataFrame.from_records(rows[topic], columns=stored[topic])
-        for col, default in missing.get(topic, {}).items():  # oracle_label = label (version 1), the rest constant
-            frame[col] = frame["label"] if col == "oracle_label" else default
-        frame = frame[scalar_fields(topic)].astype(scalar_dtypes(topic))
-        if "role" in frame:
-            frame["role"] = frame["role"].astype("category")
-        frames[name] = frame
+    read = _read_records(path, metadata, tables, arrays, want_arrays, progress)
+    frames = _frames(read, metadata)
     running = _running(path)
+    scan = read.scan
     end = scan.metadata.get("pbrl_end", {})
     if key is not None and scan.complete and not scan.damage and end and not running:
         cache.store(path, key, metadata, end, frames)  # before the arrays: they stay in the log
-    if read_arrays:
-        columns = zip(*arrays_of) if arrays_of else ((),) * 4
+    if read.read_arrays:
+        columns = zip(*read.arrays_of) if read.arrays_of else ((),) * 4
         for name, values in zip(("observations", "actions", "rewards", "final_observation"), columns):
             frames["episodes"][name] = pd.Series(values, dtype=object)
     run = Run(
@@ -332,18 +313,132 @@ def load_run(
         damage=scan.damage,
         running=running,
         # a complete log: from its summary, as a cached read gives it; else the records read
-        wall_s=_summary_wall_s(path) if scan.complete else (last - first) / 1e9 if first is not None else float("nan"),
+        wall_s=_summary_wall_s(path) if scan.complete else read.seconds,
     )
     if not run.complete:
-        warnings.warn(
-            f"{path}: {'running (' + run.running + '); ' if run.running else ''}"
-            f"{'damaged' if run.damaged else 'truncated'} log; recovered {run.records} records "
-            f"({', '.join(f'{len(f)} {n}' for n, f in frames.items())}) "
-            + (f"before the damage ({scan.damage})" if run.damaged else "up to its last complete chunk"),
-            TruncatedLogWarning,
-            stacklevel=2,
-        )
+        _warn_partial(run, scan)
     return run
+
+
+def _cached_run(path: Path, root: Path | None, hit, progress: Callable[[int], None] | None) -> Run:
+    """The Run of a valid cache entry (a complete, undamaged, closed log)."""
+    if progress is not None:
+        progress(sum(len(f) for f in hit.tables.values()))
+    return Run(
+        path,
+        _run_name(path, root),
+        hit.metadata,
+        hit.end,
+        True,
+        "",
+        hit.tables,
+        running=_running(path),
+        wall_s=_summary_wall_s(path),
+    )
+
+
+@dataclass
+class _Records:
+    """What one pass over a log's messages gathered, per topic read: the rows (tuples in `stored`
+    order) and, for episodes, the float64 sums of their rewards and the arrays asked for."""
+
+    scan: LogScan
+    wanted: dict[str, str]  # topic -> table name
+    stored: dict[str, list[str]]  # topic -> the fields the log's schema version has, in order
+    missing: dict[str, dict[str, object]]  # topic -> fields an older log lacks, with their value
+    rows: dict[str, list[tuple]]
+    sums: list[tuple[float, float]] = field(default_factory=list)  # per episode: sum of rewards, of |rewards|
+    arrays_of: list[tuple] = field(default_factory=list)
+    read_arrays: bool = False
+    first: int | None = None  # log time of the first and the last message read (ns)
+    last: int | None = None
+
+    @property
+    def seconds(self) -> float:
+        return (self.last - self.first) / 1e9 if self.first is not None else float("nan")
+
+
+def _read_records(path: Path, metadata: dict, tables, arrays: bool, want_arrays, progress) -> _Records:
+    """One pass over the log: every message of the topics of `tables`, decoded to its stored fields
+    (list fields as tuples); LogError for a log that cannot be trusted (altered, corrupt, a schema
+    mismatch, an episode whose true_return is not the sum of its rewards)."""
+    wanted = {TABLES[t]: t for t in tables}
+    missing = schema.missing_fields(metadata["schema_version"])  # fields an older log lacks
+    stored = {topic: [f for f in table_fields(topic) if f not in missing.get(topic, {})] for topic in wanted}
+    read = _Records(LogScan(path), wanted, stored, missing, {topic: [] for topic in wanted})
+    read.read_arrays = arrays and "/episode" in wanted
+    getters = {topic: _row_getter(topic, stored[topic]) for topic in wanted}
+    since = 0
+    try:
+        for topic, msg, log_time in iter_log(path, topics=set(wanted), scan=read.scan):
+            read.rows[topic].append(getters[topic](msg))
+            read.first = log_time if read.first is None else read.first
+            read.last = log_time
+            if topic == "/episode":
+                _episode_read(read, msg, want_arrays)
+            since += 1
+            if progress is not None and since == 4096:
+                progress(since)
+                since = 0
+    except LogError:
+        raise
+    except AttributeError as err:  # the file's schema lacks a field this analysis reads
+        raise LogError(f"{path}: schema mismatch ({err})") from err
+    except Exception as err:  # corrupt bytes in a chunk (zstd, protobuf decode), an unknown channel, ...
+        raise LogError(f"{path}: corrupt log ({type(err).__name__}: {err})") from err
+    if progress is not None and since:
+        progress(since)
+    if read.scan.altered:
+        raise LogError(f"{path}: altered log ({read.scan.damage})")
+    if "/episode" in wanted:
+        check_returns(path, read.rows["/episode"], stored["/episode"], read.sums)
+    return read
+
+
+def _row_getter(topic: str, fields: list[str]) -> Callable:
+    """msg -> the tuple of its `fields`; repeated fields (a ranking's lists) as tuples of numbers."""
+    get = operator.attrgetter(*fields)
+    lists = [i for i, f in enumerate(fields) if f in set(list_fields(topic))]
+    if len(fields) == 1:
+        return (lambda msg: (tuple(get(msg)),)) if lists else (lambda msg: (get(msg),))
+    if not lists:
+        return get
+    return lambda msg: tuple(tuple(v) if i in lists else v for i, v in enumerate(get(msg)))
+
+
+def _episode_read(read: _Records, msg, want_arrays) -> None:
+    """An episode's rewards summed (for check_returns) and its arrays kept when asked for."""
+    rewards = np.array(msg.rewards, dtype=np.float32)
+    read.sums.append((rewards.sum(dtype=np.float64), np.abs(rewards).sum(dtype=np.float64)))
+    if read.read_arrays:
+        wanted_here = want_arrays is None or want_arrays(msg.generation, msg.role)
+        read.arrays_of.append(_episode_arrays(msg, rewards) if wanted_here else (None,) * 4)
+
+
+def _frames(read: _Records, metadata: dict) -> dict[str, pd.DataFrame]:
+    """The tables of the rows read, with the fields an older log lacks filled in and the schema's dtypes."""
+    frames = {}
+    for topic, name in read.wanted.items():
+        frame = pd.DataFrame.from_records(read.rows[topic], columns=read.stored[topic])
+        for col, default in read.missing.get(topic, {}).items():  # oracle_label = label (version 1), the rest constant
+            frame[col] = frame["label"] if col == "oracle_label" else default
+        frame = frame[table_fields(topic)].astype(table_dtypes(topic))
+        if "role" in frame:
+            frame["role"] = frame["role"].astype("category")
+        frames[name] = frame
+    return frames
+
+
+def _warn_partial(run: Run, scan: LogScan) -> None:
+    """The one TruncatedLogWarning of a log read in part."""
+    warnings.warn(
+        f"{run.path}: {'running (' + run.running + '); ' if run.running else ''}"
+        f"{'damaged' if run.damaged else 'truncated'} log; recovered {run.records} records "
+        f"({', '.join(f'{len(f)} {n}' for n, f in run.tables.items())}) "
+        + (f"before the damage ({scan.damage})" if run.damaged else "up to its last complete chunk"),
+        TruncatedLogWarning,
+        stacklevel=3,
+    )
 
 
 def _summary_wall_s(path: Path) -> float:
@@ -416,6 +511,7 @@ def load_dir(
                 pool.shutdown(cancel_futures=True)
     group_runs(ds.runs)
     ds.tables = {name: concat(ds.runs, name) for name in tables}
+    ds.tables["labels"] = load_labels_files(ds.others, cache)
     return ds
 
 
@@ -460,7 +556,7 @@ def concat(runs: list[Run], name: str) -> pd.DataFrame:
     """One table over several runs, with the IDENTITY columns in front (run, task, condition as
     pandas strings; kernel_size nullable Int64, NA without a model)."""
     if not runs:
-        empty = pd.DataFrame({k: pd.Series(dtype=v) for k, v in scalar_dtypes(TABLES[name]).items()})
+        empty = pd.DataFrame({k: pd.Series(dtype=v) for k, v in table_dtypes(TABLES[name]).items()})
         return pd.concat([_identity_frame([]), empty], axis=1)
     body = pd.concat([r.tables[name] for r in runs], ignore_index=True)
     rows = np.repeat(np.arange(len(runs)), [len(r.tables[name]) for r in runs])  # each row's run
