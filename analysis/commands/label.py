@@ -137,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-def label(args) -> int:
+def _checked_input(args) -> list[Path]:
+    """The logs to label from; LabelError for an -o that exists or has no folder, a bad --n, no logs."""
     out: Path = args.output
     if out.exists():
         raise LabelError(f"{out} exists; a labels file is never overwritten (choose another -o)")
@@ -151,6 +152,12 @@ def label(args) -> int:
         raise LabelError(str(err)) from err
     if not logs:
         raise LabelError(f"{args.source}: no log.mcap under it")
+    return logs
+
+
+def _pairs_to_ask(args, logs: list[Path]) -> tuple[list, pd.DataFrame, dict]:
+    """The runs (scalar tables), the pairs chosen from them, and the chosen episodes with their arrays
+    ((run index, episode) -> row with observations, actions, true_return)."""
     root = args.source if args.source.is_dir() else None
     cache = cache_of(args)  # the scalar tables; the chosen episodes' arrays always come from the log
     with warning_lines():
@@ -174,6 +181,13 @@ def label(args) -> int:
             wanted = set(chosen["episode_a"]) | set(chosen["episode_b"])
             for r in e[e["episode"].isin(wanted)].itertuples(index=False):
                 episodes[(k, int(r.episode))] = r
+    return runs, pairs, episodes
+
+
+def label(args) -> int:
+    out: Path = args.output
+    logs = _checked_input(args)
+    runs, pairs, episodes = _pairs_to_ask(args, logs)
 
     from pbrl.feedback.human.labels import LabelsFile
     from pbrl.feedback.human.server import BindError, LabelServer

@@ -12,6 +12,8 @@ claims only when nothing is missing.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 import pandas as pd
 
@@ -95,25 +97,48 @@ def claims(
 ) -> pd.DataFrame:
     """The side-by-side table. table1_rows: dicts with task, variant, params, receptive_field_table1,
     receptive_field (one per task and trained model variant, from the logs' metadata)."""
-    last_n = final_generations
-    per_run = final_returns(generations, last_n)
-    stats = per_run.groupby(["task", "condition"], observed=True)["final"].agg(["mean", "std", "size"])
+    per_run = final_returns(generations, final_generations)
+    c = _Claims(episodes, summary, generations, calibration, table1_rows, final_generations, per_run)
+    for section in (_figure2_and_sections_5_1_to_5_3, _footnote14, _footnote15, _section5_4, _table1):
+        section(c)
+    return pd.DataFrame(c.rows, columns=COLUMNS)
 
-    def final(task: str, cond: str) -> tuple[float, float]:
-        if (task, cond) not in stats.index:
+
+@dataclass
+class _Claims:
+    """What the claims are checked against, and the rows found so far."""
+
+    episodes: pd.DataFrame
+    summary: pd.DataFrame
+    generations: pd.DataFrame
+    calibration: pd.DataFrame
+    table1_rows: list[dict]
+    last_n: int
+    per_run: pd.DataFrame
+    rows: list[dict] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.stats = self.per_run.groupby(["task", "condition"], observed=True)["final"].agg(["mean", "std", "size"])
+
+    def final(self, task: str, cond: str) -> tuple[float, float]:
+        """Mean and sd over seeds of a condition's finals (NaN without runs)."""
+        if (task, cond) not in self.stats.index:
             return np.nan, np.nan
-        row = stats.loc[(task, cond)]
+        row = self.stats.loc[(task, cond)]
         return float(row["mean"]), float(row["std"])
 
-    rows: list[dict] = []
+    def add(self, section, claim, paper, ours, holds, note=""):
+        self.rows.append(dict(section=section, claim=claim, paper=paper, pbrl=ours, holds=holds, note=note))
 
-    def add(section, claim, paper, ours, holds, note=""):
-        rows.append(dict(section=section, claim=claim, paper=paper, pbrl=ours, holds=holds, note=note))
 
-    def verdict(ok) -> str:
-        return "n/a" if ok is None else ("yes" if ok else "no")
+def _verdict(ok) -> str:
+    return "n/a" if ok is None else ("yes" if ok else "no")
 
-    # Figure 2 orderings (sections 5.1-5.3).
+
+def _figure2_and_sections_5_1_to_5_3(c: _Claims) -> None:
+    """Figure 2's orderings and the comparisons of sections 5.1-5.3."""
+    final, add, verdict = c.final, c.add, _verdict
+    per_run, generations = c.per_run, c.generations
     for task in ("copy_memory", "pendulum_xy"):
         text, order = _ordering(per_run, task)
         want = ["true_return", "return_model", "reward_model", "no_memory"]
@@ -173,7 +198,11 @@ def claims(
         verdict(ok),
     )
 
-    # Footnote 14: the optimum and the level reached.
+
+def _footnote14(c: _Claims) -> None:
+    """Footnote 14: the optimum and the level reached."""
+    final, add, verdict = c.final, c.add, _verdict
+    episodes, last_n = c.episodes, c.last_n
     for cond in ("true_return", "return_model"):
         m, sd = final("copy_memory", cond)
         add(
@@ -200,7 +229,11 @@ def claims(
             verdict(None if np.isnan(m) else abs(m + 400) <= 200),
         )
 
-    # Footnote 15: where the Copy Memory reward model and the memoryless policy sit.
+
+def _footnote15(c: _Claims) -> None:
+    """Footnote 15: where the Copy Memory reward model and the memoryless policy sit."""
+    final, add, verdict = c.final, c.add, _verdict
+    per_run = c.per_run
     rw, rw_sd = final("copy_memory", "reward_model")
     runs = per_run[(per_run["task"] == "copy_memory") & (per_run["condition"] == "reward_model")]
     near = int(((runs["final"] - REWARD_MODEL_OPTIMUM).abs() <= 0.25).sum())
@@ -222,7 +255,11 @@ def claims(
         "a bound, so ours must not exceed it",
     )
 
-    # Section 5.4: preference rate and calibration.
+
+def _section5_4(c: _Claims) -> None:
+    """Section 5.4: preference rate and calibration."""
+    add, verdict = c.add, _verdict
+    summary, calibration = c.summary, c.calibration
     for (task, cond), g in summary[summary["preferences"] > 0].groupby(["task", "condition"], observed=True):
         rate = g["episodes"].sum() / g["preferences"].sum()
         add(
@@ -246,7 +283,11 @@ def claims(
             + ("" if ece >= 0.05 else "; " + WHY_NOT["calibration"]),
         )
 
-    # Table 1 from the logs' metadata.
+
+def _table1(c: _Claims) -> None:
+    """Table 1 from the logs' metadata."""
+    add, verdict = c.add, _verdict
+    table1_rows = c.table1_rows
     for r in table1_rows:
         paper = PAPER_TABLE1.get((r["task"], r["variant"]))
         if paper is None:
@@ -262,7 +303,6 @@ def claims(
             if r["receptive_field"] != r["receptive_field_table1"]
             else "",
         )
-    return pd.DataFrame(rows, columns=COLUMNS)
 
 
 def table1_rows(runs) -> list[dict]:

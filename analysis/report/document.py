@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pandas as pd
+
 from analysis.figures import paper as figures
 from analysis.metrics import final as finals
 from analysis.metrics import inventory
@@ -13,43 +15,25 @@ from analysis.tables.load import Dataset
 
 
 def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window: int, extra: list[str] = ()) -> str:
+    """report.md: the opening and the claims, the paper's figures and Table 1, the sections of
+    `extra` (held-out diagnostics, settings, shapes, human labels), the runs, seeds and bad logs."""
     image = "png" if "png" in formats else formats[0]
+    lines = [
+        *_opening(ds, res),
+        *_paper_figures(res, image, window),
+        *extra,  # sections of other modules (analysis.report.heldout, settings, shapes, human)
+        *_runs_and_seeds(res),
+        *_problems(ds, res),
+    ]
+    if lines[-1] == "":
+        lines.append("None.")
+    return "\n".join(lines) + "\n"
+
+
+def _opening(ds: Dataset, res: Results) -> list[str]:
+    """The title, what was loaded, what the runs achieved, and the paper's claims (or why not)."""
     tasks = ", ".join(markdown.escape(figures.task_title(t)) for t in sorted(ds.identity["task"].unique())) or "none"
     definition = finals.describe(res.final_generations)
-    smoothed = smoothing_note(res.smooth)
-    s = res.summary
-    rate = (
-        s[s["preferences"] > 0]
-        .groupby(["task", "group"])
-        .agg(
-            runs=("run", "size"),
-            preferences=("preferences", "sum"),
-            episodes=("episodes", "sum"),
-            rate_mean=("preference_rate", "mean"),
-            rate_min=("preference_rate", "min"),
-            rate_max=("preference_rate", "max"),
-        )
-        .reset_index()
-    )
-    rate.insert(5, "episodes_per_preference", rate["episodes"] / rate["preferences"])
-    fig4 = res.figure4.drop(columns="condition").rename(
-        columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"}
-    )
-    runs_cols = [
-        "run",
-        "task",
-        "group",
-        "seed",
-        "status",
-        "generations",
-        "episodes",
-        "preferences",
-        "final_mean_best8",
-        "error_rate",
-        "loss",
-        "preference_rate",
-        "wall_s",
-    ]
     if res.claims is not None:
         claims = [
             f"Each claim of sections 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
@@ -64,7 +48,7 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
             + "; ".join(markdown.escape(m) for m in res.claims_missing)
             + "."
         ]
-    lines = [
+    return [
         "# pbrl analysis report",
         "",
         f"Logs under {markdown.code(ds.root)}: {len(ds.runs) + len(ds.bad)} found, {len(ds.runs)} runs loaded "
@@ -84,6 +68,36 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "",
         *claims,
         "",
+    ]
+
+
+def _rate_table(s: pd.DataFrame) -> pd.DataFrame:
+    """Per task and group: preferences and episodes pooled over its runs, and the runs' own rates."""
+    rate = (
+        s[s["preferences"] > 0]
+        .groupby(["task", "group"])
+        .agg(
+            runs=("run", "size"),
+            preferences=("preferences", "sum"),
+            episodes=("episodes", "sum"),
+            rate_mean=("preference_rate", "mean"),
+            rate_min=("preference_rate", "min"),
+            rate_max=("preference_rate", "max"),
+        )
+        .reset_index()
+    )
+    rate.insert(5, "episodes_per_preference", rate["episodes"] / rate["preferences"])
+    return rate
+
+
+def _paper_figures(res: Results, image: str, window: int) -> list[str]:
+    """Figures 2-4, the preference rate and Table 1, with their captions."""
+    smoothed = smoothing_note(res.smooth)
+    rate = _rate_table(res.summary)
+    fig4 = res.figure4.drop(columns="condition").rename(
+        columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"}
+    )
+    return [
         "## Figure 2: return over training",
         "",
         f"![Figure 2](figure2.{image})",
@@ -127,7 +141,28 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "",
         table1_markdown(res.table1, figures.task_title) if len(res.table1.columns) else "_(no runs)_",
         "",
-        *extra,  # sections of other modules (analysis/human.py)
+    ]
+
+
+def _runs_and_seeds(res: Results) -> list[str]:
+    """The runs table (the columns that fit a page) and the seeds table."""
+    definition = finals.describe(res.final_generations)
+    runs_cols = [
+        "run",
+        "task",
+        "group",
+        "seed",
+        "status",
+        "generations",
+        "episodes",
+        "preferences",
+        "final_mean_best8",
+        "error_rate",
+        "loss",
+        "preference_rate",
+        "wall_s",
+    ]
+    return [
         "## Runs",
         "",
         markdown.table(res.runs[[c for c in runs_cols if c in res.runs.columns]]) if len(res.runs) else "_(none)_",
@@ -138,9 +173,12 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
         "",
         markdown.table(res.seeds),
         "",
-        "## Missing or bad logs",
-        "",
     ]
+
+
+def _problems(ds: Dataset, res: Results) -> list[str]:
+    """One line per missing seed, bad, truncated, damaged or unanalysed log, and run that did not complete."""
+    lines = ["## Missing or bad logs", ""]
     where = lambda path: markdown.code(inventory.relative(path, ds.root))
     missing = res.seeds[res.seeds["missing_seeds"] != ""]
     for row in missing.itertuples():
@@ -161,6 +199,4 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
                 f"- ended {markdown.escape(r.status)}: {where(r.path)}: "
                 + "; ".join(markdown.escape(f"{k}={v}") for k, v in r.end.items() if k != "status")
             )
-    if lines[-1] == "":
-        lines.append("None.")
-    return "\n".join(lines) + "\n"
+    return lines

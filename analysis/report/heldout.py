@@ -32,6 +32,47 @@ def write(
     """The figures and CSVs into `out`; returns the report's markdown lines for them."""
     image = "png" if "png" in formats else formats[0]
     smoothed = smoothing_note(smooth_n)
+    _figures(tables, styles, out, formats, dpi)
+    for name in ("eval_scatter", "rank_correlation", "rank_correlation_curves", "accuracy_curves", "loss_curves"):
+        tables[name].to_csv(out / f"{name}.csv", index=False)
+    per_run = finals.per_run(tables["rank_correlation"], final_generations, value="rank_correlation")
+    final = (
+        per_run.groupby(["task", "group"], observed=True)
+        .agg(runs=("final", "size"), rank_correlation=("final", "mean"), generations=("final_generations", "max"))
+        .reset_index()
+    )
+    return [
+        "## Return model on held-out episodes",
+        "",
+        f"![Predicted against true return](eval_predictions.{image})",
+        "",
+        f"![Rank correlation over training](rank_correlation.{image})",
+        "",
+        "The eval episodes (8 per generation) are never shown to the model or the teacher. Top: the model's "
+        "predicted return against the true return for each run's last generation (`eval_scatter.csv`); the "
+        "Bradley-Terry loss sees only differences of returns, so each run's model has its own offset (and a scale "
+        "set by the teacher's certainty, not by the task's rewards): the ordering is what can be right. Bottom: "
+        "Spearman's rank correlation between the two over each generation's eval episodes (`rank_correlation.csv`; "
+        f"curves `rank_correlation_curves.csv`).{smoothed} Table: each run's mean over its last {final_generations} generations "
+        "(the window of the final return), then the mean over seeds.",
+        "",
+        markdown.table(final) if len(final) else "_(no eval episodes with a predicted return)_",
+        "",
+        "## Model training over time",
+        "",
+        f"![Fresh accuracy](accuracy_curves.{image})",
+        "",
+        f"![Training loss](loss_curves.{image})",
+        "",
+        "Fresh accuracy: each generation's queries predicted by the model before it trains on them (ties left out, "
+        "p = 0.5 counts half). Loss: each model round's mean Bradley-Terry loss on its minibatches. Mean over the seeds "
+        f"of a group, IQR shaded (`accuracy_curves.csv`, `loss_curves.csv`).{smoothed}",
+        "",
+    ]
+
+
+def _figures(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int) -> None:
+    """eval_predictions, rank_correlation, accuracy_curves and loss_curves, in each format."""
     figures.save(scatter_figure(tables["eval_scatter"], styles), out, "eval_predictions", formats, dpi)
     figures.save(
         figures.lines(
@@ -69,39 +110,3 @@ def write(
         formats,
         dpi,
     )
-    for name in ("eval_scatter", "rank_correlation", "rank_correlation_curves", "accuracy_curves", "loss_curves"):
-        tables[name].to_csv(out / f"{name}.csv", index=False)
-    per_run = finals.per_run(tables["rank_correlation"], final_generations, value="rank_correlation")
-    final = (
-        per_run.groupby(["task", "group"], observed=True)
-        .agg(runs=("final", "size"), rank_correlation=("final", "mean"), generations=("final_generations", "max"))
-        .reset_index()
-    )
-    return [
-        "## Return model on held-out episodes",
-        "",
-        f"![Predicted against true return](eval_predictions.{image})",
-        "",
-        f"![Rank correlation over training](rank_correlation.{image})",
-        "",
-        "The eval episodes (8 per generation) are never shown to the model or the teacher. Top: the model's "
-        "predicted return against the true return for each run's last generation (`eval_scatter.csv`); the "
-        "Bradley-Terry loss sees only differences of returns, so each run's model has its own offset (and a scale "
-        "set by the teacher's certainty, not by the task's rewards): the ordering is what can be right. Bottom: "
-        "Spearman's rank correlation between the two over each generation's eval episodes (`rank_correlation.csv`; "
-        f"curves `rank_correlation_curves.csv`).{smoothed} Table: each run's mean over its last {final_generations} generations "
-        "(the window of the final return), then the mean over seeds.",
-        "",
-        markdown.table(final) if len(final) else "_(no eval episodes with a predicted return)_",
-        "",
-        "## Model training over time",
-        "",
-        f"![Fresh accuracy](accuracy_curves.{image})",
-        "",
-        f"![Training loss](loss_curves.{image})",
-        "",
-        "Fresh accuracy: each generation's queries predicted by the model before it trains on them (ties left out, "
-        "p = 0.5 counts half). Loss: each model round's mean Bradley-Terry loss on its minibatches. Mean over the seeds "
-        f"of a group, IQR shaded (`accuracy_curves.csv`, `loss_curves.csv`).{smoothed}",
-        "",
-    ]

@@ -266,129 +266,146 @@ def iter_log(
         if f.read(len(MAGIC)) != MAGIC:
             raise LogError(f"{path}: not an MCAP file (bad magic)")
         whole_file = _ends_with_magic(f)  # a finished file: a read error in it is damage, not a cut
-        factory = DecoderFactory()
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, tuple[str, Callable[[bytes], Any]]] = {}
-        reader = _Records(f)
-        records = reader.records
-        chunk_counts: dict[int, int] | None = None  # messages per channel of the chunk just read ...
-        index_counts: dict[int, int] = {}  # ... and what the message indexes after it say
-        chunk_at = 0
-        total = 0
-        footer = data_end = False
-        sealed: list[tuple[str, int]] = []
-        unsealed: list[tuple[str, int]] = []
-        checked: dict[tuple[str, str, bytes], str] = {}  # (topic, schema name, schema data) -> schema_mismatch
-
-        def by_pbrl() -> bool:
-            """Written by pbrl's writer (its metadata come first), so every CRC field is set."""
-            return bool(sealed) or "pbrl" in scan.metadata or "pbrl_labels" in scan.metadata
-
-        def check_index() -> None:
-            nonlocal chunk_counts
-            if chunk_counts is not None and index_counts != chunk_counts:
-                raise _Damage(
-                    f"chunk at byte {chunk_at}: its message indexes list {_lost(index_counts, channels)} "
-                    f"but it holds {_lost(chunk_counts, channels)}"
-                )
-            chunk_counts = None
-
-        def take(content, counts: dict[int, int], in_chunk: bool):
-            """Message, Schema and Channel records, inside a chunk or not: count and yield the messages.
-            A chunk's channel records replace earlier ones; the summary's repeat them and keep the first."""
-            nonlocal total
-            for rec in content:
-                if isinstance(rec, Message):
-                    topic, decode = channels[rec.channel_id]
-                    counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
-                    scan.counts[topic] = scan.counts.get(topic, 0) + 1
-                    total += 1
-                    if topics is None or topic in topics:
-                        yield topic, decode(rec.data), rec.log_time
-                elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel) and (in_chunk or rec.id not in channels):
-                    stored = schemas.get(rec.schema_id)
-                    key = (rec.topic, stored.name, stored.data) if stored is not None else (rec.topic, "", b"")
-                    if key not in checked:
-                        checked[key] = schema_mismatch(rec.topic, stored)
-                    if checked[key]:
-                        raise LogError(f"{path}: schema mismatch: {checked[key]}")
-                    channels[rec.id] = (rec.topic, _decoder(path, rec, schemas, classes, factory))
-
+        one = _Pass(path, f, scan, topics, classes)
         try:
-            while True:
-                try:
-                    record = next(records)
-                except StopIteration:
-                    break
-                if isinstance(record, MessageIndex):
-                    if chunk_counts is None:
-                        raise _Damage(f"message index without its chunk at byte {reader.offset}")
-                    index_counts[record.channel_id] = len(record.records)
-                    continue
-                check_index()
-                if isinstance(record, _SUMMARY_ONLY) and not data_end:
-                    raise _Damage(f"{type(record).__name__} record in the data section at byte {reader.offset}")
-                if isinstance(record, (Chunk, Message, Metadata)) and data_end:
-                    raise _Damage(f"{type(record).__name__} record after the data section at byte {reader.offset}")
-                if isinstance(record, DataEnd):
-                    data_end = True
-                elif isinstance(record, MetadataIndex) and record.name not in scan.metadata:
-                    raise _Damage(
-                        f"the summary indexes a metadata record {record.name!r} at byte {record.offset} that was not read"
-                    )
-                if isinstance(record, Chunk):
-                    chunk_at, whole = reader.offset, reader.record_whole
-                    try:
-                        inner = _chunk_records(record, require_crc=by_pbrl())
-                    except _Altered as err:
-                        raise _Altered(f"chunk at byte {chunk_at}: {err}") from None
-                    except Exception as err:  # CRC mismatch, zstd/lz4 errors, a garbled record inside
-                        if not whole:
-                            raise  # a chunk cut short by a kill: truncation
-                        raise _Damage(f"chunk at byte {chunk_at}: {type(err).__name__}: {err}") from None
-                    chunk_counts, index_counts = {}, {}
-                    yield from take(inner, chunk_counts, in_chunk=True)
-                elif isinstance(
-                    record, (Message, Schema, Channel)
-                ):  # pbrl writes no messages outside chunks; other writers may
-                    yield from take((record,), {}, in_chunk=False)
-                elif isinstance(record, Metadata):
-                    scan.metadata.setdefault(record.name, _unsealed(record, reader.offset))
-                    (sealed if SEAL in record.metadata else unsealed).append((record.name, reader.offset))
-                    if sealed and unsealed:
-                        name, at = unsealed[0]
-                        raise _Damage(
-                            f"metadata record {name!r} at byte {at} has no digest in a log whose records are sealed"
-                        )
-                elif isinstance(record, Statistics) and record.message_count != total:
-                    raise _Damage(
-                        f"the summary counts {record.message_count} messages but the chunks hold {total}: "
-                        f"{record.message_count - total} records lost"
-                    )
-                elif isinstance(record, Footer):
-                    _check_summary(f, record, reader.offset, by_pbrl())
-                    footer = True
-            check_index()
-            scan.complete = footer
+            for record in one.reader.records:
+                yield from one.record(record)
+            one.check_index()
+            scan.complete = one.footer
         except _Damage as err:
             scan.damage, scan.altered = str(err), isinstance(err, _Altered)
         except LogError:
             raise
         except _READ_ERRORS as err:
-            if whole_file or footer:
-                scan.damage = f"{type(err).__name__}: {err} (in the record at byte {reader.offset})"
+            if whole_file or one.footer:
+                scan.damage = f"{type(err).__name__}: {err} (in the record at byte {one.reader.offset})"
             else:
                 scan.error = f"{type(err).__name__}: {err}"
         if scan.damage:
             scan.complete = False
             lost = []
             if scan.damage.startswith("chunk at byte") and " holds " not in scan.damage:
-                lost.append(f"the damaged chunk held {_lost(_indexed_after(f, reader), channels)}")
-            unread = _unread(f, channels, scan.counts) if whole_file else None
+                lost.append(f"the damaged chunk held {_lost(_indexed_after(f, one.reader), one.channels)}")
+            unread = _unread(f, one.channels, scan.counts) if whole_file else None
             lost.append(f"records not read: {unread}" if unread else "nothing after it was read")
             scan.damage = scan.error = f"damaged: {scan.damage}; {'; '.join(lost)}"
+
+
+class _Pass:
+    """One pass over a log's records (`iter_log`): the schemas and channels seen, the message counts
+    of the chunk just read and of its message indexes, and the checks each record must pass."""
+
+    def __init__(self, path: Path, f, scan: LogScan, topics: set[str] | None, classes: dict[str, type] | None):
+        self.path, self.scan, self.topics, self.classes, self.f = path, scan, topics, classes, f
+        self.factory = DecoderFactory()
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, tuple[str, Callable[[bytes], Any]]] = {}
+        self.reader = _Records(f)
+        self.chunk_counts: dict[int, int] | None = None  # messages per channel of the chunk just read ...
+        self.index_counts: dict[int, int] = {}  # ... and what the message indexes after it say
+        self.chunk_at = 0
+        self.total = 0
+        self.footer = self.data_end = False
+        self.sealed: list[tuple[str, int]] = []
+        self.unsealed: list[tuple[str, int]] = []
+        self.checked: dict[tuple[str, str, bytes], str] = {}  # (topic, schema name, schema data) -> schema_mismatch
+
+    def by_pbrl(self) -> bool:
+        """Written by pbrl's writer (its metadata come first), so every CRC field is set."""
+        return bool(self.sealed) or "pbrl" in self.scan.metadata or "pbrl_labels" in self.scan.metadata
+
+    def check_index(self) -> None:
+        if self.chunk_counts is not None and self.index_counts != self.chunk_counts:
+            raise _Damage(
+                f"chunk at byte {self.chunk_at}: its message indexes list {_lost(self.index_counts, self.channels)} "
+                f"but it holds {_lost(self.chunk_counts, self.channels)}"
+            )
+        self.chunk_counts = None
+
+    def record(self, record) -> Iterator[tuple[str, Any, int]]:
+        """Check one record of the file's sequence and yield the messages it holds."""
+        offset = self.reader.offset
+        if isinstance(record, MessageIndex):
+            if self.chunk_counts is None:
+                raise _Damage(f"message index without its chunk at byte {offset}")
+            self.index_counts[record.channel_id] = len(record.records)
+            return
+        self.check_index()
+        self.check_place(record, offset)
+        if isinstance(record, Chunk):
+            yield from self.chunk(record)
+        elif isinstance(
+            record, (Message, Schema, Channel)
+        ):  # pbrl writes no messages outside chunks; other writers may
+            yield from self.take((record,), {}, in_chunk=False)
+        elif isinstance(record, Metadata):
+            self.metadata(record, offset)
+        elif isinstance(record, Statistics) and record.message_count != self.total:
+            raise _Damage(
+                f"the summary counts {record.message_count} messages but the chunks hold {self.total}: "
+                f"{record.message_count - self.total} records lost"
+            )
+        elif isinstance(record, Footer):
+            _check_summary(self.f, record, offset, self.by_pbrl())
+            self.footer = True
+
+    def check_place(self, record, offset: int) -> None:
+        """Summary records only after the data section's end, data records only before it."""
+        if isinstance(record, _SUMMARY_ONLY) and not self.data_end:
+            raise _Damage(f"{type(record).__name__} record in the data section at byte {offset}")
+        if isinstance(record, (Chunk, Message, Metadata)) and self.data_end:
+            raise _Damage(f"{type(record).__name__} record after the data section at byte {offset}")
+        if isinstance(record, DataEnd):
+            self.data_end = True
+        elif isinstance(record, MetadataIndex) and record.name not in self.scan.metadata:
+            raise _Damage(
+                f"the summary indexes a metadata record {record.name!r} at byte {record.offset} that was not read"
+            )
+
+    def chunk(self, record: Chunk) -> Iterator[tuple[str, Any, int]]:
+        self.chunk_at, whole = self.reader.offset, self.reader.record_whole
+        try:
+            inner = _chunk_records(record, require_crc=self.by_pbrl())
+        except _Altered as err:
+            raise _Altered(f"chunk at byte {self.chunk_at}: {err}") from None
+        except Exception as err:  # CRC mismatch, zstd/lz4 errors, a garbled record inside
+            if not whole:
+                raise  # a chunk cut short by a kill: truncation
+            raise _Damage(f"chunk at byte {self.chunk_at}: {type(err).__name__}: {err}") from None
+        self.chunk_counts, self.index_counts = {}, {}
+        yield from self.take(inner, self.chunk_counts, in_chunk=True)
+
+    def metadata(self, record: Metadata, offset: int) -> None:
+        self.scan.metadata.setdefault(record.name, _unsealed(record, offset))
+        (self.sealed if SEAL in record.metadata else self.unsealed).append((record.name, offset))
+        if self.sealed and self.unsealed:
+            name, at = self.unsealed[0]
+            raise _Damage(f"metadata record {name!r} at byte {at} has no digest in a log whose records are sealed")
+
+    def take(self, content, counts: dict[int, int], in_chunk: bool) -> Iterator[tuple[str, Any, int]]:
+        """Message, Schema and Channel records, inside a chunk or not: count and yield the messages.
+        A chunk's channel records replace earlier ones; the summary's repeat them and keep the first."""
+        for rec in content:
+            if isinstance(rec, Message):
+                topic, decode = self.channels[rec.channel_id]
+                counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+                self.scan.counts[topic] = self.scan.counts.get(topic, 0) + 1
+                self.total += 1
+                if self.topics is None or topic in self.topics:
+                    yield topic, decode(rec.data), rec.log_time
+            elif isinstance(rec, Schema):
+                self.schemas[rec.id] = rec
+            elif isinstance(rec, Channel) and (in_chunk or rec.id not in self.channels):
+                self.channel(rec)
+
+    def channel(self, rec: Channel) -> None:
+        stored = self.schemas.get(rec.schema_id)
+        key = (rec.topic, stored.name, stored.data) if stored is not None else (rec.topic, "", b"")
+        if key not in self.checked:
+            self.checked[key] = schema_mismatch(rec.topic, stored)
+        if self.checked[key]:
+            raise LogError(f"{self.path}: schema mismatch: {self.checked[key]}")
+        self.channels[rec.id] = (rec.topic, _decoder(self.path, rec, self.schemas, self.classes, self.factory))
 
 
 def _unread(f, channels: dict, counts: dict[str, int]) -> str:
