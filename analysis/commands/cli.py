@@ -80,7 +80,7 @@ def one_line_errors(main: Callable[[list[str] | None], int]) -> Callable[[list[s
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
-    """`--no-cache` and `--cache-dir DIR`: how the command uses the cache of derived tables (analysis.cache)."""
+    """`--no-cache` and `--cache-dir DIR`: how the command uses the cache of derived tables (analysis.tables.cache)."""
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--no-cache",

@@ -7,16 +7,16 @@ arrays as list columns, flat and row-major as logged: `observations` (steps * ob
 `actions` (steps * act_dim), `rewards` (steps). In CSV (which has no lists) they are JSON arrays of
 the float32 values, which parse back to the same float32 numbers; a ranking's lists (`episodes`,
 `order`, `groups`, `returns`, `predicted`, ...) are list columns too (JSON arrays in CSV). `--no-arrays` leaves the arrays
-out; the tables then come from the cache of derived tables where it is valid (`analysis.cache`).
+out; the tables then come from the cache of derived tables where it is valid (`analysis.tables.cache`).
 
 Runs are read and written one at a time (a Parquet row group per run), so memory stays that of one
 run. Parquet files open with pandas (`pd.read_parquet`), polars (`pl.read_parquet`) and DuckDB
-(`SELECT * FROM 'OUT/episodes.parquet'`). `group` is the run's group (`analysis.groups`: the runs
+(`SELECT * FROM 'OUT/episodes.parquet'`). `group` is the run's group (`analysis.tables.groups`: the runs
 it is pooled with, which differ from it only in the seed), from every log's metadata read first.
 Logs that cannot be read, or whose records were altered, are skipped with one line each.
 
 The tables are complete or absent: written into a staging folder inside OUT and moved into place
-at the end, `complete.json` last (`analysis.outputs`), so a killed export leaves no partial table.
+at the end, `complete.json` last (`analysis.commands.outputs`), so a killed export leaves no partial table.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def _list_column(arrays: pd.Series) -> pa.ListArray:
 
 
 def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
-    """One run's table (with identity columns, as `analysis.load.concat` gives it) -> Arrow."""
+    """One run's table (with identity columns, as `analysis.tables.load.concat` gives it) -> Arrow."""
     schema = schema_of(table, arrays=all(a in frame for a in ARRAYS))
     columns = []
     for f in schema:
@@ -136,7 +136,7 @@ def export(
 ) -> dict[str, Path]:
     """Write the four tables of every log under `path` into `out`; returns table -> file. Logs that
     cannot be read are skipped with a line on stderr; UsageError when none can. arrays: the episodes'
-    per-step arrays too (read from the logs); cache: as for `analysis.load.load_run`."""
+    per-step arrays too (read from the logs); cache: as for `analysis.tables.load.load_run`."""
     path, out = Path(path), Path(out)
     logs = find_logs(path)
     root = path if path.is_dir() else None

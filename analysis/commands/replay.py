@@ -3,7 +3,7 @@
 Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`); the entities and the
 blueprint are `pbrl.viz.viewer`'s, shared with the live view (`log.live=rerun`):
     metrics/mean_best8, metrics/loss, metrics/accuracy, metrics/preference_rate
-        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics`;
+        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics.paper`;
         preference_rate = training episodes per preference over the last 50 generations, as in the
         report), on the timelines `generation`, `training_episodes` (Figure 2's x axis) and `episode` (the
         log's index of the generation's last episode)

@@ -1,7 +1,7 @@
 """`python -m analysis.runs DIR`: one line per run found under DIR, without decoding any episode.
 
 Columns (`COLUMNS`): path, task, condition, seed, status, generations, training_episodes,
-preferences, final (`analysis.final`: the mean of the logged mean-of-best-8 over the last
+preferences, final (`analysis.metrics.final`: the mean of the logged mean-of-best-8 over the last
 `--final-generations` generations), wall_s (first to last record), reason (why a log is damaged).
 
 status:

@@ -3,7 +3,7 @@ final mean-of-best-8 per task, condition and the values of any config keys, over
 
 For a one-factor-at-a-time comparison such as the TCN's start (`+experiment=tcn_start` beside the
 paper grid): each run's final return is the mean of its /generation `mean_best8` over the
-`--final-generations` generations (`analysis.final`'s definition; `--last` is the same flag) ending
+`--final-generations` generations (`analysis.metrics.final`'s definition; `--last` is the same flag) ending
 at `--episodes` training episodes (default: the run's end), so runs of different budgets compare at
 the same point. Reads only /generation records (the live-logged
 values, which the test suite checks against the ones recomputed from episodes).

@@ -1,1 +1,1 @@
-"""Metrics -> figures: matplotlib (Agg) drawings of the tables of `analysis.metrics`."""
+"""Metrics -> figures: matplotlib (Agg) drawings of the tables of `analysis.metrics.paper`."""

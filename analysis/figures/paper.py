@@ -1,7 +1,7 @@
-"""Figures 2-4 of the paper, drawn from the metric tables of `analysis.metrics` (matplotlib, Agg).
+"""Figures 2-4 of the paper, drawn from the metric tables of `analysis.metrics.paper` (matplotlib, Agg).
 
 figure2  mean-of-best-8 return against training episodes, one panel per task, one line per
-         group (a condition with its settings, `analysis.groups`): mean over seeds, IQR shaded
+         group (a condition with its settings, `analysis.tables.groups`): mean over seeds, IQR shaded
 figure3  calibration curves (confidence against fraction correct) per task, one per model group
 figure4  error rate and training loss per model group: pooled mean bars, IQR between seeds
 """

@@ -3,7 +3,7 @@
 As in the paper's figures: the colour is the model's kernel size (7: the return model, orange;
 1: the reward model, blue; none: the true return, green), the line is solid for a policy with
 memory (history > 1) and dashed for the memoryless one (history 1). A group is a condition with
-its settings (`analysis.groups`); where a condition of a task has several groups, the first keeps
+its settings (`analysis.tables.groups`); where a condition of a task has several groups, the first keeps
 the kernel size's colour and the others take the next of OTHER_COLOURS, so no two lines of a panel
 look alike.
 """

@@ -2,11 +2,11 @@
 with the paper's number or ordering, ours from the logs, and whether it holds.
 
 `claims(episodes, summary, generations, calibration, table1)` -> one row per claim. A claim whose runs
-are missing says so instead of guessing. "Final" is `analysis.final`'s (the mean-of-best-8 averaged
+are missing says so instead of guessing. "Final" is `analysis.metrics.final`'s (the mean-of-best-8 averaged
 over each run's last 100 generations), then mean ± sd over the seeds of a condition.
 
 `missing(identity)` says which runs the claims need that a folder lacks: both tasks with each of the
-four conditions, each condition a single group of seeds (`analysis.groups`); the report shows the
+four conditions, each condition a single group of seeds (`analysis.tables.groups`); the report shows the
 claims only when nothing is missing.
 """
 
@@ -58,7 +58,7 @@ def missing(identity: pd.DataFrame) -> list[str]:
 
 
 def final_returns(generations: pd.DataFrame, last: int = finals.GENERATIONS) -> pd.DataFrame:
-    """Per run: task, condition, seed, final (`analysis.final.per_run`)."""
+    """Per run: task, condition, seed, final (`analysis.metrics.final.per_run`)."""
     return finals.per_run(generations, last)
 
 
@@ -306,7 +306,7 @@ def _table1(c: _Claims) -> None:
 
 
 def table1_rows(runs) -> list[dict]:
-    """One dict per task and trained model variant from loaded runs' metadata (analysis.load.Run)."""
+    """One dict per task and trained model variant from loaded runs' metadata (analysis.tables.load.Run)."""
     seen: dict[tuple[str, str], dict] = {}
     for r in runs:
         m = r.metadata

@@ -1,4 +1,4 @@
-"""The paper's metrics, recomputed from the raw records (the tables of `analysis.load`).
+"""The paper's metrics, recomputed from the raw records (the tables of `analysis.tables.load`).
 
 Every function takes the concatenated tables (with a `run` column) and returns a DataFrame with one
 row per run and generation / model round / bin, and the run-identity columns where useful.
@@ -10,7 +10,7 @@ row per run and generation / model round / bin, and the run-identity columns whe
     model_metrics    error rate and loss per group: pooled mean and IQR between seeds (Figure 4)
     curves           a metric over training episodes, aligned across runs: mean and IQR over seeds (Figure 2)
 
-Groups (`GROUP`) are the task, condition and `group` (`analysis.groups`): runs are pooled only over
+Groups (`GROUP`) are the task, condition and `group` (`analysis.tables.groups`): runs are pooled only over
 seeds. Where a group holds two runs of one seed (a copy of a log), they are averaged into one seed
 before any spread is taken, so a band or error bar is always between seeds.
 """
@@ -100,7 +100,7 @@ def preference_rate(gens: pd.DataFrame, window: int = 50) -> pd.DataFrame:
 def run_summary(
     gens: pd.DataFrame, preferences: pd.DataFrame, models: pd.DataFrame, final_generations: int = finals.GENERATIONS
 ) -> pd.DataFrame:
-    """One row per run: generations, episodes, preferences, final_mean_best8 (`analysis.final`),
+    """One row per run: generations, episodes, preferences, final_mean_best8 (`analysis.metrics.final`),
     accuracy and error rate over all the run's queries, mean loss over its rounds, and training
     episodes per preference."""
     last = gens.sort_values("generation").groupby("run", sort=False).tail(1).set_index("run")

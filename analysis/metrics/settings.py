@@ -1,9 +1,9 @@
 """Sweeps over settings (issue 9 and after): teachers, query methods, schedules, ensembles, any key.
 
-For every task where a condition holds several groups (`analysis.groups`: runs whose configs differ
+For every task where a condition holds several groups (`analysis.tables.groups`: runs whose configs differ
 in a key other than the seed), the report shows the task's groups side by side:
 
-    final      per task and group: the final mean-of-best-8 (`analysis.final`), mean, sd, q25 and
+    final      per task and group: the final mean-of-best-8 (`analysis.metrics.final`), mean, sd, q25 and
                q75 over seeds; preferences asked; accuracy of the model's fresh predictions against
                the labels the teacher gave and against the oracle's labels; the teacher's own
                agreement with the oracle; the fraction of skips

@@ -192,7 +192,7 @@ def eval_kendall(episodes: pd.DataFrame) -> pd.DataFrame:
 
 
 def _tail(frame: pd.DataFrame, value: str, n: int) -> pd.Series:
-    """Per run, the mean of `value` over its last n generations (analysis.final's definition)."""
+    """Per run, the mean of `value` over its last n generations (analysis.metrics.final's definition)."""
     frame = frame.dropna(subset=[value]).sort_values("generation", kind="stable")
     return frame.groupby("run", observed=True).tail(n).groupby("run", observed=True)[value].mean()
 

@@ -27,7 +27,7 @@ def finals(
 ) -> pd.DataFrame:
     """One row per run: task, condition, seed, the keys' values, episodes (where measured), final.
     UsageError naming the log when a folder holds logs but none readable; cache: as for
-    `analysis.load.load_run`."""
+    `analysis.tables.load.load_run`."""
     rows = []
     for d in dirs:
         ds = load_dir(d, tables=("generations",), progress=False, cache=cache)

@@ -36,7 +36,7 @@ class Results:
     bad: pd.DataFrame
     claims: pd.DataFrame | None  # None when the folder lacks runs the claims need (claims_missing says which)
     claims_missing: list[str]
-    diagnostics: dict = None  # analysis.diagnostics.compute: held-out predictions, accuracy and loss curves
+    diagnostics: dict = None  # analysis.metrics.heldout.compute: held-out predictions, accuracy and loss curves
     smooth: int = 1
     final_generations: int = finals.GENERATIONS
 

@@ -86,5 +86,5 @@ def assign(runs: dict[str, tuple[str, str, dict]]) -> dict[str, str]:
 
 
 def of_runs(runs) -> dict[str, str]:
-    """{run name: group label} for loaded runs (`analysis.load.Run`)."""
+    """{run name: group label} for loaded runs (`analysis.tables.load.Run`)."""
     return assign({r.run: (r.metadata["task"], r.metadata["condition"], r.config) for r in runs})

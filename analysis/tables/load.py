@@ -48,7 +48,7 @@ from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
 from pbrl.models import model_input
 
 LOG_NAME = "log.mcap"
-IDENTITY = ("run", "task", "condition", "group", "seed", "kernel_size", "history")  # group: analysis.groups
+IDENTITY = ("run", "task", "condition", "group", "seed", "kernel_size", "history")  # group: analysis.tables.groups
 TABLES = {
     "episodes": "/episode",
     "preferences": "/preference",
@@ -146,7 +146,7 @@ class Run:
     damage: str = ""  # for a damaged log (CRC or structure check failed): where and what was lost
     running: str = ""  # the live process holding the run's job directory (pbrl.job.directory.lock_holder)
     wall_s: float = float("nan")  # seconds from the first to the last record (of those read, for a truncated log)
-    group: str = ""  # what it is pooled with (analysis.groups; set by load_dir); "" means its condition
+    group: str = ""  # what it is pooled with (analysis.tables.groups; set by load_dir); "" means its condition
 
     @property
     def damaged(self) -> bool:
@@ -516,7 +516,7 @@ def load_dir(
 
 
 def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
-    """{log: group label} (`analysis.groups`) from the metadata alone of every log whose metadata
+    """{log: group label} (`analysis.tables.groups`) from the metadata alone of every log whose metadata
     can be read, without reading their records (for commands that read one log at a time)."""
     from analysis.tables import groups
 
@@ -533,7 +533,7 @@ def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
 
 
 def group_runs(runs: list[Run]) -> None:
-    """Set each run's `group`: runs are pooled only over seeds (`analysis.groups`)."""
+    """Set each run's `group`: runs are pooled only over seeds (`analysis.tables.groups`)."""
     from analysis.tables import groups
 
     labels = groups.of_runs(runs)
