@@ -48,11 +48,18 @@ def _tau(x, y) -> float:
 
 def test_effort_and_fresh_ranking_metrics(shaped):
     ds = load_dir(shaped, progress=False, jobs=1)
-    ds.tables["rankings"] = shapes.load_rankings(ds.runs)
     res = results.compute(ds)
     gens = res.generations
     last = gens.sort_values("generation").groupby("run").tail(1).set_index("run")
     logs = {name: messages(shaped / name / "log.mcap")[1] for name in SHAPES}
+    for name in SHAPES:  # the loader's rankings table: each /ranking message, its lists as tuples
+        rows = ds.rankings[ds.rankings["run"] == name]
+        logged = logs[name].get("/ranking", [])
+        assert len(rows) == len(logged)
+        for row, msg in zip(rows.itertuples(index=False), logged):
+            assert row.episodes == tuple(msg["episodes"]) and row.order == tuple(msg["order"])
+            assert row.groups == tuple(msg["groups"]) and row.label == msg["label"]
+            assert np.array_equal(np.asarray(row.predicted, float), np.asarray(msg["predicted"], float))
     assert (
         last.loc["pairs", "preferences"]
         == last.loc["pairs", "equivalents"]
