@@ -149,8 +149,8 @@ def test_every_page_of_the_site_is_in_the_nav_and_exists():
     nav = yaml.safe_load((ROOT / "mkdocs.yml").read_text())["nav"]
 
     def files(items):
-        for item in items:
-            for value in item.values():
+        for item in items:  # "Title: page.md", a section {title: [...]}, or a bare "page.md"
+            for value in item.values() if isinstance(item, dict) else [item]:
                 yield from files(value) if isinstance(value, list) else [value]
 
     listed = set(files(nav))
