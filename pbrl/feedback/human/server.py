@@ -6,9 +6,11 @@ address the page is bound to, else 403: a page of another site that a DNS rebind
     GET  /                 the page (pbrl/feedback/human/static/index.html; its assets below)
     GET  /app.js, /style.css
     GET  /api/state?since=V   what the page shows; waits up to 20 s for a version > V (long poll)
-    POST /api/answer       JSON {query_id, label, labeler}: 200, 409 (stale or repeated), 422 (malformed,
-                           or nested deeper than Python's parser allows), 413 (a body over MAX_BODY bytes,
-                           refused before more than that is read)
+    POST /api/answer       JSON {query_id, label, labeler}: 200 (recorded: after the run confirmed it
+                           written and flushed, where it asks for that: Session.confirm_s), 409 (stale or
+                           repeated), 422 (malformed, a string that is not UTF-8, or nested deeper than
+                           Python's parser allows), 413 (a body over MAX_BODY bytes, refused before more
+                           than that is read), 503 (the run is stopping, or never confirmed the record)
 
 No request, whatever it holds, makes the server print a traceback: an unexpected error is a plain 500.
 
@@ -29,13 +31,14 @@ from pathlib import Path
 
 import uvicorn
 from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
 from starlette.middleware import Middleware
 from starlette.requests import Request
 from starlette.responses import JSONResponse, PlainTextResponse, Response
 from starlette.routing import Route
 
 from pbrl.feedback.human.net import BindError, bind
-from pbrl.feedback.human.session import Conflict, Invalid, Session
+from pbrl.feedback.human.session import Conflict, Invalid, Session, Unavailable
 
 __all__ = ["BindError", "LabelServer", "app", "bind"]
 
@@ -186,7 +189,7 @@ def app(session: Session, token: str, host: str = "127.0.0.1") -> Starlette:
     async def answer(request: Request) -> Response:
         try:
             body = json.loads(await _read_body(request))
-            reply = session.submit(body)
+            reply = await run_in_threadpool(session.submit, body)  # it may wait for the record: not in the event loop
         except BodyTooLarge as err:
             return JSONResponse({"error": str(err)}, status_code=413)
         except RecursionError:
@@ -195,6 +198,8 @@ def app(session: Session, token: str, host: str = "127.0.0.1") -> Starlette:
             return JSONResponse({"error": str(err)[:200]}, status_code=422)
         except Conflict as err:
             return JSONResponse({"error": str(err)}, status_code=409)
+        except Unavailable as err:
+            return JSONResponse({"error": str(err)}, status_code=503)
         return JSONResponse({"ok": True, "label": reply.label, "response_s": reply.response_s})
 
     application = Starlette(

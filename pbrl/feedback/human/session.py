@@ -4,6 +4,11 @@ page's HTTP handlers: at most one pending query, the first valid answer to it wi
 Thread-safe, no server code: the asking thread calls `post` then `wait`; the server's handlers call
 `state` and `submit`. `version` grows whenever what the page shows changes (a new query, an answer,
 the end), so a page long-polls `state(since=version)` and redraws when it changes.
+
+Durable answers: an asking thread that sets `confirm_s` calls `recorded()` once it has written and
+flushed the answer `wait` gave it; `submit` (the page's HTTP 200) then returns only after that, so an
+acknowledged answer survives a SIGKILL. Without `confirm_s`, `submit` returns as soon as the answer
+is handed over (the behaviour before).
 """
 
 from __future__ import annotations
@@ -25,6 +30,13 @@ class Conflict(Exception):
 
 class Invalid(Exception):
     """A malformed answer: HTTP 422."""
+
+
+class Unavailable(Exception):
+    """An answer the run cannot record (it is stopping, or never confirmed the record): HTTP 503."""
+
+
+STOPPING = "the run is stopping: this answer was not recorded (it is asked again when the run resumes)"
 
 
 @dataclass
@@ -58,6 +70,10 @@ class Session:
         self._response_total = 0.0
         self.progress: dict = {}
         self.on_change: Callable[[], None] = lambda: None  # set by the server: wakes its long polls
+        self.confirm_s: float | None = None  # set by an asking thread that calls recorded(): submit waits for it
+        self.stopping = False  # a wait gave up on stop(): no answer is recorded any more
+        self._answered_id = 0  # the last query a page answered
+        self._recorded_id = 0  # the last answer the asking thread confirmed written
 
     # --- the asking thread -------------------------------------------------------------------
     def post(self, payload: dict, progress: dict | None = None) -> int:
@@ -82,6 +98,7 @@ class Session:
         with self._lock:
             while self._reply is None:
                 if stop is not None and stop():
+                    self.stopping = True
                     return None
                 wait = poll_s
                 if timeout_s is not None:
@@ -100,10 +117,17 @@ class Session:
             return timed_out
         return reply
 
+    def recorded(self, qid: int | None = None) -> None:
+        """The answer to `qid` (default: the last one answered) is written and flushed: its page gets 200."""
+        with self._lock:
+            self._recorded_id = max(self._recorded_id, self._answered_id if qid is None else qid)
+            self._answered.notify_all()
+
     def finish(self, message: str) -> None:
         with self._lock:
             self._pending, self.done, self.message = None, True, message
             self.version += 1
+            self._answered.notify_all()
         self.on_change()
 
     def _withdraw_locked(self, qid: int) -> None:
@@ -136,9 +160,11 @@ class Session:
 
     def submit(self, body: object) -> Reply:
         """Validate and record an answer {query_id, label, labeler?} (a graded pair adds grade, a
-        ranking order and groups: `shape_of`); Invalid or Conflict otherwise."""
+        ranking order and groups: `shape_of`); Invalid, Conflict or Unavailable otherwise. With
+        `confirm_s` set, returns only once the asking thread has called `recorded()` for it."""
         if not isinstance(body, dict):
             raise Invalid("the answer must be a JSON object {query_id, label, labeler}")
+        check_utf8(body)
         qid, label, labeler = body.get("query_id"), body.get("label"), body.get("labeler", "")
         if not isinstance(qid, int) or isinstance(qid, bool):
             raise Invalid("query_id must be an integer")
@@ -150,21 +176,69 @@ class Session:
             raise Invalid("labeler must be a string of at most 200 characters")
         labeler = labeler.strip() or self.default_labeler or "anonymous"
         with self._lock:
-            if self._pending is None or self._pending["id"] != qid:
-                why = "already answered" if qid == self._last_id else "not the pending query"
-                raise Conflict(f"query {qid} is {why}")
+            self._check_open_locked(qid)
             grade, order, groups = shape_of(self._pending, label, body)
             now = time.monotonic()
             reply = Reply(
                 label, now - (self._shown_at if self._shown_at is not None else now), labeler, grade, order, groups
             )
-            self._reply, self._pending = reply, None
+            self._reply, self._pending, self._answered_id = reply, None, qid
             self.answered += 1
             self._response_total += reply.response_s
             self.version += 1
             self._answered.notify_all()
         self.on_change()
+        if self.confirm_s is not None:
+            self._await_record(qid, self.confirm_s)
         return reply
+
+    def _check_open_locked(self, qid: int) -> None:
+        """Conflict or Unavailable unless `qid` is the pending query of a run that still records answers."""
+        if qid == self._answered_id:
+            raise Conflict(f"query {qid} is already answered")
+        if self.stopping or self.done:
+            raise Unavailable(STOPPING)
+        if self._pending is None or self._pending["id"] != qid:
+            why = "withdrawn (it timed out)" if qid == self._last_id else "not the pending query"
+            raise Conflict(f"query {qid} is {why}")
+
+    def _await_record(self, qid: int, timeout_s: float) -> None:
+        """Block until the asking thread confirms the answer to `qid` written; Unavailable if the run
+        stops first or does not confirm within `timeout_s`."""
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            while self._recorded_id < qid:
+                left = deadline - time.monotonic()
+                if self.done or self.stopping:
+                    raise Unavailable("the run stopped before it recorded this answer (it is asked again on resume)")
+                if left <= 0:
+                    raise Unavailable(f"the run did not confirm this answer recorded within {timeout_s:g} s")
+                self._answered.wait(left)
+
+
+def check_utf8(body: dict) -> None:
+    """Invalid if any string in the answer (a key or a value, at any depth) is not valid UTF-8:
+    JSON's \\uD800 escapes decode to lone surrogates, which no log can store."""
+    for key, value in body.items():
+        stack = [key, value]
+        while stack:
+            item = stack.pop()
+            if isinstance(item, dict):
+                stack.extend(item.keys())
+                stack.extend(item.values())
+            elif isinstance(item, list):
+                stack.extend(item)
+            elif isinstance(item, str) and not _encodes(item):
+                name = key if _encodes(key) else "a field name"
+                raise Invalid(f"{name} must be valid UTF-8 text (it holds a lone surrogate)")
+
+
+def _encodes(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def _ints(value, name: str) -> list[int]:
@@ -176,7 +250,8 @@ def _ints(value, name: str) -> list[int]:
 def shape_of(pending: dict, label: str, body: dict) -> tuple[int, tuple[int, ...], tuple[int, ...]]:
     """(grade, order, groups) of an answer to the pending query, checked against its kind:
     a pair (grade 1 .. len(grades) for first / second when the query offers grades, else none) or
-    a ranking of len(items) episodes (order: distinct positions, all of them or at least `top`;
+    a ranking of len(items) episodes (order: distinct positions, all of them, or for a top-m query the
+    best m and no more, save those tied with the m-th, as the synthetic teacher's `cut_top` gives them;
     groups: 0 first, each the one before or one more). Invalid otherwise."""
     if pending.get("kind") == "ranking":
         k, top = len(pending["items"]), pending.get("top")
@@ -192,6 +267,10 @@ def shape_of(pending: dict, label: str, body: dict) -> tuple[int, tuple[int, ...
         if len(groups) != len(order) or groups[0] != 0 or any(b - a not in (0, 1) for a, b in zip(groups, groups[1:])):
             raise Invalid(
                 "groups must give each entry of order its tie group: 0 first, then each equal to the one before or one more"
+            )
+        if top and groups[-1] != groups[top - 1]:
+            raise Invalid(
+                f"a top-{top} ranking ranks {top} episodes, more only where tied with the last of them: got {len(order)}"
             )
         return 0, tuple(order), tuple(groups)
     if label not in LABELS:

@@ -153,6 +153,7 @@ function buildItems(items) {
 }
 function place(pos, tied) {
   if (!isRanking(query) || busy || placed.some((p) => p.pos === pos)) return;
+  if (query.top && placed.length >= query.top && !tied) return;  // a top-m query ranks m (more only tied with the m-th)
   placed.push({ pos: pos, tied: tied && placed.length > 0 });
   renderOrder();
 }
@@ -165,7 +166,12 @@ function rankingAnswer() {  // {order, groups}; a full ranking's last episode fo
   }
   return { order: order, groups: groups };
 }
-function complete() { const k = query.items.length; return placed.length >= (query.top ? query.top : k - 1); }
+function complete() {
+  const k = query.items.length, m = query.top;
+  if (!m) return placed.length >= k - 1;
+  const { groups } = rankingAnswer();
+  return placed.length >= m && groups[groups.length - 1] === groups[m - 1];  // the server's rule (session.shape_of)
+}
 function renderOrder() {
   const list = $("order");
   list.replaceChildren();
@@ -217,6 +223,7 @@ async function answer(label, extra) {
       body: JSON.stringify({ query_id: id, label: label, labeler: nameBox.value.trim(), ...(extra || {}) }),
     });
     if (r.status === 409) notice("That pair was already answered (another tab?); showing the next one.");
+    else if (r.status === 503) { notice("Not recorded: " + ((await r.json().catch(() => ({}))).error || "the run is stopping")); return; }
     else if (!r.ok) { notice("The run refused the answer: " + (await r.text())); busy = false; setQuery(query); return; }
     else notice("");
   } catch (e) { notice("Could not send the answer; try again."); busy = false; setQuery(query); return; }
