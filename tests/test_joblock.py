@@ -129,3 +129,41 @@ def test_a_lock_held_under_a_dead_holders_name_is_named_stale(tmp_path):
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+
+
+# --- probes (`report`, `runs`: lock_holder) never make a starting run refuse ---------------------
+
+PROBE = """
+import os, sys
+from pbrl.job.lock import lock_holder
+folder, stop = sys.argv[1], sys.argv[2]
+probes = 0
+print("probing", flush=True)
+while not os.path.exists(stop):
+    lock_holder(folder)
+    probes += 1
+print(probes, flush=True)
+"""
+STARTS = 3000
+
+
+def test_a_tight_loop_of_probes_never_makes_a_starting_run_refuse(tmp_path):
+    JobLock(tmp_path).acquire().release()  # the lock file exists, as in a resumed job's directory
+    stop = tmp_path / "stop"
+    probes = [
+        subprocess.Popen([sys.executable, "-c", PROBE, str(tmp_path), str(stop)], stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    refused = 0
+    try:
+        assert all(p.stdout.readline().strip() == "probing" for p in probes)
+        for _ in range(STARTS):
+            try:
+                JobLock(tmp_path).acquire().release()
+            except JobLocked:
+                refused += 1
+    finally:
+        stop.touch()
+        counts = [int(p.communicate(timeout=30)[0].strip() or 0) for p in probes]
+    assert min(counts) > 100  # the probes ran alongside the starts
+    assert refused == 0, f"{refused} of {STARTS} starts refused while {sum(counts)} probes ran"

@@ -1,8 +1,16 @@
-"""One process per job directory: an exclusive `fcntl.flock` on `<dir>/.pbrl.lock`.
+"""One process per job directory: an exclusive lock on `<dir>/.pbrl.lock`, both an `fcntl.flock`
+and an open-file-description (OFD) write lock on the whole file, taken on one descriptor.
 
 The kernel drops the lock when its holder exits or dies (SIGKILL included), so a crash never
 leaves a stale lock; the file itself stays (deleting a lock file races with its next taker). The
 holder writes its pid, host and start time into the file, so a second process can name it.
+
+A probe (`lock_holder`: `analysis.report`, `runs`) takes no lock: it asks the kernel whether the OFD
+lock could be placed (F_OFD_GETLK), so probes never make a starting run refuse. A probe that took a
+shared flock, as before, did: the starting run's exclusive one failed in that instant. The flock is
+kept so that a run of an older pbrl (flock only) and a newer one still exclude each other; a probe
+of this version does not see a run of an older one. Where the platform has no OFD locks (not Linux),
+the lock is the flock alone and the probe takes a shared flock, as before.
 
 The file is opened without following links (O_NOFOLLOW) and must be a regular file with one link
 that is empty or holds a lock record: a symlink, a FIFO, a hard link or any other file planted
@@ -25,12 +33,16 @@ import json
 import os
 import socket
 import stat
+import struct
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
 LOCK_NAME = ".pbrl.lock"
+_OFD = hasattr(fcntl, "F_OFD_SETLK")
+_FLOCK = struct.Struct("hhqqi4x")  # struct flock on Linux: l_type, l_whence, l_start, l_len, l_pid (+ padding)
+_BUSY = (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES)
 
 
 @dataclass(frozen=True)
@@ -147,8 +159,10 @@ class JobLock:
         fd, _ = _open_lock_file(self.path, os.O_RDWR)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if _OFD:
+                fcntl.fcntl(fd, fcntl.F_OFD_SETLK, _whole_file(fcntl.F_WRLCK))
         except OSError as err:
-            if err.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            if err.errno not in _BUSY:
                 os.close(fd)
                 raise
             holder = _read_info(fd)
@@ -168,7 +182,7 @@ class JobLock:
 
     def release(self) -> None:
         if self._fd is not None:
-            os.close(self._fd)  # closing the descriptor releases the flock
+            os.close(self._fd)  # closing the descriptor releases both locks
             self._fd = None
 
     def __enter__(self) -> JobLock:
@@ -178,23 +192,41 @@ class JobLock:
         self.release()
 
 
+def _whole_file(kind: int) -> bytes:
+    return _FLOCK.pack(kind, os.SEEK_SET, 0, 0, 0)
+
+
+def _held(fd: int) -> bool:
+    """Whether a live process holds the lock, asked without taking any (OFD), or with a shared flock
+    released at once where there are no OFD locks."""
+    if _OFD:
+        kind = _FLOCK.unpack(fcntl.fcntl(fd, fcntl.F_OFD_GETLK, _whole_file(fcntl.F_WRLCK)))[0]
+        return kind != fcntl.F_UNLCK
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError as err:
+        if err.errno not in _BUSY:
+            raise
+        return True
+    fcntl.flock(fd, fcntl.LOCK_UN)
+    return False
+
+
 def lock_holder(directory: Path) -> LockInfo | None:
     """Who holds `directory`'s lock, or None when no live process does (or it has no lock file).
 
-    Works from any process, this one included (flock conflicts between open file descriptions)."""
+    Works from any process, this one included (both locks conflict between open file descriptions);
+    takes no lock that a starting run could run into (on Linux)."""
     path = Path(directory) / LOCK_NAME
     try:
         fd, _ = _open_lock_file(path, os.O_RDONLY)
     except (OSError, LockFileRefused):
         return None
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except OSError as err:
-            if err.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                return None
-            return _read_info(fd) or LockInfo(-1, "unknown host", "at an unknown time")
-        fcntl.flock(fd, fcntl.LOCK_UN)
+        if not _held(fd):
+            return None
+        return _read_info(fd) or LockInfo(-1, "unknown host", "at an unknown time")
+    except OSError:
         return None
     finally:
         os.close(fd)
