@@ -252,3 +252,21 @@ def test_the_page_stops_a_top_m_ranking_at_m(served, page):  # noqa: F811
     page.get_by_role("button", name="Submit ranking", exact=True).click()
     thread.join(10)
     assert (replies[0].order, replies[0].groups) == ((2, 0, 3), (0, 1, 1))
+
+
+def test_a_labels_file_with_an_answer_it_could_not_write_is_never_complete(tmp_path):
+    from mcap.reader import make_reader
+
+    from pbrl.feedback.human.labels import LabelsFile
+
+    labels = LabelsFile(tmp_path / "labels.mcap", {"sources": []})
+    labels.add(label="first", labeler="ann")
+    with pytest.raises(UnicodeEncodeError):
+        labels.add(label="second", labeler="\ud800")
+    labels.add(label="tie", labeler="ann")
+    labels.close("complete")  # as analysis.label's `finally` does on any error
+    with open(tmp_path / "labels.mcap", "rb") as f:
+        end = next(m.metadata for m in make_reader(f).iter_metadata() if m.name == "pbrl_end")
+    assert (end["status"], end["labels"]) == ("failed", "2")
+    assert end["reason"].startswith("label 1 could not be written: UnicodeEncodeError")
+    assert _labels(tmp_path / "labels.mcap") == ["first", "tie"]

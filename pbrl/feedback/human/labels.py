@@ -2,7 +2,8 @@
 
 One `/label` message per answer (protobuf, schema stored in the file, like the run logs), each
 pointing back to its source log's episode indices; metadata `pbrl_labels` first, `pbrl_end` when
-the file is closed. Every answer is flushed the moment it arrives, so a killed session keeps them.
+the file is closed. Every answer is flushed the moment it arrives, so a killed session keeps them;
+a file with an answer that could not be written (`add` raised) is closed `failed`, never `complete`.
 """
 
 from __future__ import annotations
@@ -78,17 +79,25 @@ class LabelsFile:
         entries = {"version": VERSION, **{k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()}}
         self._writer.add_metadata("pbrl_labels", seal("pbrl_labels", entries))  # digest-sealed, as RunLog's records
         self.count = 0
+        self.lost = ""  # why an answer could not be written; such a file is never closed `complete`
 
     def add(self, **fields) -> None:
-        message = Label(label_index=self.count, **fields)
+        try:
+            message = Label(label_index=self.count, **fields).SerializeToString()
+        except Exception as err:  # e.g. a string that is not UTF-8: this answer is lost, so the file is not complete
+            why = f"label {self.count} could not be written: {type(err).__name__}: {err}"
+            self.lost = self.lost or why.encode("utf-8", "backslashreplace").decode()
+            raise
         if self._channel is None:
             self._channel = protobuf_channel(self._writer, TOPIC, Label)
         now = time.time_ns()
-        self._writer.add_message(self._channel, now, message.SerializeToString(), now, self.count)
+        self._writer.add_message(self._channel, now, message, now, self.count)
         self.count += 1
         self._writer.flush()  # close the chunk and flush the file: the answer is on disk even if the session is killed
 
     def close(self, status: str, reason: str = "") -> None:
+        if status == "complete" and self.lost:
+            status, reason = "failed", self.lost
         self._writer.add_metadata(
             "pbrl_end", seal("pbrl_end", {"status": status, "labels": str(self.count), "reason": reason})
         )
