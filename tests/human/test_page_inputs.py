@@ -24,7 +24,6 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
-from browser import browser, page  # noqa: F401
 from mcap.reader import NonSeekingReader
 
 from pbrl.feedback.human.server import LabelServer
@@ -238,7 +237,7 @@ def test_a_top_m_ranking_ranks_m(served, order, groups, status):
         assert (replies[0].order, replies[0].groups) == (tuple(order), tuple(groups))
 
 
-def test_the_page_stops_a_top_m_ranking_at_m(served, page):  # noqa: F811
+def test_the_page_stops_a_top_m_ranking_at_m(served, page):
     session, server = served
     qid, thread, replies = _waiting(session, _ranking(4, top=2), timeout_s=30)
     page.goto(server.url)
