@@ -194,6 +194,7 @@ def label(args) -> int:
     from pbrl.feedback.human.teacher import episode_payload
 
     session = Session(question(runs[0].config, runs[0].metadata["task"]), runs[0].metadata["task"], args.labeler)
+    session.confirm_s = 30.0  # the page's 200 waits for recorded(): the answer is in the labels file
     try:
         server = LabelServer(session, args.host, args.port, host_key="--host", port_key="--port")
     except BindError as err:
@@ -244,6 +245,7 @@ def label(args) -> int:
                 response_s=reply.response_s,
                 labeler=reply.labeler,
             )
+            session.recorded(qid)
     except KeyboardInterrupt:
         status, code = "interrupted", 130
     finally:

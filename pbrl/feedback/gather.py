@@ -76,6 +76,7 @@ def feedback(
         shape.record(log, query, answer, pred.predicted, positions, score, teacher.source)
         if teacher.source == "human":
             log.flush()  # a person's answer is on disk the moment it arrives
+            teacher.recorded()  # only now does the page send its 200
         preferences += 1
         accuracies.append(accuracy)
         if answer.label != "skip":

@@ -54,6 +54,7 @@ class HumanTeacher:
         grades: int = 0,
     ):
         self.session = Session(question, task, labeler)
+        self.session.confirm_s = 30.0  # the page's 200 waits for recorded(): the answer is on disk
         self.grades = grading.names(grades) if grades else ()  # teacher.grades: the pair page offers these strengths
         try:
             self.server = LabelServer(self.session, host, port)
@@ -138,6 +139,10 @@ class HumanTeacher:
         if reply is None:
             raise AnswerInterrupted(f"stop requested while waiting for an answer to preference {query.preference}")
         return reply
+
+    def recorded(self) -> None:
+        """The loop has written and flushed the last answer: its page gets its 200 now."""
+        self.session.recorded()
 
     def close(self, message: str = "The run has finished. Thank you!") -> None:
         self.session.finish(message)
