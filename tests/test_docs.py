@@ -146,7 +146,11 @@ def test_every_open_choice_is_on_the_method_page():
 def test_every_page_of_the_site_is_in_the_nav_and_exists():
     import yaml
 
-    nav = yaml.safe_load((ROOT / "mkdocs.yml").read_text())["nav"]
+    class Loader(yaml.SafeLoader):  # mkdocs.yml names a Python function (!!python/name:) for mermaid fences
+        pass
+
+    Loader.add_multi_constructor("tag:yaml.org,2002:python/", lambda loader, suffix, node: suffix)
+    nav = yaml.load((ROOT / "mkdocs.yml").read_text(), Loader=Loader)["nav"]
 
     def files(items):
         for item in items:  # "Title: page.md", a section {title: [...]}, or a bare "page.md"
