@@ -58,7 +58,7 @@ def test_no_import_circles():
 
 def test_no_function_longer_than_80_lines():
     long = []
-    for path in [*PACKAGE.rglob("*.py"), ROOT / "pbrl" / "log" / "reader.py"]:
+    for path in [*PACKAGE.rglob("*.py"), *(ROOT / "pbrl").rglob("*.py")]:  # analysis/ and pbrl/
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 start = min([node.lineno, *(d.lineno for d in node.decorator_list)])
@@ -84,3 +84,17 @@ def test_every_module_is_in_the_api_reference():
     shown -= {"analysis.tables", "analysis.metrics", "analysis.figures", "analysis.commands"}  # package docstrings only
     assert shown - listed == set(), "not in docs/reference/api/: " + ", ".join(sorted(shown - listed))
     assert "pbrl.log.reader" in listed
+
+
+def test_the_library_top_level_holds_at_most_eight_modules():
+    top = sorted(p.stem for p in (ROOT / "pbrl").glob("*.py"))
+    assert len(top) <= 8, top
+
+
+def test_fewer_than_twenty_format_skips():
+    skips = sum(
+        p.read_text().count("# fmt: skip")
+        for d in ("pbrl", "analysis", "pipelines", "tests")
+        for p in (ROOT / d).rglob("*.py")
+    )
+    assert skips < 20
