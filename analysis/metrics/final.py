@@ -15,6 +15,12 @@ import pandas as pd
 
 GENERATIONS = 100
 FLAG = "--final-generations"
+LEGACY = "final_mean_best8"  # the column's old name, which read as one generation's value
+
+
+def column(n: int = GENERATIONS) -> str:
+    """The per-run column that holds the final, named by its definition: `final_mean_best8_last100`."""
+    return f"final_mean_best8_last{n}"
 
 
 def describe(n: int = GENERATIONS) -> str:
@@ -45,6 +51,17 @@ def per_run(generations: pd.DataFrame, n: int = GENERATIONS, value: str = "mean_
     agg = {c: (c, "first") for c in ident} | {"final": (value, "mean"), "final_generations": (value, "size")}
     out = tail.groupby("run", observed=True).agg(**agg)
     return out.reset_index()
+
+
+def with_column(summary: pd.DataFrame, generations: pd.DataFrame, n: int = GENERATIONS) -> pd.DataFrame:
+    """`summary` (one row per run, a `run` column) with its final in `column(n)`, computed here by `per_run`
+    (whatever `summary` carried before under LEGACY or `column(n)` is dropped), placed where LEGACY was."""
+    f = per_run(generations, n).set_index("run")["final"]
+    cols = list(summary.columns)
+    at = cols.index(LEGACY) if LEGACY in cols else len(cols)
+    out = summary.drop(columns=[c for c in (LEGACY, column(n)) if c in cols])
+    out.insert(min(at, len(out.columns)), column(n), out["run"].map(f).astype("float64"))
+    return out
 
 
 def over_seeds(finals: pd.Series) -> dict[str, float]:

@@ -48,9 +48,10 @@ def auto_smooth(gens: pd.DataFrame) -> int:
     return math.ceil(longest / 100) if longest > AUTO_SMOOTH_ABOVE else 1
 
 
-def achieved(summary: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+def achieved(summary: pd.DataFrame, runs: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
     """Per task and group: what its runs achieved (final over seeds, preferences, accuracy, wall time)."""
     rows = []
+    final_column = finals.column(final_generations)
     s = (
         summary.merge(runs[["run", "status", "wall_s"]], on="run", how="left")
         if len(runs)
@@ -59,7 +60,7 @@ def achieved(summary: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     for task, t in s.groupby("task", sort=True):
         for group in ordered_groups(t):
             g = t[t["group"] == group]
-            f = finals.over_seeds(g.groupby("seed")["final_mean_best8"].mean())
+            f = finals.over_seeds(g.groupby("seed")[final_column].mean())
             statuses = g["status"].value_counts()
             rows.append(
                 {
@@ -106,7 +107,9 @@ def compute(
         metrics.per_generation(ds.episodes, ds.preferences, ds.models), ds.tables["rankings"], ds.preferences
     )
     smooth = auto_smooth(gens) if smooth is None else smooth
-    summary = metrics.run_summary(gens, ds.preferences, ds.models, final_generations)
+    summary = finals.with_column(  # the one final, named by its definition (final_mean_best8_last100)
+        metrics.run_summary(gens, ds.preferences, ds.models, final_generations), gens, final_generations
+    )
     rate = metrics.preference_rate(gens, window)
     calibration = metrics.calibration(ds.preferences, bins)
     runs = inventory.runs_table(ds.runs, summary, ds.root)
@@ -121,7 +124,7 @@ def compute(
     return Results(
         generations=gens,
         summary=summary,
-        achieved=achieved(summary, runs),
+        achieved=achieved(summary, runs, final_generations),
         figure2=metrics.curves(diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points),
         figure3=calibration,
         figure4=metrics.model_metrics(ds.preferences, ds.models),
