@@ -95,7 +95,14 @@ def _paper_figures(res: Results, image: str, window: int) -> list[str]:
     smoothed = smoothing_note(res.smooth)
     rate = _rate_table(res.summary)
     fig4 = res.figure4.drop(columns="condition").rename(
-        columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"}
+        columns={
+            "mean": "mean of runs",
+            "median": "median of runs",
+            "q25": "runs q25",
+            "q75": "runs q75",
+            "pooled_mean": "mean over records",
+            "runs": "seeds",
+        }
     )
     return [
         "## Figure 2: return over training",
@@ -103,9 +110,12 @@ def _paper_figures(res: Results, image: str, window: int) -> list[str]:
         f"![Figure 2](figure2.{image})",
         "",
         "Mean-of-best-8 return (mean true return of the eval episodes of the 8 best policies of each generation) "
-        "against training episodes so far. Lines: mean over the seeds of a group; shaded: interquartile "
-        "range between seeds. Colour: kernel size K of the model (7 return model, 1 reward model, N/A true return; a "
-        "condition's further groups take other colours); dashed: policy without memory. Runs are aligned on the "
+        "against training episodes so far. Thick lines: median over the seeds of a group; thin lines: their mean (the paper "
+        "draws means; one stuck run pulls a mean of 8 out of its own interquartile band, a median stays inside it); "
+        "shaded: interquartile range between seeds. Colour: kernel size K of the model (7 return model, 1 reward model, "
+        "N/A true return; a condition's further groups take other colours); dashed, in its own dark grey: the policy "
+        "without memory. Copy Memory is shown from -2 to 0, the band where the conditions differ; where a line runs "
+        "below -2 it is clipped and marked by ▼ at the lower edge (all values: `figure2.csv`). Runs are aligned on the "
         f"training-episodes axis (linear interpolation; a run counts only up to its last episode).{smoothed} Data: `figure2.csv`.",
         "",
         "## Figure 3: calibration",

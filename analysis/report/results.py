@@ -10,7 +10,7 @@ import pandas as pd
 from analysis.metrics import claims as paper_claims
 from analysis.metrics import final as finals
 from analysis.metrics import heldout as diagnostics
-from analysis.metrics import inventory, shapes, table1
+from analysis.metrics import inventory, robust, shapes, table1
 from analysis.metrics import paper as metrics
 from analysis.metrics.order import ordered_groups
 from analysis.tables.load import Dataset
@@ -125,9 +125,9 @@ def compute(
         generations=gens,
         summary=summary,
         achieved=achieved(summary, runs, final_generations),
-        figure2=metrics.curves(diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points),
+        figure2=robust.curves(diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points),
         figure3=calibration,
-        figure4=metrics.model_metrics(ds.preferences, ds.models),
+        figure4=robust.model_metrics(ds.preferences, ds.models),
         preference_rate=rate,
         preference_rate_curves=metrics.curves(
             diagnostics.smooth(rate, ["rate_window"], smooth), "rate_window", points=points
