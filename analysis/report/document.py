@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 
 from analysis.figures import paper as figures
+from analysis.metrics import bootstrap, inventory
 from analysis.metrics import final as finals
-from analysis.metrics import inventory
 from analysis.report import markdown
 from analysis.report.heldout import smoothing_note
 from analysis.report.results import Results
@@ -36,8 +36,14 @@ def _opening(ds: Dataset, res: Results) -> list[str]:
     definition = finals.describe(res.final_generations)
     if res.claims is not None:
         claims = [
-            f"Each claim of sections 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
-            f'"Final": {definition}, then mean ± sd over its condition\'s seeds. Data: `claims.csv`.',
+            f"Each claim of sections 3.1, 4.4, 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
+            f'"Final": {definition}, then mean ± sd over its condition\'s seeds. n: runs per side; effect: the quantity '
+            "the claim is about, signed so that the claim says it is positive (the note names it); ci_low, ci_high: its 95 % "
+            f"percentile bootstrap interval over seeds ({bootstrap.RESAMPLES:,} resamples, fixed seed); p: exact rank-sum "
+            "between conditions, exact signed-rank for a level or for the paired early-late change of the same runs. "
+            "verdict: yes = significant at 0.05 the claimed way (for a claimed equality: the whole interval within the "
+            "margin the note gives); holds on means = the means point that way, not significantly; not decided = they "
+            "point the other way, not significantly; no = significantly the other way. Data: `claims.csv`.",
             "",
             markdown.table(res.claims),
         ]

@@ -60,7 +60,8 @@ def test_the_claims_appear_when_the_grid_has_the_runs_they_need(grid, tmp_path):
         == 0
     )
     text = (tmp_path / "out" / "report.md").read_text()
-    assert "| section | claim | paper | pbrl | holds | note |" in text and "Not shown" not in text
+    assert "| section | claim | paper | pbrl | n | effect | ci_low | ci_high | p | verdict | note |" in text
+    assert "Not shown" not in text
     claims = pd.read_csv(tmp_path / "out" / "claims.csv")
     assert len(claims) >= 17 and describe(2) in text
     # the flag changed every final: the achieved table's is the mean of the last 2 generations
