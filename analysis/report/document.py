@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 
 from analysis.figures import paper as figures
+from analysis.metrics import bootstrap, inventory
 from analysis.metrics import final as finals
-from analysis.metrics import inventory
 from analysis.report import markdown
 from analysis.report.heldout import smoothing_note
 from analysis.report.results import Results
@@ -36,8 +36,14 @@ def _opening(ds: Dataset, res: Results) -> list[str]:
     definition = finals.describe(res.final_generations)
     if res.claims is not None:
         claims = [
-            f"Each claim of sections 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
-            f'"Final": {definition}, then mean ± sd over its condition\'s seeds. Data: `claims.csv`.',
+            f"Each claim of sections 3.1, 4.4, 5.1-5.4, footnotes 14-15 and Table 1 with the paper's number or ordering and ours. "
+            f'"Final": {definition}, then mean ± sd over its condition\'s seeds. n: runs per side; effect: the quantity '
+            "the claim is about, signed so that the claim says it is positive (the note names it); ci_low, ci_high: its 95 % "
+            f"percentile bootstrap interval over seeds ({bootstrap.RESAMPLES:,} resamples, fixed seed); p: exact rank-sum "
+            "between conditions, exact signed-rank for a level or for the paired early-late change of the same runs. "
+            "verdict: yes = significant at 0.05 the claimed way (for a claimed equality: the whole interval within the "
+            "margin the note gives); holds on means = the means point that way, not significantly; not decided = they "
+            "point the other way, not significantly; no = significantly the other way. Data: `claims.csv`.",
             "",
             markdown.table(res.claims),
         ]
@@ -95,7 +101,14 @@ def _paper_figures(res: Results, image: str, window: int) -> list[str]:
     smoothed = smoothing_note(res.smooth)
     rate = _rate_table(res.summary)
     fig4 = res.figure4.drop(columns="condition").rename(
-        columns={"mean": "mean over records", "q25": "seed q25", "q75": "seed q75", "runs": "seeds"}
+        columns={
+            "mean": "mean of runs",
+            "median": "median of runs",
+            "q25": "runs q25",
+            "q75": "runs q75",
+            "pooled_mean": "mean over records",
+            "runs": "seeds",
+        }
     )
     return [
         "## Figure 2: return over training",
@@ -103,9 +116,12 @@ def _paper_figures(res: Results, image: str, window: int) -> list[str]:
         f"![Figure 2](figure2.{image})",
         "",
         "Mean-of-best-8 return (mean true return of the eval episodes of the 8 best policies of each generation) "
-        "against training episodes so far. Lines: mean over the seeds of a group; shaded: interquartile "
-        "range between seeds. Colour: kernel size K of the model (7 return model, 1 reward model, N/A true return; a "
-        "condition's further groups take other colours); dashed: policy without memory. Runs are aligned on the "
+        "against training episodes so far. Thick lines: median over the seeds of a group; thin lines: their mean (the paper "
+        "draws means; one stuck run pulls a mean of 8 out of its own interquartile band, a median stays inside it); "
+        "shaded: interquartile range between seeds. Colour: kernel size K of the model (7 return model, 1 reward model, "
+        "N/A true return; a condition's further groups take other colours); dashed, in its own dark grey: the policy "
+        "without memory. Copy Memory is shown from -2 to 0, the band where the conditions differ; where a line runs "
+        "below -2 it is clipped and marked by ▼ at the lower edge (all values: `figure2.csv`). Runs are aligned on the "
         f"training-episodes axis (linear interpolation; a run counts only up to its last episode).{smoothed} Data: `figure2.csv`.",
         "",
         "## Figure 3: calibration",
@@ -156,7 +172,7 @@ def _runs_and_seeds(res: Results) -> list[str]:
         "generations",
         "episodes",
         "preferences",
-        "final_mean_best8",
+        finals.column(res.final_generations),
         "error_rate",
         "loss",
         "preference_rate",
@@ -167,7 +183,7 @@ def _runs_and_seeds(res: Results) -> list[str]:
         "",
         markdown.table(res.runs[[c for c in runs_cols if c in res.runs.columns]]) if len(res.runs) else "_(none)_",
         "",
-        f"final_mean_best8: {definition}. All columns, with paths: `runs.csv`; per generation: `generations.csv`.",
+        f"{finals.column(res.final_generations)}: {definition}. All columns, with paths: `runs.csv`; per generation: `generations.csv`.",
         "",
         "## Seeds",
         "",
