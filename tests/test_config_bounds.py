@@ -8,6 +8,7 @@ import sys
 import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers import compose_run
 
@@ -18,19 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Numeric keys with no upper bound, and why none is needed: they do not set how much a generation computes or holds.
 NOT_WORK = {
-    "task.sigma": "a mutation scale",
-    "task.return_scale": "a scale for the teacher",
-    "task.skip_below": "a return threshold",
     "task.observe": "indices into the env's observation, checked against it",
-    "train.lr": "a step size",
-    "teacher.skip_below": "a return threshold",
-    "teacher.beta": "a temperature",
-    "teacher.return_scale": "a scale",
-    "teacher.eps_equal": "a fraction",
-    "teacher.grades": "return thresholds (at most 3)",
-    "teacher.timeout_s": "how long a person may take (a wait, checked by the stop request)",
     "checkpoint.every": "how often state is saved: the same work in any generation",
-}
+}  # every float key is bounded (test_every_float_key_fits_a_float32)
 KEYS = {k.name: k for k in C.run_keys()}
 BOUNDED = sorted(name for name, k in KEYS.items() if k.spec.bounded)
 
@@ -49,6 +40,19 @@ def test_every_numeric_key_is_bounded_or_listed_as_no_work():
         f"keys that may set a generation's work with no upper bound in their declaration: {sorted(unbounded - set(NOT_WORK))}"
     )
     assert set(NOT_WORK) <= unbounded, f"bounded or gone, drop from NOT_WORK: {sorted(set(NOT_WORK) - unbounded)}"
+
+
+def test_every_float_key_fits_a_float32():
+    """Each float key's declared range lies within float32's (torch holds the values as float32)."""
+    big = float(np.finfo(np.float32).max)
+    floats = [k for k in KEYS if _float_key(k)]
+    assert len(floats) > 10, "too few float keys found: the schema's annotations changed"
+    for name in floats:
+        spec = KEYS[name].spec
+        hi = spec.max if spec.max is not None else spec.lt
+        lo = spec.min if spec.min is not None else spec.gt
+        assert hi is not None and hi <= big, f"{name}: no upper bound within float32 ({hi})"
+        assert lo is not None and lo >= -big, f"{name}: no lower bound within float32 ({lo})"
 
 
 def _with(cfg: RunConfig, key: str, value) -> RunConfig:
@@ -94,11 +98,29 @@ def test_each_bound_names_the_key_and_its_range(key):
         ("condition.history=2000", "condition.history=2000; allowed: null (task.history) or an integer in [1, 1024]"),
         (
             "teacher.grades=[0.5,0.1]",
-            "teacher.grades=[0.5, 0.1]; allowed: [] or a list of 1 to 3 strictly increasing numbers >= 0",
+            "teacher.grades=[0.5, 0.1]; allowed: [] or a list of 1 to 3 strictly increasing numbers in [0, 3.40282e+38]",
         ),
         ("teacher.beta=nan", "teacher.beta=nan; allowed: a finite number, or inf"),
         ("task.sigma=inf", "task.sigma=inf; allowed: a finite number"),
         ("query.name=best", "query.name='best'; allowed: uniform, disagreement, entropy"),
+        # floats beyond what a float32 holds (issue 28): torch's Adam raised an overflow traceback for lr=1e39
+        ("train.lr=1e39", "train.lr=1e+39; allowed: a number in (0, 3.40282e+38]"),
+        (
+            "teacher.skip_below=-1e39",
+            "teacher.skip_below=-1e+39; allowed: null (never) or a number in [-3.40282e+38, 3.40282e+38]",
+        ),
+        (
+            "teacher.timeout_s=1e10",
+            "teacher.timeout_s=10000000000.0; allowed: null (wait forever) or a number in (0, 1e+09]",
+        ),
+        (
+            "teacher.beta=1e39",
+            "teacher.beta=1e+39; allowed: a number in (0, 3.40282e+38], or inf (the teacher always prefers the higher return)",
+        ),
+        (
+            "teacher.grades=[0.1,1e39]",
+            "teacher.grades=[0.1, 1e+39]; allowed: [] or a list of 1 to 3 strictly increasing numbers in [0, 3.40282e+38]",
+        ),
     ],
 )
 def test_a_keys_own_check_says_what_it_allows(override, message):

@@ -173,6 +173,8 @@ def _finite(name: str, value, spec: Spec, is_list: bool) -> None:
 def _in_range(v, spec: Spec, base: type) -> bool:
     if base in (int, float) and (isinstance(v, bool) or not isinstance(v, (int, float) if base is float else int)):
         return False
+    if v == math.inf and spec.inf is not None:  # inf means what spec.inf says, above any finite bound
+        return True
     return not (
         (spec.min is not None and v < spec.min)
         or (spec.max is not None and v > spec.max)

@@ -22,6 +22,8 @@ from pbrl.config.choices import (
 )
 from pbrl.config.keys import key, section
 
+FLOAT32_MAX = 3.4028234663852886e38  # numpy.finfo(numpy.float32).max: every float key fits the float32 torch holds
+TIMEOUT_MAX_S = 1e9  # about 31 years: below threading.TIMEOUT_MAX, which a longer wait overflows
 SEED_MAX = 2**63 - 1  # seeds are int64 wherever they are held (analysis tables, Parquet exports)
 
 
@@ -76,7 +78,7 @@ class TaskConfig:
     hidden: list[int] = key(
         factory=lambda: [16, 16], doc="the policy MLP's hidden layer widths", length=(1, 16), min=1, max=4096
     )
-    sigma: float = key(0.03, doc="mutation standard deviation", gt=0)
+    sigma: float = key(0.03, doc="mutation standard deviation", gt=0, max=FLOAT32_MAX)
     population: int = key(16, doc="parents kept each generation (each plays one training episode)", min=1, max=4096)
     children: int = key(
         16,
@@ -87,10 +89,17 @@ class TaskConfig:
     return_model: ModelSpecConfig = section(ModelSpecConfig, "the return model's size")
     reward_model: ModelSpecConfig = section(lambda: ModelSpecConfig(10, 2, 1), "the reward model's size")
     return_scale: float = key(
-        1.0, doc="typical spread of returns within a generation (teacher.return_scale's default)", gt=0
+        1.0,
+        doc="typical spread of returns within a generation (teacher.return_scale's default)",
+        gt=0,
+        max=FLOAT32_MAX,
     )
     skip_below: float | None = key(
-        None, doc="the skip teacher's threshold for this task (conf/teacher/skip.yaml)", null="none"
+        None,
+        doc="the skip teacher's threshold for this task (conf/teacher/skip.yaml)",
+        null="none",
+        min=-FLOAT32_MAX,
+        max=FLOAT32_MAX,
     )
     question: str = key(
         "Which episode is better?",
@@ -163,7 +172,7 @@ class BudgetConfig:
 class ModelTrainConfig:
     """Bradley-Terry training of the return model on minibatches from the preference buffer."""
 
-    lr: float = key(3e-3, doc="Adam's learning rate", gt=0)
+    lr: float = key(3e-3, doc="Adam's learning rate", gt=0, max=FLOAT32_MAX)
     batch_size: int = key(16, doc="preference pairs per minibatch, drawn uniformly with replacement", min=1, max=65_536)
     steps_per_generation: int = key(
         0, doc="gradient steps in every training round, whatever was asked", min=0, max=100_000
@@ -201,19 +210,28 @@ class TeacherConfig:
         max=1.0,
     )
     skip_below: float | None = key(
-        None, doc="no answer (label skip) when both returns are below this; null: never", null="never"
+        None,
+        doc="no answer (label skip) when both returns are below this; null: never",
+        null="never",
+        min=-FLOAT32_MAX,
+        max=FLOAT32_MAX,
     )
     beta: float = key(
         float("inf"),
         doc="rationality: P(a preferred) = sigmoid(beta (G_a - G_b) / s); inf: the higher G wins",
         gt=0,
+        max=FLOAT32_MAX,
         inf="the teacher always prefers the higher return",
     )
     return_scale: float | None = key(
-        None, doc="s, the unit of return differences; null: task.return_scale", null="task.return_scale", gt=0
+        None,
+        doc="s, the unit of return differences; null: task.return_scale",
+        null="task.return_scale",
+        gt=0,
+        max=FLOAT32_MAX,
     )
     eps_mistake: float = key(0.0, doc="probability that first and second are swapped (ties are not)", min=0, max=1.0)
-    eps_equal: float = key(0.0, doc="a tie if |G_a - G_b| < eps_equal * s", min=0)
+    eps_equal: float = key(0.0, doc="a tie if |G_a - G_b| < eps_equal * s", min=0, max=FLOAT32_MAX)
     grades: list[float] = key(
         factory=list,
         doc="Graded pairs (pbrl/feedback/grades.py): ascending thresholds, in units of return_scale, on the judged "
@@ -222,6 +240,7 @@ class TeacherConfig:
         length=(0, 3),
         increasing=True,
         min=0,
+        max=FLOAT32_MAX,
     )
     host: str = key(
         "127.0.0.1",
@@ -237,6 +256,7 @@ class TeacherConfig:
         doc="teacher=human: seconds a query may wait unanswered before it counts as skip; null: forever",
         null="wait forever",
         gt=0,
+        max=TIMEOUT_MAX_S,
     )
     labeler: str = key(
         "",
