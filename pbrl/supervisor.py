@@ -81,10 +81,18 @@ def run(cfg: RunConfig, out_dir: Path, method: Method, on_start: Callable[[jobdi
     validate(cfg)
     task = task_env(cfg.task)  # a gymnasium task's env is inspected here: bad input fails before anything is made
     validate_size(cfg, task.steps, task.obs_dim, task.act_dim)
+    _import_optimiser_deps(cfg)
     with jobdir.open(Path(out_dir), to_dict(cfg)) as job:  # stop handlers, the lock, then skip / resume / start
         if on_start is not None:
             on_start(job)
         return Supervisor(cfg, task, job, method).run()
+
+
+def _import_optimiser_deps(cfg: RunConfig) -> None:
+    """torch.optim imports torch._dynamo when the first optimiser is built (seconds on a busy machine): import
+    it before the stop handlers are installed, so that no stop request waits for it (issue 28)."""
+    if cfg.condition.model is not None:
+        import torch._dynamo  # noqa: F401
 
 
 class Supervisor:
