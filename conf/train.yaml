@@ -8,6 +8,7 @@ defaults:
   - teacher: oracle
   - query: uniform
   - schedule: early_stopping
+  - override hydra/job_logging: pbrl  # train.log opened at its first record: a refused run leaves none
   - _self_
 
 # seed, threads, budget.episodes, ...: the schema's defaults (docs/reference/config.md).

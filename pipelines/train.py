@@ -6,12 +6,14 @@ python -m pipelines.train -m task=copy_memory,pendulum_xy seed=0,1,2
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import errno
 import logging
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 import hydra
@@ -24,8 +26,9 @@ from omegaconf import DictConfig, OmegaConf
 from pbrl.config import ConfigError, RunConfig
 from pbrl.job.checkpoint import CheckpointError
 from pbrl.job.directory import AlreadyComplete
-from pbrl.job.lock import LockError
+from pbrl.job.lock import LOCK_NAME, LockError
 from pbrl.loop import NonFiniteError, RunInterrupted, run
+from pipelines import typos
 from pipelines.config_store import register, require_env_id
 
 log = logging.getLogger("pbrl")
@@ -37,9 +40,7 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
     task.env_id when task=gym has none."""
     unknown = _unknown_keys(cfg, RunConfig)
     if unknown:
-        raise ConfigError(
-            f"invalid config: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; not in the schema (pbrl.config.RunConfig)"
-        )
+        raise ConfigError(typos.unknown_key(unknown[0], typos.schema_keys()))
     require_env_id(cfg)
     return OmegaConf.to_object(cfg)
 
@@ -138,6 +139,10 @@ def _one_line_errors(report):
                 os_error, config_error = _cause_in(err, OSError), _cause_in(err, ConfigError)
                 if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise
+                composition = typos.line(err)  # a typo in a key or a group option: the nearest valid one
+                if composition is not None:
+                    print(f"error: {composition}", file=sys.stderr)
+                    sys.exit(2)
                 if os_error is not None or config_error is not None:
                     print(
                         os_error_line(os_error) if os_error is not None else f"error: {config_error}", file=sys.stderr
@@ -183,9 +188,32 @@ def _write_hydra_dir(task_cfg: DictConfig, out_dir: Path) -> None:
         (folder / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 
 
+_IMPORTED_NS = time.time_ns()  # before Hydra makes any job directory of this process
+
+
+def _made_for_this_run(out_dir: Path) -> bool:
+    """Hydra made `out_dir` for this run: it is empty and was changed after this module was imported (a
+    folder someone made before, or that holds anything, is not)."""
+    try:
+        return not any(out_dir.iterdir()) and out_dir.stat().st_ctime_ns >= _IMPORTED_NS
+    except OSError:
+        return False
+
+
+def _refused(out_dir: Path, made: bool, line: str):
+    """A refused run leaves its folder as it was: one Hydra made for it alone is removed again (with the lock
+    file the refusal may have left there, and only if nothing else is in it); then the one line."""
+    if made:
+        (out_dir / LOCK_NAME).unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            out_dir.rmdir()
+    _fail(line)
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="train")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    made = _made_for_this_run(out_dir)
     try:
         summary = run(to_run_config(cfg), out_dir, on_start=lambda job: _write_hydra_dir(cfg, out_dir))
     except AlreadyComplete as err:
@@ -194,9 +222,11 @@ def main(cfg: DictConfig) -> None:
     except OSError as err:
         if err.filename is None:  # a write on an open file names no path: the job directory it is in
             err.filename = str(out_dir)
-        _fail(os_error_line(err))
-    except (LockError, ConfigError, CheckpointError, NonFiniteError) as err:
-        _fail(f"error: {err}")  # printed, not logged: a refused run leaves the folder's train.log as it was
+        _refused(out_dir, made, os_error_line(err))
+    except (LockError, ConfigError, CheckpointError) as err:
+        _refused(out_dir, made, f"error: {err}")  # printed, not logged: a refused run leaves no train.log
+    except NonFiniteError as err:
+        _fail(f"error: {err}")
     except RunInterrupted as err:
         for sig in (signal.SIGINT, signal.SIGTERM):  # stopping: a further signal must not raise on the way out
             signal.signal(sig, signal.SIG_IGN)

@@ -9,6 +9,7 @@ about a GiB, so that a stop request is honoured within a SLURM grace period.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -219,6 +220,29 @@ def _candidates(cfg: RunConfig) -> None:
     sets, what = math.comb(n, q.k), "pairs" if q.k == 2 else f"sets of {q.k}"
     allowed = f"null (all) or an integer in [1, {sets}] (distinct {what} of {n} training episodes)"
     check(q.candidates is None or q.candidates <= sets, "query.candidates", q.candidates, allowed)
+
+
+HUMAN_EXTRA = ("starlette", "uvicorn")  # pyproject.toml's `human` extra: the labelling page's server
+
+
+@rule("teacher.name", "human needs the `human` extra installed (pip install -e '.[human]')")
+def _human_extra(cfg: RunConfig) -> None:
+    if cfg.teacher.name != "human":
+        return
+    missing = [name for name in HUMAN_EXTRA if not _importable(name)]
+    if missing:
+        raise ConfigError(
+            f"invalid config: teacher.name='human' needs the human extra ({', '.join(missing)} not installed): "
+            "pip install -e '.[human]'"
+        )
+
+
+def _importable(module: str) -> bool:
+    """`module` can be imported (found without importing it; a module blocked in sys.modules is not)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
 
 
 @rule(

@@ -38,7 +38,10 @@ def test_writes_log_beside_hydra_dir_and_skips_a_complete_one(tmp_path):
 @pytest.mark.slow
 def test_bad_input_names_the_key_and_computes_nothing(tmp_path):
     out = _train("task=cartpole", f"hydra.run.dir={tmp_path / 'a'}")
-    assert out.returncode != 0 and "task" in out.stderr and "pendulum_xy" in out.stderr  # lists the options
+    assert (out.returncode, out.stderr) == (  # the nearest option (issue 28)
+        2,
+        "error: invalid config: task=cartpole: no such option in conf/task/; did you mean task=cartpole_positions?\n",
+    )
     out = _train("task.sigma=-1", f"hydra.run.dir={tmp_path / 'b'}")
     assert out.returncode == 2 and "task.sigma" in out.stdout + out.stderr
     assert not (tmp_path / "b" / "log.mcap").exists()
