@@ -6,13 +6,22 @@ python -m pipelines.train -m task=copy_memory,pendulum_xy seed=0,1,2
 
 from __future__ import annotations
 
+import os
+import signal
+import sys
+
+if __name__ == "__main__":  # Ctrl-C while torch and Hydra load: one line, not the import's traceback
+
+    def _interrupted_loading(signum, frame):
+        os.write(2, b"interrupted (SIGINT) before the run started: nothing was written\n")
+        os._exit(130)
+
+    signal.signal(signal.SIGINT, _interrupted_loading)
+
 import contextlib
 import dataclasses
 import errno
 import logging
-import os
-import signal
-import sys
 import time
 from pathlib import Path
 
@@ -117,7 +126,8 @@ def _report_failed_job(prop: property) -> property:
 
     def return_value(self):
         if self.status == JobStatus.FAILED and isinstance(self._return_value, JobFailed):
-            print(self._return_value.line, file=sys.stderr)
+            if self._return_value.code not in _STOP_CODES.values():  # a stopped job: the worker logged it
+                print(self._return_value.line, file=sys.stderr)
             _failed_jobs.append(self._return_value)
             return None
         return prop.fget(self)
@@ -156,6 +166,12 @@ def _one_line_errors(report):
                     )
                     sys.exit(1)
                 raise
+            if _sweep_stopped:
+                print(
+                    f"interrupted ({_sweep_stopped[0]}): the sweep's jobs stopped at a checkpoint; run it again to resume",
+                    file=sys.stderr,
+                )
+                sys.exit(_STOP_CODES[_sweep_stopped[0]])
             if _failed_jobs:
                 sys.exit(max(job.code for job in _failed_jobs))
             return result
@@ -214,6 +230,9 @@ def _refused(out_dir: Path, made: bool, line: str):
 def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     made = _made_for_this_run(out_dir)
+    if _worker_stopped:  # this joblib worker's sweep was interrupted: its remaining jobs do not start
+        signal_name = _worker_stopped[0]
+        _refused(out_dir, made, f"not started: the sweep was interrupted ({signal_name})", _STOP_CODES[signal_name])
     try:
         summary = run(to_run_config(cfg), out_dir, on_start=lambda job: _write_hydra_dir(cfg, out_dir))
     except AlreadyComplete as err:
@@ -233,7 +252,13 @@ def main(cfg: DictConfig) -> None:
         log.warning("%s", err)
         if err.signal == "SIGUSR2":  # submitit's requeue signal: pbrl has stopped; submitit requeues the task
             _hand_over_sigusr2(str(err))
-        sys.exit({"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130))  # 128 + the signal's number
+        code = {"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130)  # 128 + the signal's number
+        if _in_joblib_worker():  # a SystemExit would reach the sweep, whose joblib then kills the other workers
+            _worker_stopped.append(err.signal)
+            raise JobFailed(str(err), code) from None
+        sys.exit(code)
+    except KeyboardInterrupt:  # Ctrl-C before the stop handlers (checking the config, loading torch)
+        _refused(out_dir, made, "interrupted (SIGINT) before the run started: nothing was written", 130)
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
         summary.generations,
@@ -244,6 +269,49 @@ def main(cfg: DictConfig) -> None:
         summary.wall_s,
         summary.log_path,
     )
+
+
+_STOP_CODES = {"SIGINT": 130, "SIGTERM": 143}
+_worker_stopped: list[str] = []  # in a joblib worker: the signal that interrupted one of its jobs (no later job starts)
+_sweep_stopped: list[str] = []  # in a joblib sweep's own process: the stop signals it received while its jobs ran
+
+
+def _in_joblib_worker() -> bool:
+    cfg = HydraConfig.get()
+    return cfg.mode == RunMode.MULTIRUN and "joblib" in str(cfg.launcher.get("_target_", ""))
+
+
+def _stop_after_the_jobs(launch):
+    """hydra-joblib-launcher's launch, with SIGINT and SIGTERM noted instead of raised: on a KeyboardInterrupt
+    joblib kills its workers, cutting the logs of jobs that are stopping without their end record. The workers
+    get the terminal's Ctrl-C too and stop at a checkpoint; the sweep then exits with one line (`_one_line_errors`)."""
+
+    def launch_then_stop(*args, **kwargs):
+        previous = {sig: signal.signal(sig, _note_stop) for sig in _STOP_SIGNALS}
+        try:
+            return launch(*args, **kwargs)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    launch_then_stop._pbrl = True
+    return launch_then_stop
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _note_stop(signum, frame) -> None:
+    _sweep_stopped.append(signal.Signals(signum).name)
+
+
+def _patch_joblib_launcher() -> None:
+    try:
+        from hydra_plugins.hydra_joblib_launcher import _core
+    except ImportError:  # the joblib extra is not installed
+        return
+    if not getattr(_core.launch, "_pbrl", False):
+        _core.launch = _stop_after_the_jobs(_core.launch)
 
 
 def _hand_over_sigusr2(stopped: str) -> None:
@@ -259,4 +327,10 @@ def _hand_over_sigusr2(stopped: str) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on, Ctrl-C is handled in Python
+    _patch_joblib_launcher()
+    try:
+        main()
+    except KeyboardInterrupt:  # Ctrl-C while Hydra composes the config or sets up the job
+        print("interrupted (SIGINT) before the run started: nothing was written", file=sys.stderr)
+        sys.exit(130)
