@@ -6,12 +6,23 @@ python -m pipelines.train -m task=copy_memory,pendulum_xy seed=0,1,2
 
 from __future__ import annotations
 
-import dataclasses
-import errno
-import logging
 import os
 import signal
 import sys
+
+if __name__ == "__main__":  # Ctrl-C while torch and Hydra load: one line, not the import's traceback
+
+    def _interrupted_loading(signum, frame):
+        os.write(2, b"interrupted (SIGINT) before the run started: nothing was written\n")
+        os._exit(130)
+
+    signal.signal(signal.SIGINT, _interrupted_loading)
+
+import contextlib
+import dataclasses
+import errno
+import logging
+import time
 from pathlib import Path
 
 import hydra
@@ -24,8 +35,9 @@ from omegaconf import DictConfig, OmegaConf
 from pbrl.config import ConfigError, RunConfig
 from pbrl.job.checkpoint import CheckpointError
 from pbrl.job.directory import AlreadyComplete
-from pbrl.job.lock import LockError
+from pbrl.job.lock import LOCK_NAME, LockError
 from pbrl.loop import NonFiniteError, RunInterrupted, run
+from pipelines import typos
 from pipelines.config_store import register, require_env_id
 
 log = logging.getLogger("pbrl")
@@ -37,9 +49,7 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
     task.env_id when task=gym has none."""
     unknown = _unknown_keys(cfg, RunConfig)
     if unknown:
-        raise ConfigError(
-            f"invalid config: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; not in the schema (pbrl.config.RunConfig)"
-        )
+        raise ConfigError(typos.unknown_key(unknown[0], typos.schema_keys()))
     require_env_id(cfg)
     return OmegaConf.to_object(cfg)
 
@@ -116,7 +126,8 @@ def _report_failed_job(prop: property) -> property:
 
     def return_value(self):
         if self.status == JobStatus.FAILED and isinstance(self._return_value, JobFailed):
-            print(self._return_value.line, file=sys.stderr)
+            if self._return_value.code not in _STOP_CODES.values():  # a stopped job: the worker logged it
+                print(self._return_value.line, file=sys.stderr)
             _failed_jobs.append(self._return_value)
             return None
         return prop.fget(self)
@@ -138,6 +149,10 @@ def _one_line_errors(report):
                 os_error, config_error = _cause_in(err, OSError), _cause_in(err, ConfigError)
                 if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise
+                composition = typos.line(err)  # a typo in a key or a group option: the nearest valid one
+                if composition is not None:
+                    print(f"error: {composition}", file=sys.stderr)
+                    sys.exit(2)
                 if os_error is not None or config_error is not None:
                     print(
                         os_error_line(os_error) if os_error is not None else f"error: {config_error}", file=sys.stderr
@@ -151,6 +166,12 @@ def _one_line_errors(report):
                     )
                     sys.exit(1)
                 raise
+            if _sweep_stopped:
+                print(
+                    f"interrupted ({_sweep_stopped[0]}): the sweep's jobs stopped at a checkpoint; run it again to resume",
+                    file=sys.stderr,
+                )
+                sys.exit(_STOP_CODES[_sweep_stopped[0]])
             if _failed_jobs:
                 sys.exit(max(job.code for job in _failed_jobs))
             return result
@@ -183,9 +204,35 @@ def _write_hydra_dir(task_cfg: DictConfig, out_dir: Path) -> None:
         (folder / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 
 
+_IMPORTED_NS = time.time_ns()  # before Hydra makes any job directory of this process
+
+
+def _made_for_this_run(out_dir: Path) -> bool:
+    """Hydra made `out_dir` for this run: it is empty and was changed after this module was imported (a
+    folder someone made before, or that holds anything, is not)."""
+    try:
+        return not any(out_dir.iterdir()) and out_dir.stat().st_ctime_ns >= _IMPORTED_NS
+    except OSError:
+        return False
+
+
+def _refused(out_dir: Path, made: bool, line: str):
+    """A refused run leaves its folder as it was: one Hydra made for it alone is removed again (with the lock
+    file the refusal may have left there, and only if nothing else is in it); then the one line."""
+    if made:
+        (out_dir / LOCK_NAME).unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            out_dir.rmdir()
+    _fail(line)
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="train")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    made = _made_for_this_run(out_dir)
+    if _worker_stopped:  # this joblib worker's sweep was interrupted: its remaining jobs do not start
+        signal_name = _worker_stopped[0]
+        _refused(out_dir, made, f"not started: the sweep was interrupted ({signal_name})", _STOP_CODES[signal_name])
     try:
         summary = run(to_run_config(cfg), out_dir, on_start=lambda job: _write_hydra_dir(cfg, out_dir))
     except AlreadyComplete as err:
@@ -194,16 +241,24 @@ def main(cfg: DictConfig) -> None:
     except OSError as err:
         if err.filename is None:  # a write on an open file names no path: the job directory it is in
             err.filename = str(out_dir)
-        _fail(os_error_line(err))
-    except (LockError, ConfigError, CheckpointError, NonFiniteError) as err:
-        _fail(f"error: {err}")  # printed, not logged: a refused run leaves the folder's train.log as it was
+        _refused(out_dir, made, os_error_line(err))
+    except (LockError, ConfigError, CheckpointError) as err:
+        _refused(out_dir, made, f"error: {err}")  # printed, not logged: a refused run leaves no train.log
+    except NonFiniteError as err:
+        _fail(f"error: {err}")
     except RunInterrupted as err:
         for sig in (signal.SIGINT, signal.SIGTERM):  # stopping: a further signal must not raise on the way out
             signal.signal(sig, signal.SIG_IGN)
         log.warning("%s", err)
         if err.signal == "SIGUSR2":  # submitit's requeue signal: pbrl has stopped; submitit requeues the task
             _hand_over_sigusr2(str(err))
-        sys.exit({"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130))  # 128 + the signal's number
+        code = {"SIGTERM": 143, "SIGUSR2": 140}.get(err.signal, 130)  # 128 + the signal's number
+        if _in_joblib_worker():  # a SystemExit would reach the sweep, whose joblib then kills the other workers
+            _worker_stopped.append(err.signal)
+            raise JobFailed(str(err), code) from None
+        sys.exit(code)
+    except KeyboardInterrupt:  # Ctrl-C before the stop handlers (checking the config, loading torch)
+        _refused(out_dir, made, "interrupted (SIGINT) before the run started: nothing was written", 130)
     log.info(
         "done: %d generations, %d training + %d eval episodes, %d preferences, mean-of-best-8 %.4f, %.1f s -> %s",
         summary.generations,
@@ -214,6 +269,49 @@ def main(cfg: DictConfig) -> None:
         summary.wall_s,
         summary.log_path,
     )
+
+
+_STOP_CODES = {"SIGINT": 130, "SIGTERM": 143}
+_worker_stopped: list[str] = []  # in a joblib worker: the signal that interrupted one of its jobs (no later job starts)
+_sweep_stopped: list[str] = []  # in a joblib sweep's own process: the stop signals it received while its jobs ran
+
+
+def _in_joblib_worker() -> bool:
+    cfg = HydraConfig.get()
+    return cfg.mode == RunMode.MULTIRUN and "joblib" in str(cfg.launcher.get("_target_", ""))
+
+
+def _stop_after_the_jobs(launch):
+    """hydra-joblib-launcher's launch, with SIGINT and SIGTERM noted instead of raised: on a KeyboardInterrupt
+    joblib kills its workers, cutting the logs of jobs that are stopping without their end record. The workers
+    get the terminal's Ctrl-C too and stop at a checkpoint; the sweep then exits with one line (`_one_line_errors`)."""
+
+    def launch_then_stop(*args, **kwargs):
+        previous = {sig: signal.signal(sig, _note_stop) for sig in _STOP_SIGNALS}
+        try:
+            return launch(*args, **kwargs)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    launch_then_stop._pbrl = True
+    return launch_then_stop
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _note_stop(signum, frame) -> None:
+    _sweep_stopped.append(signal.Signals(signum).name)
+
+
+def _patch_joblib_launcher() -> None:
+    try:
+        from hydra_plugins.hydra_joblib_launcher import _core
+    except ImportError:  # the joblib extra is not installed
+        return
+    if not getattr(_core.launch, "_pbrl", False):
+        _core.launch = _stop_after_the_jobs(_core.launch)
 
 
 def _hand_over_sigusr2(stopped: str) -> None:
@@ -229,4 +327,10 @@ def _hand_over_sigusr2(stopped: str) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on, Ctrl-C is handled in Python
+    _patch_joblib_launcher()
+    try:
+        main()
+    except KeyboardInterrupt:  # Ctrl-C while Hydra composes the config or sets up the job
+        print("interrupted (SIGINT) before the run started: nothing was written", file=sys.stderr)
+        sys.exit(130)
