@@ -98,7 +98,7 @@ def test_replay_names_never_collide(tmp_path):
 
 def test_the_path_guard_is_a_real_check_also_under_python_O(tmp_path):
     code = (
-        "import sys; from pathlib import Path; from analysis import replay; from analysis.tables.load import Run\n"
+        "import sys; from pathlib import Path; from analysis.commands import replay; from analysis.tables.load import Run\n"
         "replay.safe_file_name = lambda text, limit=150: '../outside'\n"
         "run = Run(Path('r/log.mcap'), 'r', {'task': 't', 'condition': 'c', 'seed': '0'}, {}, True, '', {})\n"
         "try:\n    replay.outputs([run, run], Path(sys.argv[1]))\nexcept ValueError as err:\n    print('refused:', err)\n"
