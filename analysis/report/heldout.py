@@ -3,11 +3,13 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
 
 from analysis.figures import paper as figures
+from analysis.figures.cache import Figures
 from analysis.figures.heldout import scatter_figure
 from analysis.metrics import final as finals
 from analysis.report import markdown
@@ -28,11 +30,13 @@ def write(
     dpi: int,
     smooth_n: int,
     final_generations: int = finals.GENERATIONS,
+    saver: Figures | None = None,
 ) -> list[str]:
-    """The figures and CSVs into `out`; returns the report's markdown lines for them."""
+    """The figures and CSVs into `out`; returns the report's markdown lines for them. `saver`: the report's
+    figure cache (default: one for `out`, this module's code in its key)."""
     image = "png" if "png" in formats else formats[0]
     smoothed = smoothing_note(smooth_n)
-    _figures(tables, styles, out, formats, dpi)
+    _figures(tables, styles, saver or Figures(out, formats, dpi, code=[__file__]))
     for name in ("eval_scatter", "rank_correlation", "rank_correlation_curves", "accuracy_curves", "loss_curves"):
         tables[name].to_csv(out / f"{name}.csv", index=False)
     per_run = finals.per_run(tables["rank_correlation"], final_generations, value="rank_correlation")
@@ -71,42 +75,29 @@ def write(
     ]
 
 
-def _figures(tables: dict[str, pd.DataFrame], styles, out: Path, formats, dpi: int) -> None:
-    """eval_predictions, rank_correlation, accuracy_curves and loss_curves, in each format."""
-    figures.save(scatter_figure(tables["eval_scatter"], styles), out, "eval_predictions", formats, dpi)
-    figures.save(
-        figures.lines(
-            tables["rank_correlation_curves"],
-            styles,
-            "rank correlation (Spearman)",
-            "Rank correlation on held-out eval episodes over training (mean over seeds, IQR shaded)",
-        ),
-        out,
-        "rank_correlation",
-        formats,
-        dpi,
-    )
-    figures.save(
-        figures.lines(
-            tables["accuracy_curves"],
-            styles,
-            "fresh preference accuracy",
-            "Fresh accuracy over training: the model's accuracy on each generation's new queries, before training on them",
-        ),
-        out,
+CURVES = {  # figure: (table, y label, title)
+    "rank_correlation": (
+        "rank_correlation_curves",
+        "rank correlation (Spearman)",
+        "Rank correlation on held-out eval episodes over training (mean over seeds, IQR shaded)",
+    ),
+    "accuracy_curves": (
         "accuracy_curves",
-        formats,
-        dpi,
-    )
-    figures.save(
-        figures.lines(
-            tables["loss_curves"],
-            styles,
-            "Bradley-Terry training loss",
-            "Training loss over training (each model round's mean)",
-        ),
-        out,
+        "fresh preference accuracy",
+        "Fresh accuracy over training: the model's accuracy on each generation's new queries, before training on them",
+    ),
+    "loss_curves": (
         "loss_curves",
-        formats,
-        dpi,
-    )
+        "Bradley-Terry training loss",
+        "Training loss over training (each model round's mean)",
+    ),
+}
+
+
+def _figures(tables: dict[str, pd.DataFrame], styles, saver: Figures) -> None:
+    """eval_predictions, rank_correlation, accuracy_curves and loss_curves, in the saver's formats."""
+    scatter = tables["eval_scatter"]
+    saver.save("eval_predictions", lambda: scatter_figure(scatter, styles), styles, scatter)
+    for name, (table, ylabel, title) in CURVES.items():
+        curves = tables[table]
+        saver.save(name, partial(figures.lines, curves, styles, ylabel, title), styles, curves, ylabel, title)

@@ -8,6 +8,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from analysis.figures import paper as figures
+from analysis.figures.cache import Figures
 from analysis.figures.styles import styles as condition_styles
 from analysis.report import heldout, human, settings, shapes
 from analysis.report.document import report_markdown
@@ -24,28 +25,45 @@ def preference_rate_figure(curves: pd.DataFrame, styles, window: int):
     )
 
 
+def figure_formats(formats: tuple[str, ...], pdf: bool) -> tuple[str, ...]:
+    """The formats to write: `formats`, and PDF too when asked for (`--pdf`)."""
+    return tuple(dict.fromkeys([*formats, *(["pdf"] if pdf else [])]))
+
+
 def write(
     ds: Dataset,
     res: Results,
     out: Path,
-    formats: tuple[str, ...],
-    window: int,
-    dpi: int,
-    progress: bool,
+    formats: tuple[str, ...] = ("png",),
+    window: int = 50,
+    dpi: int = 150,
+    progress: bool = False,
     levels: dict[str, float] | None = None,
+    *,
+    pdf: bool = False,
+    previous: Path | None = None,
 ) -> Path:
-    """Figures, CSVs and report.md into the folder `out` (the report's staging folder); returns the report's path."""
+    """Figures, CSVs and report.md into the folder `out` (the report's staging folder); returns the report's path.
+    Figures are PNG unless `formats` says otherwise, PDF too with `pdf`; a figure whose data and code are
+    those of an intact file of `previous` (default: the result the staging folder replaces) is not redrawn
+    (`analysis.figures.cache`)."""
     out.mkdir(parents=True, exist_ok=True)
+    formats = figure_formats(tuple(formats), pdf)
+    saver = Figures(out, formats, dpi, previous, code=[__file__, heldout.__file__])
     styles = condition_styles(ds.identity)
     smoothed = f"\nper-run rolling mean over {res.smooth} generations" if res.smooth > 1 else ""
     steps = [
-        ("figure2", lambda: figures.figure2(res.figure2, styles, note=smoothed)),
-        ("figure3", lambda: figures.figure3(res.figure3, styles)),
-        ("figure4", lambda: figures.figure4(res.figure4, styles)),
-        ("preference_rate", lambda: preference_rate_figure(res.preference_rate_curves, styles, window)),
+        ("figure2", lambda: figures.figure2(res.figure2, styles, note=smoothed), (res.figure2, smoothed)),
+        ("figure3", lambda: figures.figure3(res.figure3, styles), (res.figure3,)),
+        ("figure4", lambda: figures.figure4(res.figure4, styles), (res.figure4,)),
+        (
+            "preference_rate",
+            lambda: preference_rate_figure(res.preference_rate_curves, styles, window),
+            (res.preference_rate_curves, window),
+        ),
     ]
-    for name, draw in tqdm(steps, desc="figures", disable=not progress):
-        figures.save(draw(), out, name, formats, dpi)
+    for name, draw, data in tqdm(steps, desc="figures", disable=not progress):
+        saver.save(name, draw, styles, *data)
     csvs = {
         "figure2.csv": res.figure2,
         "figure3.csv": res.figure3,
@@ -64,7 +82,7 @@ def write(
     res.table1.to_csv(out / "table1.csv")
     path = out / "report.md"
     held_out = (
-        heldout.write(res.diagnostics, styles, out, formats, dpi, res.smooth, res.final_generations)
+        heldout.write(res.diagnostics, styles, out, formats, dpi, res.smooth, res.final_generations, saver)
         if res.diagnostics is not None
         else []
     )
