@@ -109,6 +109,7 @@ STALE = (
 )
 
 
+@pytest.mark.slow
 def test_a_lock_held_under_a_dead_holders_name_is_named_stale(tmp_path):
     """The lock is held, but the file names a process that has exited (a child that inherited the
     descriptor still holds it, say): the message says stale and names the dead pid and host."""
@@ -147,6 +148,7 @@ print(probes, flush=True)
 STARTS = 3000
 
 
+@pytest.mark.slow
 def test_a_tight_loop_of_probes_never_makes_a_starting_run_refuse(tmp_path):
     JobLock(tmp_path).acquire().release()  # the lock file exists, as in a resumed job's directory
     stop = tmp_path / "stop"

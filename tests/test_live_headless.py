@@ -70,6 +70,7 @@ def _live_lines(lines: list[str]) -> list[str]:
     return [line for line in lines if line.startswith("live view:")]
 
 
+@pytest.mark.slow
 def test_no_display_and_no_viewer_is_one_line_and_the_run_finishes(tmp_path, no_viewer):
     code, lines = _finish(_train(tmp_path / "job", SHORT), 120)
     assert code == 0, "\n".join(lines[-30:])
@@ -91,6 +92,7 @@ def _end(log: Path) -> dict | None:
     return scan.metadata["pbrl_end"] if scan.complete else None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT")])
 def test_a_stop_signal_is_honoured_within_3_s(tmp_path, no_viewer, sig, code, name):
     log = tmp_path / "job" / "log.mcap"
@@ -134,6 +136,7 @@ class StuckViewer:
             c.close()
 
 
+@pytest.mark.slow
 def test_a_viewer_that_never_reads_does_not_hold_the_exit_up(tmp_path):
     viewer = StuckViewer()
     try:
@@ -150,6 +153,7 @@ def test_a_viewer_that_never_reads_does_not_hold_the_exit_up(tmp_path):
     assert messages(tmp_path / "job" / "log.mcap")[0].complete
 
 
+@pytest.mark.slow
 def test_an_address_where_nothing_listens_is_one_line(tmp_path):
     with socket.create_server(("127.0.0.1", 0)) as s:
         port = s.getsockname()[1]  # free once closed

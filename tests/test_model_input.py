@@ -69,6 +69,7 @@ def _returns(actions_of) -> np.ndarray:
     return total
 
 
+@pytest.mark.slow
 def test_scripted_policies_score_the_hand_derived_optima():
     zero_then_half = _returns(lambda o: np.where(np.arange(7) < 3, 0.0, 0.5)[None].repeat(N, 0))
     assert zero_then_half.mean() == pytest.approx(-1.0, abs=0.01)  # footnote 15: 1/2 in the second half
@@ -107,6 +108,7 @@ def _best_per_step_policy(mode: str) -> np.ndarray:
     return GRID[fitted[step_zero.astype(int)].argmax(axis=1)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("mode", "optimum"), [("paper", -1.0), ("obs_action", -1.25)])
 def test_a_per_step_model_can_reward_at_best_the_pairings_local_optimum(mode, optimum):
     policy = _best_per_step_policy(mode)

@@ -50,11 +50,13 @@ def _digests(code: str, n: int) -> set[str]:
     return out
 
 
+@pytest.mark.slow
 def test_the_safetensors_package_gives_other_bytes_in_other_processes():
     pytest.importorskip("safetensors")
     assert len(_digests(PACKAGE, 4)) > 1
 
 
+@pytest.mark.slow
 def test_our_bytes_are_the_same_in_every_process():
     assert len(_digests(OURS, 2)) == 1
 

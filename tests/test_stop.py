@@ -61,6 +61,7 @@ def _resumes_to(server, job: Path, reference: dict) -> None:
     assert not (job / "checkpoint.pt").exists()
 
 
+@pytest.mark.slow
 def test_sigterm_inside_the_training_round_stops_before_the_round_ends(server, reference, tmp_path):
     end, log, _ = _stopped(
         server, tmp_path / "job", {"at": "train_step", "nth": IN_GENERATION_1, "signal": "TERM"}, 143
@@ -73,6 +74,7 @@ def test_sigterm_inside_the_training_round_stops_before_the_round_ends(server, r
     _resumes_to(server, tmp_path / "job", reference)
 
 
+@pytest.mark.slow
 def test_sigterm_inside_the_feedback_loop_stops_before_the_next_query(server, reference, tmp_path):
     end, log, _ = _stopped(
         server, tmp_path / "job", {"at": "answer", "nth": 20, "signal": "TERM"}, 143
@@ -85,6 +87,7 @@ def test_sigterm_inside_the_feedback_loop_stops_before_the_next_query(server, re
     _resumes_to(server, tmp_path / "job", reference)
 
 
+@pytest.mark.slow
 def test_a_second_ctrl_c_during_the_stop_changes_nothing(server, reference, tmp_path):
     """The first Ctrl-C lands in a training round, the second in the middle of the stop's checkpoint
     write: no traceback, status interrupted, and the run resumes to the uninterrupted log."""
@@ -97,6 +100,7 @@ def test_a_second_ctrl_c_during_the_stop_changes_nothing(server, reference, tmp_
     _resumes_to(server, tmp_path / "job", reference)
 
 
+@pytest.mark.slow
 def test_sigusr2_with_a_handler_stops_then_hands_over(server, reference, tmp_path):
     """submitit installs a SIGUSR2 handler that requeues the task and exits: the run stops first,
     with its log closed, and then the handler runs (here it records the log's status and exits 7)."""
@@ -112,6 +116,7 @@ def test_sigusr2_with_a_handler_stops_then_hands_over(server, reference, tmp_pat
     _resumes_to(server, tmp_path / "job", reference)
 
 
+@pytest.mark.slow
 def test_without_a_handler_sigusr2_is_not_caught(server, tmp_path):
     """pbrl leaves SIGUSR2 to its default (the process ends) unless something installed a handler."""
     out = tmp_path / "out.txt"

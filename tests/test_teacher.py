@@ -112,6 +112,7 @@ def test_same_stream_same_labels():
     assert a != _teacher(seed=10, beta=1.0, eps_mistake=0.2).labels(g_a, g_b)
 
 
+@pytest.mark.slow
 def test_human_teacher_is_the_hooked_module(monkeypatch):
     import sys
     import types

@@ -19,6 +19,7 @@ TASKS = ["copy_memory", "pendulum_xy"]
 CONDITIONS = ["return_model", "reward_model", "true_return", "no_memory"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", TASKS)
 @pytest.mark.parametrize("condition", CONDITIONS)
 def test_run_logs_every_episode_and_preference(tmp_path, task, condition):

@@ -107,6 +107,7 @@ def test_same_seed_same_log(tmp_path):
     assert a["/episode"] != c["/episode"]
 
 
+@pytest.mark.slow
 def test_generic_pendulum_v1_logs_what_native_pendulum_xy_logs(tmp_path):
     # gymnasium's Pendulum-v1 seen as [cos, sin] through task=gym, with Pendulum-xy's sizes: the same run.
     generic = ["task=gym", "task.env_id=Pendulum-v1", "task.observe=[0,1]", "task.hidden=[32,64]"]

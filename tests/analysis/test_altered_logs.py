@@ -98,6 +98,7 @@ def test_a_return_within_rounding_is_not_an_alteration(folder, tmp_path):
     assert abs(nudged - value) < RETURN_TOLERANCE * abs(value)
 
 
+@pytest.mark.slow
 def test_report_lists_them_and_its_numbers_are_the_good_runs_alone(folder, tmp_path):
     assert report.main([str(folder), "-o", str(tmp_path / "all"), "--no-progress", "--formats", "png"]) == 0
     assert report.main([str(folder / "good"), "-o", str(tmp_path / "good"), "--no-progress", "--formats", "png"]) == 0

@@ -65,6 +65,7 @@ def runs(runs_dir, tmp_path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_warm_report_equals_the_report_read_from_the_logs(runs, tmp_path, monkeypatch):
     assert report_main([str(runs), "-o", str(tmp_path / "direct"), "--no-cache", "--no-progress"]) == 0
     assert not _cache_files(runs)  # --no-cache writes nothing
@@ -81,6 +82,7 @@ def test_a_warm_report_equals_the_report_read_from_the_logs(runs, tmp_path, monk
         assert (tmp_path / "warm" / name).read_bytes() == direct, name
 
 
+@pytest.mark.slow
 def test_cached_tables_equal_the_logs_record_for_record(runs, monkeypatch):
     direct = load_dir(runs, progress=False, cache=None)
     load_dir(runs, progress=False)  # writes the cache
@@ -91,6 +93,7 @@ def test_cached_tables_equal_the_logs_record_for_record(runs, monkeypatch):
     pd.testing.assert_frame_equal(ds.generations, direct.generations, check_exact=True)
 
 
+@pytest.mark.slow
 def test_variants_and_export_read_through_the_cache(runs, tmp_path, monkeypatch):
     direct = finals([runs], ["model.init"], cache=None)
     assert export_main([str(runs), "-o", str(tmp_path / "a"), "--no-arrays", "--no-cache", "--no-progress"]) == 0
@@ -268,6 +271,7 @@ def _analyse(root: str, start, out) -> None:
     out.put(len(ds.runs))
 
 
+@pytest.mark.slow
 def test_two_concurrent_analyses_leave_one_valid_cache(runs, monkeypatch):
     direct = load_dir(runs, progress=False, cache=None)
     ctx = multiprocessing.get_context("fork")

@@ -62,6 +62,7 @@ def test_an_empty_folder(name, tmp_path, capsys):
     assert not (tmp_path / "report" / "report.md").exists()  # the report of nothing is not written
 
 
+@pytest.mark.slow
 def test_reproduce_report_only_on_an_empty_folder(tmp_path, capfd):
     (tmp_path / "empty").mkdir()
     code = reproduce.main(["--report-only", "--sweep-dir", str(tmp_path / "empty"), "-o", str(tmp_path / "out")])
@@ -117,6 +118,7 @@ def full_disk(tmp_path):
         yield mnt
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings(
     "error::pytest.PytestUnraisableExceptionWarning"
 )  # a writer failing again when collected prints a traceback
@@ -132,6 +134,7 @@ def test_a_full_disk(name, runs_dir, full_disk, capsys):
     assert not left, left  # nothing half-written stays behind
 
 
+@pytest.mark.slow
 def test_no_traceback_from_a_real_process(tmp_path):
     """The same through `python -m`, for two commands, as a user sees them."""
     for cmd in (

@@ -145,6 +145,7 @@ def _figures(folder):
     return {p.name: _stat(p) for p in sorted(folder.iterdir()) if p.stem in CACHED and p.suffix in (".png", ".pdf")}
 
 
+@pytest.mark.slow
 def test_a_second_report_of_the_same_runs_redraws_no_figure(computed, tmp_path):
     ds, res = computed
     _report(tmp_path, computed)
@@ -158,12 +159,14 @@ def test_a_second_report_of_the_same_runs_redraws_no_figure(computed, tmp_path):
         assert keys[name]["sha256"] == hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
 
 
+@pytest.mark.slow
 def test_the_report_writes_pdf_on_request(computed, tmp_path):
     _report(tmp_path, computed, pdf=True)
     names = set(_figures(tmp_path))
     assert names == {f"{name}.{fmt}" for name in CACHED for fmt in ("png", "pdf")}
 
 
+@pytest.mark.slow
 def test_a_report_with_other_data_redraws_what_changed(computed, tmp_path):
     ds, res = computed
     _report(tmp_path, computed)

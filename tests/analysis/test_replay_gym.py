@@ -16,6 +16,7 @@ from analysis.commands import replay
 from pbrl.loop import run
 
 
+@pytest.mark.slow
 def test_replay_of_a_cartpole_run(tmp_path, capfd):
     pytest.importorskip("pygame", reason="CartPole's renderer needs pygame: pip install -e '.[render]'")
     cfg = compose_run(

@@ -20,6 +20,7 @@ from analysis.tables.load import load_dir
 from pbrl.loop import run
 
 
+@pytest.mark.slow
 def test_a_report_of_one_run_starts_with_what_it_achieved(runs_dir, tmp_path):
     log = runs_dir / "copy_memory" / "return_model" / "seed1" / "log.mcap"
     assert report.main([str(log), "-o", str(tmp_path / "out"), "--no-progress", "--formats", "png"]) == 0
@@ -52,6 +53,7 @@ def grid(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_the_claims_appear_when_the_grid_has_the_runs_they_need(grid, tmp_path):
     assert (
         report.main(

@@ -46,6 +46,7 @@ def _tau(x, y) -> float:
     return (c - d) / math.sqrt((n0 - tx) * (n0 - ty)) if (n0 - tx) * (n0 - ty) > 0 else math.nan
 
 
+@pytest.mark.slow
 def test_effort_and_fresh_ranking_metrics(shaped):
     ds = load_dir(shaped, progress=False, jobs=1)
     res = results.compute(ds)
@@ -98,6 +99,7 @@ def test_effort_and_fresh_ranking_metrics(shaped):
                 assert got["log_likelihood"] == pytest.approx(lp, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_weighted_accuracy_and_eval_tau_and_the_report_section(shaped, tmp_path):
     ds = load_dir(shaped, progress=False, jobs=1)
     res = results.compute(ds)

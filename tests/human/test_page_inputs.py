@@ -113,6 +113,7 @@ def _labels(path) -> list[str]:
 # --- 1. a 200 only once the answer is on disk -----------------------------------------------------
 
 
+@pytest.mark.slow
 def test_an_acknowledged_answer_survives_a_sigkill_right_after_the_200(tmp_path):
     path = tmp_path / "labels.mcap"
     proc = subprocess.Popen([sys.executable, "-c", CONSUMER, str(path)], stdout=subprocess.PIPE, text=True)

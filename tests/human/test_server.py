@@ -80,6 +80,7 @@ def _get_status(url: str) -> int:
         return err.code
 
 
+@pytest.mark.slow
 def test_buttons_and_shortcuts_give_their_labels(served, page):
     session, server = served
     rng = np.random.default_rng(0)
@@ -129,6 +130,7 @@ def test_token_stale_repeated_malformed(served):
     assert _post(answer, {"query_id": q2, "label": "tie"})[0] == 200
 
 
+@pytest.mark.slow
 def test_two_tabs_first_answer_wins(served, browser):
     session, server = served
     thread, replies = _ask(session, [_query("copy_memory", k, np.random.default_rng(k)) for k in range(2)])
@@ -150,6 +152,7 @@ def test_two_tabs_first_answer_wins(served, browser):
     assert session.answered == 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["copy_memory", "pendulum_xy"])
 def test_screenshot_shows_both_episodes(served, page, task, tmp_path):
     session, server = served

@@ -76,6 +76,7 @@ def _ask(session: Session, queries: list[dict]):
     return thread, replies
 
 
+@pytest.mark.slow
 def test_ranking_by_clicks_ties_drag_and_keys(served, page):
     session, server = served
     thread, replies = _ask(
@@ -129,6 +130,7 @@ def test_ranking_by_clicks_ties_drag_and_keys(served, page):
     assert all(r.labeler == "tester" and r.response_s >= 0 for r in replies)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["copy_memory", "pendulum_xy"])
 def test_ranking_episodes_are_drawn_in_sync(served, page, task, tmp_path):
     session, server = served
@@ -146,6 +148,7 @@ def test_ranking_episodes_are_drawn_in_sync(served, page, task, tmp_path):
         assert (np.abs(pixels - 255).sum(axis=2) > 60).mean() > 0.003, f"canvas {pos} is blank"
 
 
+@pytest.mark.slow
 def test_graded_buttons_and_shortcuts(served, page):
     session, server = served
     order = [("first", 3), ("first", 1), ("tie", 0), ("second", 2), ("skip", 0)]  # by button
@@ -240,6 +243,7 @@ RUN = [
 ]  # 3 generations
 
 
+@pytest.mark.slow
 def test_a_run_ranks_through_the_page(page, tmp_path, monkeypatch):
     run(compose_run(RUN), tmp_path / "oracle")
     expected = messages(tmp_path / "oracle" / "log.mcap")[1]["/ranking"]

@@ -97,6 +97,7 @@ def cartpole(tmp_path_factory):
     return out / "log.mcap"
 
 
+@pytest.mark.slow
 def test_a_gif_of_an_early_ending_episode_stops_at_its_end(cartpole, tmp_path, capsys):
     iio = pytest.importorskip("imageio.v3")
     gif = tmp_path / "cart.gif"

@@ -72,6 +72,7 @@ def test_every_command_module_is_a_subcommand():
     assert {module for module, _ in cli.COMMANDS.values()} == found
 
 
+@pytest.mark.slow
 def test_subcommand_help_is_the_modules_own():
     via = subprocess.run([*PBRL, "runs", "--help"], capture_output=True, text=True, cwd=ROOT)
     direct = subprocess.run([sys.executable, "-m", "analysis.runs", "--help"], capture_output=True, text=True, cwd=ROOT)

@@ -96,6 +96,7 @@ def test_quick_grid_is_small():
         assert compose(config_name="train", overrides=["+experiment=quick"]).budget.episodes == 6400
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "launcher,extra,target",
     [

@@ -60,6 +60,7 @@ def test_default_is_joblib_and_overrides_pass_through(capsys):
     assert report == ["-m", "analysis.report", "/x/s", "-o", "/x/r"]
 
 
+@pytest.mark.slow
 def test_help_names_every_launcher():
     out = subprocess.run(
         [sys.executable, "-m", "pipelines.reproduce", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60

@@ -44,6 +44,7 @@ def test_bad_input_names_the_key_and_computes_nothing(tmp_path):
     assert not (tmp_path / "b" / "log.mcap").exists()
 
 
+@pytest.mark.slow
 def test_task_gym_without_env_id_is_one_line_naming_the_key(tmp_path):
     out = _train("task=gym", f"hydra.run.dir={tmp_path / 'job'}")
     lines = [line for line in out.stderr.splitlines() if line.strip()]

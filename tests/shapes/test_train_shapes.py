@@ -59,6 +59,7 @@ def test_same_seed_same_log_and_kill_resume_gives_it_again(tmp_path, monkeypatch
     assert c == a
 
 
+@pytest.mark.slow
 def test_what_the_log_says_about_each_ranking(tmp_path):
     run(compose_run([*BASE, "query.k=4", "query.top=3", "teacher.eps_equal=0.2"]), tmp_path)
     scan, log = messages(tmp_path / "log.mcap")
@@ -92,6 +93,7 @@ def test_what_the_log_says_about_each_ranking(tmp_path):
     assert log["/generation"][-1]["preferences"] == len(ranks)
 
 
+@pytest.mark.slow
 def test_graded_pairs_are_logged_with_their_grades(tmp_path):
     run(compose_run([*BASE, "teacher=graded"]), tmp_path)
     _, log = messages(tmp_path / "log.mcap")
@@ -103,6 +105,7 @@ def test_graded_pairs_are_logged_with_their_grades(tmp_path):
     assert {p["grade"] for p in log["/preference"]} >= {1, 2, 3}
 
 
+@pytest.mark.slow
 def test_bad_shapes_fail_before_compute(tmp_path):
     from pbrl.config import ConfigError
 
