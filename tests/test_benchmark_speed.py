@@ -8,6 +8,7 @@ import math
 from helpers import messages
 
 import pbrl.loop
+import pbrl.supervisor
 import pbrl.tasks.registry
 from benchmarks import speed
 
@@ -75,10 +76,10 @@ def test_episode_length_patch_gives_episodes_of_that_length(tmp_path):
         2 * 2 * population,
         extra=(f"task.population={population}", f"task.children={population}"),
     )
-    make_vec = pbrl.loop.make_vec
+    make_vec = pbrl.supervisor.make_vec
     with speed.episode_length("pendulum_xy", steps):
         summary = pbrl.loop.run(cfg, tmp_path / "job")
-    assert pbrl.tasks.registry.BUILTIN["pendulum_xy"].steps == original_steps and pbrl.loop.make_vec is make_vec
+    assert pbrl.tasks.registry.BUILTIN["pendulum_xy"].steps == original_steps and pbrl.supervisor.make_vec is make_vec
     _, topics = messages(summary.log_path)
     episodes = topics["/episode"]
     assert len(episodes) == 2 * (2 * population + 8)

@@ -88,12 +88,9 @@ def test_training_the_ensemble_equals_training_k_models_one_by_one():
 
     feats = data.normal(size=(9, 7, 2)).astype(np.float32)
 
-    class Eps:
+    class Eps:  # what model_input.of_episodes reads; obs_action pairs (O_t, A_t) as the features' two channels
         lengths = np.full(9, 7)
-
-        def features(self, mode):
-            assert mode == "obs_action"
-            return feats, self.lengths
+        obs, actions, final_obs = feats[..., :1], feats[..., 1:], None
 
     pred = model.predict(Eps(), 0)
     nets = [TCN(model.spec) for _ in range(k)]
