@@ -2,7 +2,7 @@
 its run's mean (`analysis.metrics.robust.centred`). The Bradley-Terry loss sees only differences of
 returns, so each run's model has its own offset; pooled raw, the offsets smear the runs into one cloud.
 Centred, the scatter shows what a model can get right: how predictions move with the true return
-within a run. To replace `analysis.figures.heldout.scatter_figure` as the report's `eval_predictions`."""
+within a run: the report's `eval_predictions`."""
 
 from __future__ import annotations
 

@@ -42,6 +42,8 @@ def style(
     k = None if kernel_size is None or pd.isna(kernel_size) else int(kernel_size)
     fallback = OTHER_COLOURS[index % len(OTHER_COLOURS)]
     colour = KERNEL_COLOURS.get(k, fallback) if own_colour else fallback
+    if history == 1:  # memoryless in its own colour, never the true return's
+        colour = "0.25"
     memory = "no memory" if history == 1 else f"memory {history}"
     kernel = f"K={k if k is not None else 'N/A'}"
     name = group or condition

@@ -1,5 +1,5 @@
 """Held-out diagnostics of the return model, and the model's training curves (drawn by
-`analysis.figures.heldout`, shown by `analysis.report.heldout`).
+`analysis.figures.predictions`, shown by `analysis.report.heldout`).
 
 The eval episodes are never shown to the model or the teacher; in model conditions the log carries
 the model's predicted return for each of them (`/episode.predicted_return`, computed with the model

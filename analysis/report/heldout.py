@@ -10,7 +10,7 @@ import pandas as pd
 
 from analysis.figures import paper as figures
 from analysis.figures.cache import Figures
-from analysis.figures.heldout import scatter_figure
+from analysis.figures.predictions import centred_scatter_figure
 from analysis.metrics import final as finals
 from analysis.report import markdown
 
@@ -53,7 +53,8 @@ def write(
         f"![Rank correlation over training](rank_correlation.{image})",
         "",
         "The eval episodes (8 per generation) are never shown to the model or the teacher. Top: the model's "
-        "predicted return against the true return for each run's last generation (`eval_scatter.csv`); the "
+        "predicted return against the true return for each run's last generation (`eval_scatter.csv`), each "
+        "run's values minus that run's own means (each run's model has its own offset); the "
         "Bradley-Terry loss sees only differences of returns, so each run's model has its own offset (and a scale "
         "set by the teacher's certainty, not by the task's rewards): the ordering is what can be right. Bottom: "
         "Spearman's rank correlation between the two over each generation's eval episodes (`rank_correlation.csv`; "
@@ -97,7 +98,7 @@ CURVES = {  # figure: (table, y label, title)
 def _figures(tables: dict[str, pd.DataFrame], styles, saver: Figures) -> None:
     """eval_predictions, rank_correlation, accuracy_curves and loss_curves, in the saver's formats."""
     scatter = tables["eval_scatter"]
-    saver.save("eval_predictions", lambda: scatter_figure(scatter, styles), styles, scatter)
+    saver.save("eval_predictions", lambda: centred_scatter_figure(scatter, styles), styles, scatter)
     for name, (table, ylabel, title) in CURVES.items():
         curves = tables[table]
         saver.save(name, partial(figures.lines, curves, styles, ylabel, title), styles, curves, ylabel, title)
