@@ -40,6 +40,7 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
+from analysis.tables import check
 from analysis.tables.cache import Cache, log_key
 from analysis.tables.labels import load_labels_files
 from pbrl.job.lock import lock_holder
@@ -288,11 +289,14 @@ def load_run(
     key = log_key(path) if cache is not None else None
     hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
     if hit is not None:
+        _check_metadata(path, hit.metadata)
+        check_records(path, hit.metadata, hit.tables)
         return _cached_run(path, root, hit, progress)
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     read = _read_records(path, metadata, tables, arrays, want_arrays, progress)
     frames = _frames(read, metadata)
+    check_records(path, metadata, frames)
     running = _running(path)
     scan = read.scan
     end = scan.metadata.get("pbrl_end", {})
@@ -511,7 +515,9 @@ def load_dir(
                 pool.shutdown(cancel_futures=True)
     group_runs(ds.runs)
     ds.tables = {name: concat(ds.runs, name) for name in tables}
-    ds.tables["labels"] = load_labels_files(ds.others, cache)
+    bad_labels: list[tuple[Path, str]] = []
+    ds.tables["labels"] = load_labels_files(ds.others, cache, bad_labels)
+    ds.bad += [BadLog(p, reason) for p, reason in bad_labels]
     return ds
 
 
@@ -525,7 +531,8 @@ def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
         try:
             meta = read_metadata(log)
             _check_metadata(log, meta)
-        except (LogError, OSError):
+            check.config(meta, meta["schema_version"])
+        except (LogError, OSError, check.Altered):
             continue
         found[log] = (_run_name(log, root), meta["task"], meta["condition"], json.loads(meta["config"]))
     labels = groups.assign({run: (task, condition, config) for run, task, condition, config in found.values()})
@@ -629,6 +636,14 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
         raise LogError(
             f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as"
         )
+
+
+def check_records(path: Path, metadata: dict[str, str], frames: dict[str, pd.DataFrame]) -> None:
+    """LogError naming the log and the first field no pbrl writer produces (`analysis.tables.check`)."""
+    try:
+        check.tables(check.config(metadata, metadata["schema_version"]), frames)
+    except check.Altered as err:
+        raise LogError(f"{path}: altered log: {err}") from None
 
 
 def _run_name(path: Path, root: Path | None) -> str:
