@@ -24,9 +24,39 @@ def relative(path: Path, root: Path) -> str:
         return path.name
 
 
+NO_ANSWERS = "no answered preferences"
+
+
+def unanswered(runs: list[Run]) -> dict[str, str]:
+    """{run: why its accuracy, error rate and calibration are not numbers} for the runs none of whose
+    queries was answered with a preference (every answer a skip or a tie, or none asked)."""
+    out = {}
+    for r in runs:
+        pairs = r.tables.get("preferences")
+        rankings = r.tables.get("rankings")
+        asked = (len(pairs) if pairs is not None else 0) + (len(rankings) if rankings is not None else 0)
+        answered = (int(pairs["label"].isin(("first", "second")).sum()) if pairs is not None else 0) + (
+            int((rankings["label"] == "ranked").sum()) if rankings is not None else 0
+        )
+        if not answered:
+            out[r.run] = f"{NO_ANSWERS} ({asked} asked, all skips or ties)" if asked else f"{NO_ANSWERS} (none asked)"
+    return out
+
+
+def unanswered_lines(runs: list[Run], root: Path) -> list[str]:
+    """The report's lines for `unanswered` runs (empty when every run has answers)."""
+    found = unanswered(runs)
+    if not found:
+        return []
+    lines = ["", "## Runs without answered preferences", ""]
+    lines += [f"- `{run}`: {why}: accuracy, error rate and calibration: {NO_ANSWERS}" for run, why in found.items()]
+    return [*lines, ""]
+
+
 def runs_table(runs: list[Run], summary: pd.DataFrame, root: Path | None = None) -> pd.DataFrame:
     """One row per loaded run: identity, status, records, wall_s, the `metrics.run_summary` columns,
     path (relative to `root` when given)."""
+    none = unanswered(runs)
     base = pd.DataFrame(
         [
             {
@@ -34,7 +64,17 @@ def runs_table(runs: list[Run], summary: pd.DataFrame, root: Path | None = None)
                 "status": r.status,
                 "records": r.records,
                 "wall_s": r.wall_s,
-                "note": r.error if not r.complete else "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"),
+                "note": "; ".join(
+                    filter(
+                        None,
+                        [
+                            r.error
+                            if not r.complete
+                            else "; ".join(f"{k}={v}" for k, v in r.end.items() if k != "status"),
+                            none.get(r.run, ""),
+                        ],
+                    )
+                ),
                 "path": relative(r.path, root) if root is not None else str(r.path),
             }
             for r in runs

@@ -134,7 +134,8 @@ def equal_count_bins(confidence: np.ndarray, hit: np.ndarray, bins: int = 20) ->
     order = np.argsort(confidence, kind="stable")
     confidence, hit = confidence[order], hit[order]
     rows = []
-    for b, idx in enumerate(np.array_split(np.arange(len(confidence)), min(bins, len(confidence)))):
+    sections = min(bins, len(confidence))  # no answered preference: no bin (array_split refuses 0)
+    for b, idx in enumerate(np.array_split(np.arange(len(confidence)), sections) if sections else ()):
         rows.append(
             {
                 "bin": b,

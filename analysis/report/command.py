@@ -17,6 +17,7 @@ from analysis.cli import (
     positive,
 )
 from analysis.metrics import final as finals
+from analysis.metrics import inventory
 from analysis.outputs import OutputFolder
 from analysis.report.results import AUTO_SMOOTH_ABOVE, compute
 from analysis.report.write import write
@@ -106,6 +107,12 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _append(report: Path, lines: list[str]) -> None:
+    if lines:
+        with open(report, "a", encoding="utf-8") as f:
+            f.write("\n".join(lines) + "\n")
+
+
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
@@ -131,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             ds.tables = {**{name: concat(keep, name) for name in TABLES}, "labels": ds.labels}
         res = compute(ds, args.bins, args.window, args.points, args.smooth, args.final_generations)
         write(ds, res, stage, args.formats, args.window, args.dpi, progress, dict(args.level))
+        _append(stage / "report.md", inventory.unanswered_lines(ds.runs, ds.root))
         folder.commit()
     path = args.out / "report.md"
     print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path.resolve()}")
