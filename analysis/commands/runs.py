@@ -37,7 +37,7 @@ from mcap.reader import make_reader
 from analysis.cli import Parser, UsageError, one_line_errors, positive
 from analysis.metrics import final as finals
 from analysis.tables.load import SEED_MAX, SEED_MIN, find_logs, load_run
-from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata, summary_problems
+from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata, summary_problems, trailing
 
 COLUMNS = [
     "path",
@@ -72,7 +72,7 @@ def _from_summary(path: Path, last_n: int) -> dict | None:
 
     problem = summary_problems(path)
     if problem:
-        raise LogError(f"{path}: altered log ({problem})")
+        raise LogError(f"{path}: {'damaged' if problem.startswith(trailing(0)[:-7]) else 'altered log'} ({problem})")
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         try:
@@ -108,7 +108,7 @@ def _from_stream(path: Path, last_n: int, verify: bool = False) -> dict:
         first_time = log_time if first_time is None else first_time
         last_time = log_time
     if scan.damaged:  # the CRC-validating reader found damaged chunks
-        raise LogError(f"{path}: {'altered' if scan.altered else 'damaged'} ({scan.damage})")
+        raise LogError(f"{path}: altered ({scan.damage})" if scan.altered else f"{path}: {scan.damage}")
     if verify:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -556,6 +556,8 @@ def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables, c
             outcome = load_run(log, base, arrays, want_arrays, tables, cache=cache)
         except LogError as err:
             outcome = err
+        except Exception as err:  # anything else: the run's one-line status, never a broken pool
+            outcome = LogError(f"{log}: unreadable ({type(err).__name__}: {err})")
     return outcome, caught
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import struct
 import zlib
 from collections.abc import Callable, Iterator
@@ -231,6 +232,35 @@ def _chunk_records(chunk: Chunk, require_crc: bool = False) -> list:
     return records
 
 
+def _check_tail(f, end: int) -> None:
+    """A complete log ends with its footer's magic: bytes after it (appended, a second log) are damage."""
+    size = os.fstat(f.fileno()).st_size
+    if size > end:
+        raise _Damage(trailing(size - end))
+
+
+def trailing(n: int) -> str:
+    """How every tool names bytes after a complete log."""
+    return f"complete log followed by {n} bytes"
+
+
+def tail_problem(f) -> str:
+    """For a file that reaches a footer record, "" when the footer's magic is its last byte, else
+    `trailing(n)`; found by walking the top-level records' lengths, without reading their contents."""
+    size = os.fstat(f.fileno()).st_size
+    at = len(MAGIC)
+    while at + _HEAD.size <= size:
+        f.seek(at)
+        opcode, length = _HEAD.unpack(f.read(_HEAD.size))
+        if opcode == Opcode.FOOTER:
+            end = at + _HEAD.size + length + len(MAGIC)
+            return trailing(size - end) if size > end else ""
+        if not opcode or length > size:
+            return ""  # not a record: the full read's business
+        at += _HEAD.size + length
+    return ""
+
+
 def _ends_with_magic(f) -> bool:
     f.seek(0, 2)
     size = f.tell()
@@ -271,6 +301,8 @@ def iter_log(
             for record in one.reader.records:
                 yield from one.record(record)
             one.check_index()
+            if one.footer:
+                _check_tail(f, one.reader._stream.count)
             scan.complete = one.footer
         except _Damage as err:
             scan.damage, scan.altered = str(err), isinstance(err, _Altered)
@@ -484,6 +516,9 @@ def summary_problems(path: Path) -> str:
 
     path = Path(path)
     with open(path, "rb") as f:
+        tail = tail_problem(f)
+        if tail:
+            return tail
         if not _ends_with_magic(f):
             return ""
         f.seek(-(len(MAGIC) + 1 + 8 + 20), 2)
