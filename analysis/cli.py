@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import errno
 import functools
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -52,6 +53,21 @@ def positive(text: str) -> int:
     return value
 
 
+def ranged(lo: int, hi: int | None = None) -> Callable[[str], int]:
+    """An integer in [lo, hi] (argparse type; hi None: no upper bound)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < lo or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"{value} must be an integer in [{lo}, {hi if hi is not None else '...'}]")
+        return value
+
+    return parse
+
+
 def os_error_line(err: OSError) -> str:
     """One line naming the path and the cause of a file-system error."""
     code = errno.errorcode.get(err.errno, "") if err.errno else ""
@@ -70,6 +86,12 @@ def one_line_errors(main: Callable[[list[str] | None], int]) -> Callable[[list[s
     def guarded(argv: list[str] | None = None) -> int:
         try:
             return main(argv)
+        except KeyboardInterrupt:
+            print("error: interrupted (Ctrl-C); no output was replaced", file=sys.stderr)
+            return 130
+        except BrokenPipeError:
+            _quiet_stdout()  # the reader went away (`| head`): nothing to say, and nothing to flush at exit
+            return 141
         except (UsageError, LogError) as err:
             print(f"error: {err}", file=sys.stderr)
         except OSError as err:
@@ -77,6 +99,14 @@ def one_line_errors(main: Callable[[list[str] | None], int]) -> Callable[[list[s
         return 2
 
     return guarded
+
+
+def _quiet_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (a test's capture)
+        pass
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -98,4 +128,4 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
 
 def cache_of(args: argparse.Namespace) -> Cache | None:
     """The Cache that `add_cache_arguments`' options ask for; None with --no-cache."""
-    return None if args.no_cache else Cache(args.cache_dir)
+    return None if args.no_cache else Cache(args.cache_dir, verify=getattr(args, "verify", False))

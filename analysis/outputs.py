@@ -15,6 +15,7 @@ staging folder that the next run of the tool removes), or the new result.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -30,6 +31,14 @@ def marked_files(folder: Path) -> list[str] | None:
     """The files a complete result in `folder` consists of (its marker's list); None without a marker."""
     try:
         return list(json.loads((Path(folder) / MARKER).read_text())["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _tool(folder: Path) -> str | None:
+    """The tool whose complete result `folder` holds (its marker's `tool`); None without a marker."""
+    try:
+        return str(json.loads((Path(folder) / MARKER).read_text())["tool"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -58,6 +67,11 @@ class OutputFolder:
 
     def __enter__(self) -> Path:
         self.out.mkdir(parents=True, exist_ok=True)
+        other = _tool(self.out)
+        if other not in (None, self.tool):  # its files are not this tool's to replace
+            raise FileExistsError(
+                errno.EEXIST, f"holds the output of {other} (its {MARKER}); choose another folder", str(self.out)
+            )
         for old in self.out.glob(f"{_STAGE}*"):  # a killed run's staging folder
             if old.is_dir() and _stale(old):
                 shutil.rmtree(old, ignore_errors=True)

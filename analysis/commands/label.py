@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from analysis.cli import Parser, add_cache_arguments, cache_of, one_line_errors
+from analysis.cli import Parser, UsageError, add_cache_arguments, cache_of, one_line_errors, ranged
 from analysis.tables.load import find_logs, load_run, warning_lines
 from pbrl.log.reader import LogError
 
@@ -101,6 +101,9 @@ def announce(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+MAX_PAIRS = 100_000  # one person's session; the pairs and their episodes are held in memory
+
+
 def parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="python -m analysis.label",
@@ -116,11 +119,14 @@ def parser() -> argparse.ArgumentParser:
         help="the runs' own queries (default) or random pairs of one generation's training episodes",
     )
     p.add_argument(
-        "--n", type=int, default=None, help=f"how many pairs (default: every query; {DEFAULT_RANDOM} random pairs)"
+        "--n",
+        type=ranged(1, MAX_PAIRS),
+        default=None,
+        help=f"how many pairs, at most {MAX_PAIRS} (default: every query; {DEFAULT_RANDOM} random pairs)",
     )
-    p.add_argument("--seed", type=int, default=0, help="for the sample and the order of the pairs")
+    p.add_argument("--seed", type=ranged(0, 2**63 - 1), default=0, help="for the sample and the order of the pairs")
     p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=0, help="0: any free port")
+    p.add_argument("--port", type=ranged(0, 65535), default=0, help="0: any free port")
     p.add_argument("--labeler", default="", help="the name recorded when the page gives none")
     add_cache_arguments(p)
     return p
@@ -129,6 +135,10 @@ def parser() -> argparse.ArgumentParser:
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    try:
+        import pbrl.feedback.human.server  # noqa: F401  (the `human` extra: starlette, uvicorn)
+    except ImportError as err:
+        raise UsageError(f"analysis.label needs the human extra (pip install 'pbrl[human]'): {err}") from None
     try:
         return label(args)
     except LabelError as err:

@@ -103,6 +103,11 @@ def parser() -> argparse.ArgumentParser:
         "--exclude-truncated", action="store_true", help="leave truncated logs out of figures and tables (still listed)"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument(
+        "--verify",
+        action="store_true",
+        help="re-read every log even where its cache is valid, and name any cache that differs from its log",
+    )
     add_cache_arguments(p)
     return p
 

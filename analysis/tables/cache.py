@@ -19,6 +19,15 @@ Each file is written under a temporary name in the same folder and renamed into 
 (`os.replace`), with the key and the log's metadata in its Parquet key-value metadata; a file is
 used only when its key is the log's current one, so two analyses writing at once leave one valid
 file per table, and an unreadable or foreign file is a miss, never an error.
+
+Integrity: each file's metadata also holds a SHA-256 digest over its table's values and the log's
+metadata records (`table_digest`). A table edited in place (a value changed, its metadata kept) no
+longer matches it: the entry is a miss, announced with one `CacheWarning`, and the log is read
+instead. The threat is an accidental or naive edit (a notebook writing a table back), not an
+adversary, who could recompute the digest; the log, with its CRCs and checks, stays the reference,
+and `--verify` re-reads every log and compares it with its cache. The cache's folder and files must
+be a real folder and regular files (opened with O_NOFOLLOW): a symlink, a FIFO or a device there is
+a miss and is never written through. Temporary files of killed writes are removed by the next store.
 """
 
 from __future__ import annotations
@@ -29,7 +38,9 @@ import importlib.util
 import json
 import os
 import secrets
+import stat
 import struct
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +109,41 @@ def _key(fd: int, size: int, mtime_ns: int) -> str | None:
     return h.hexdigest()
 
 
+class CacheWarning(UserWarning):
+    """A cache entry that was not used although its key matched (edited in place, not a regular file)."""
+
+
+def table_digest(frame: pd.DataFrame, metadata: dict, end: dict) -> str:
+    """SHA-256 over a table's columns (names, dtypes, values) and the log's metadata records."""
+    h = hashlib.sha256(json.dumps([metadata, end], sort_keys=True).encode())
+    for name, col in frame.items():
+        h.update(f"{name}:{col.dtype}".encode())
+        values = col.to_numpy()
+        if values.dtype.kind in "biuf":
+            h.update(values.tobytes())
+        else:
+            h.update(json.dumps([list(v) if isinstance(v, tuple) else str(v) for v in values]).encode())
+    return h.hexdigest()
+
+
+def _open_regular(file: Path):
+    """The file opened for reading, refusing a symlink (O_NOFOLLOW) and anything not a regular file
+    (a FIFO would block the read); OSError when refused."""
+    fd = os.open(file, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OSError(f"{file}: not a regular file")
+    return os.fdopen(fd, "rb")
+
+
+def _real_folder(folder: Path) -> bool:
+    """A folder that is not a symlink (so the cache never reads or writes outside the run's folder)."""
+    try:
+        return stat.S_ISDIR(os.lstat(folder).st_mode)
+    except OSError:
+        return False
+
+
 @dataclass(frozen=True)
 class Hit:
     """A log's cached tables (the keys of `analysis.tables.load.TABLES` asked for) and metadata records."""
@@ -112,6 +158,7 @@ class Cache:
     """Where the cache lives: beside each log (folder None) or under one folder."""
 
     folder: Path | None = None
+    verify: bool = False  # load_run reads the log even on a hit and compares (`report --verify`)
 
     def files(self, log: Path, tables) -> dict[str, Path]:
         log = Path(log)
@@ -125,15 +172,26 @@ class Cache:
         """The tables cached under `key`, or None when any is missing, stale or unreadable."""
         if key is None:
             return None
+        files = self.files(log, tables)
+        if files and not _real_folder(next(iter(files.values())).parent):
+            return None
         frames, info = {}, None
-        for table, file in self.files(log, tables).items():
+        for table, file in files.items():
             try:
-                with pq.ParquetFile(file) as pf:
+                with _open_regular(file) as f, pq.ParquetFile(f) as pf:
                     meta = json.loads(pf.schema_arrow.metadata[_META])
                     if meta["key"] != key:
                         return None
                     frames[table] = _from_arrow(pf.read(), meta["dtypes"][table])
+                    digest = meta["digests"][table]
             except Exception:  # missing, half-written by a killed process, foreign: read the log instead
+                return None
+            if table_digest(frames[table], meta["metadata"], meta["end"]) != digest:
+                warnings.warn(
+                    f"{file}: cached table does not match its digest (edited in place?); {log} is read instead",
+                    CacheWarning,
+                    stacklevel=2,
+                )
                 return None
             info = meta
         if info is None:
@@ -146,7 +204,10 @@ class Cache:
         if key is None or log_key(log) != key:
             return False
         dtypes = {t: {c: str(d) for c, d in f.dtypes.items()} for t, f in frames.items()}
-        meta = json.dumps({"key": key, "metadata": metadata, "end": end, "dtypes": dtypes}).encode()
+        digests = {t: table_digest(f, metadata, end) for t, f in frames.items()}
+        meta = json.dumps(
+            {"key": key, "metadata": metadata, "end": end, "dtypes": dtypes, "digests": digests}
+        ).encode()
         try:
             for table, file in self.files(log, frames).items():
                 _write_atomic(_to_arrow(frames[table]).replace_schema_metadata({_META: meta}), file)
@@ -187,9 +248,34 @@ def _from_arrow(table: pa.Table, dtypes: dict[str, str]) -> pd.DataFrame:
 def _write_atomic(table: pa.Table, file: Path) -> None:
     """Write under a temporary name in the same folder, then rename onto `file` (atomic on POSIX)."""
     file.parent.mkdir(parents=True, exist_ok=True)
+    if not _real_folder(file.parent):
+        raise OSError(f"{file.parent}: not a folder (a symlink?); the cache is not written through it")
+    _remove_stale(file)
     tmp = file.with_name(f".{file.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
     try:
-        pq.write_table(table, tmp)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+        with os.fdopen(fd, "wb") as f:
+            pq.write_table(table, f)
+        if os.path.islink(file):  # replace a link itself, never what it points to
+            os.unlink(file)
         os.replace(tmp, file)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _remove_stale(file: Path) -> None:
+    """The temporary files of `file` left by writes whose process is gone (killed mid-write)."""
+    for old in file.parent.glob(f".{file.name}.*.tmp"):
+        pid = old.name.removeprefix(f".{file.name}.").split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            old.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

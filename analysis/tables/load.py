@@ -28,6 +28,7 @@ import json
 import multiprocessing
 import operator
 import os
+import signal
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -41,7 +42,7 @@ from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
 from analysis.tables import check
-from analysis.tables.cache import Cache, log_key
+from analysis.tables.cache import Cache, CacheWarning, log_key
 from analysis.tables.labels import load_labels_files
 from pbrl.job.lock import lock_holder
 from pbrl.log import schema
@@ -81,10 +82,11 @@ def warning_lines() -> Iterator[None]:
     """For the commands: each TruncatedLogWarning printed once, as one `warning: ...` line on stderr."""
     with warnings.catch_warnings():
         warnings.simplefilter("always", TruncatedLogWarning)
+        warnings.simplefilter("always", CacheWarning)
         show = warnings.showwarning
 
         def line(message, category, filename, lineno, file=None, text=None):
-            if issubclass(category, TruncatedLogWarning):
+            if issubclass(category, (TruncatedLogWarning, CacheWarning)):
                 print(f"warning: {message}", file=sys.stderr)
             else:
                 show(message, category, filename, lineno, file, text)
@@ -288,7 +290,7 @@ def load_run(
     tables = tuple(tables)
     key = log_key(path) if cache is not None else None
     hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
-    if hit is not None:
+    if hit is not None and not cache.verify:
         _check_metadata(path, hit.metadata)
         check_records(path, hit.metadata, hit.tables)
         return _cached_run(path, root, hit, progress)
@@ -300,6 +302,8 @@ def load_run(
     running = _running(path)
     scan = read.scan
     end = scan.metadata.get("pbrl_end", {})
+    if hit is not None:
+        _compare(path, hit, frames)
     if key is not None and scan.complete and not scan.damage and end and not running:
         cache.store(path, key, metadata, end, frames)  # before the arrays: they stay in the log
     if read.read_arrays:
@@ -322,6 +326,17 @@ def load_run(
     if not run.complete:
         _warn_partial(run, scan)
     return run
+
+
+def _compare(path: Path, hit, frames: dict[str, pd.DataFrame]) -> None:
+    """--verify: one CacheWarning for a cache entry whose tables differ from the log's (the log's are used)."""
+    differ = [t for t, f in frames.items() if t in hit.tables and not hit.tables[t].equals(f)]
+    if differ:
+        warnings.warn(
+            f"{path}: its cached {', '.join(differ)} differ from the log; the log's are used and cached again",
+            CacheWarning,
+            stacklevel=3,
+        )
 
 
 def _cached_run(path: Path, root: Path | None, hit, progress: Callable[[int], None] | None) -> Run:
@@ -494,7 +509,9 @@ def load_dir(
             results = (_load_one(log, base, arrays, want_arrays, tables, cache) for log in logs)
         else:
             start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
-            pool = concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context(start))
+            pool = concurrent.futures.ProcessPoolExecutor(
+                jobs, mp_context=multiprocessing.get_context(start), initializer=_ignore_sigint
+            )
             results = pool.map(
                 _load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache))
             )
@@ -510,6 +527,10 @@ def load_dir(
                         ds.truncated.append(outcome)
                 bar.set_postfix_str(_run_name(log, base), refresh=False)
                 bar.update(log.stat().st_size)
+        except BaseException:  # Ctrl-C, or an error here: the workers' reads are not waited for
+            if jobs > 1:
+                _stop(pool)
+            raise
         finally:
             if jobs > 1:
                 pool.shutdown(cancel_futures=True)
@@ -519,6 +540,18 @@ def load_dir(
     ds.tables["labels"] = load_labels_files(ds.others, cache, bad_labels)
     ds.bad += [BadLog(p, reason) for p, reason in bad_labels]
     return ds
+
+
+def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """End the pool's workers now (a read in progress is of no use to a command that stops)."""
+    for process in list(getattr(pool, "_processes", {}).values()):  # no public way to end a busy worker
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _ignore_sigint() -> None:
+    """In a worker: Ctrl-C is the parent's to handle (one line), not each worker's traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
