@@ -1,7 +1,7 @@
 """`python -m analysis.runs DIR`: one line per run found under DIR, without decoding any episode.
 
 Columns (`COLUMNS`): path, task, condition, seed, status, generations, training_episodes,
-preferences, final (`analysis.metrics.final`: the mean of the logged mean-of-best-8 over the last
+preferences (queries asked: pairs, graded pairs and rankings), final (`analysis.metrics.final`: the mean of the logged mean-of-best-8 over the last
 `--final-generations` generations), wall_s (first to last record), reason (why a log is damaged).
 
 status:
@@ -161,7 +161,7 @@ def run_row(
         status=status,
         generations=gens,
         training_episodes=gens * (cfg["task"]["children"] + cfg["task"]["population"]),
-        preferences=info["counts"].get("/preference", 0),
+        preferences=info["counts"].get("/preference", 0) + info["counts"].get("/ranking", 0),  # a ranking is a query
         final=float(np.mean(info["tail"])) if info["tail"] else float("nan"),
         wall_s=info["wall_s"],
     )

@@ -205,9 +205,7 @@ class Cache:
             return False
         dtypes = {t: {c: str(d) for c, d in f.dtypes.items()} for t, f in frames.items()}
         digests = {t: table_digest(f, metadata, end) for t, f in frames.items()}
-        meta = json.dumps(
-            {"key": key, "metadata": metadata, "end": end, "dtypes": dtypes, "digests": digests}
-        ).encode()
+        meta = json.dumps({"key": key, "metadata": metadata, "end": end, "dtypes": dtypes, "digests": digests}).encode()
         try:
             for table, file in self.files(log, frames).items():
                 _write_atomic(_to_arrow(frames[table]).replace_schema_metadata({_META: meta}), file)

@@ -23,6 +23,13 @@ from collections import defaultdict
 # Keys that do not change a run's records (`seed` is what a group pools over).
 EXECUTION = ("seed", "log.", "checkpoint.", "teacher.host", "teacher.port")
 SEPARATOR = " · "
+# Keys that change nothing unless another key has a value: (key, the key it depends on, the values
+# under which it is used). Elsewhere the run never reads them, so they do not separate groups.
+USED_ONLY_WHEN = (
+    ("schedule.episodes_per_preference", "schedule.name", ('"fixed_rate"',)),
+    ("teacher.timeout_s", "teacher.name", ('"human"',)),
+    ("teacher.labeler", "teacher.name", ('"human"',)),
+)
 
 
 def flatten(config: dict, prefix: str = "") -> dict[str, str]:
@@ -45,10 +52,11 @@ def _defaults() -> dict[str, str]:
 def settings(config: dict, defaults: dict[str, str] | None = None) -> dict[str, str]:
     """A run's settings: its flattened config without EXECUTION keys, the schema's defaults filled in."""
     flat = {**(defaults if defaults is not None else _defaults()), **flatten(config)}
+    unused = {k for k, on, values in USED_ONLY_WHEN if flat.get(on) not in values}
     return {
         k: v
         for k, v in flat.items()
-        if not (k in EXECUTION or k.startswith(tuple(e for e in EXECUTION if e.endswith("."))))
+        if not (k in EXECUTION or k in unused or k.startswith(tuple(e for e in EXECUTION if e.endswith("."))))
     }
 
 
