@@ -28,6 +28,7 @@ import json
 import multiprocessing
 import operator
 import os
+import signal
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -40,7 +41,8 @@ import pandas as pd
 from mcap.reader import make_reader
 from tqdm.auto import tqdm
 
-from analysis.tables.cache import Cache, log_key
+from analysis.tables import check
+from analysis.tables.cache import Cache, CacheWarning, log_key
 from analysis.tables.labels import load_labels_files
 from pbrl.job.lock import lock_holder
 from pbrl.log import schema
@@ -80,10 +82,11 @@ def warning_lines() -> Iterator[None]:
     """For the commands: each TruncatedLogWarning printed once, as one `warning: ...` line on stderr."""
     with warnings.catch_warnings():
         warnings.simplefilter("always", TruncatedLogWarning)
+        warnings.simplefilter("always", CacheWarning)
         show = warnings.showwarning
 
         def line(message, category, filename, lineno, file=None, text=None):
-            if issubclass(category, TruncatedLogWarning):
+            if issubclass(category, (TruncatedLogWarning, CacheWarning)):
                 print(f"warning: {message}", file=sys.stderr)
             else:
                 show(message, category, filename, lineno, file, text)
@@ -287,15 +290,20 @@ def load_run(
     tables = tuple(tables)
     key = log_key(path) if cache is not None else None
     hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
-    if hit is not None:
+    if hit is not None and not cache.verify:
+        _check_metadata(path, hit.metadata)
+        check_records(path, hit.metadata, hit.tables)
         return _cached_run(path, root, hit, progress)
     metadata = read_metadata(path)
     _check_metadata(path, metadata)
     read = _read_records(path, metadata, tables, arrays, want_arrays, progress)
     frames = _frames(read, metadata)
+    check_records(path, metadata, frames)
     running = _running(path)
     scan = read.scan
     end = scan.metadata.get("pbrl_end", {})
+    if hit is not None:
+        _compare(path, hit, frames)
     if key is not None and scan.complete and not scan.damage and end and not running:
         cache.store(path, key, metadata, end, frames)  # before the arrays: they stay in the log
     if read.read_arrays:
@@ -318,6 +326,17 @@ def load_run(
     if not run.complete:
         _warn_partial(run, scan)
     return run
+
+
+def _compare(path: Path, hit, frames: dict[str, pd.DataFrame]) -> None:
+    """--verify: one CacheWarning for a cache entry whose tables differ from the log's (the log's are used)."""
+    differ = [t for t, f in frames.items() if t in hit.tables and not hit.tables[t].equals(f)]
+    if differ:
+        warnings.warn(
+            f"{path}: its cached {', '.join(differ)} differ from the log; the log's are used and cached again",
+            CacheWarning,
+            stacklevel=3,
+        )
 
 
 def _cached_run(path: Path, root: Path | None, hit, progress: Callable[[int], None] | None) -> Run:
@@ -490,7 +509,9 @@ def load_dir(
             results = (_load_one(log, base, arrays, want_arrays, tables, cache) for log in logs)
         else:
             start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
-            pool = concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context(start))
+            pool = concurrent.futures.ProcessPoolExecutor(
+                jobs, mp_context=multiprocessing.get_context(start), initializer=_ignore_sigint
+            )
             results = pool.map(
                 _load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache))
             )
@@ -506,13 +527,31 @@ def load_dir(
                         ds.truncated.append(outcome)
                 bar.set_postfix_str(_run_name(log, base), refresh=False)
                 bar.update(log.stat().st_size)
+        except BaseException:  # Ctrl-C, or an error here: the workers' reads are not waited for
+            if jobs > 1:
+                _stop(pool)
+            raise
         finally:
             if jobs > 1:
                 pool.shutdown(cancel_futures=True)
     group_runs(ds.runs)
     ds.tables = {name: concat(ds.runs, name) for name in tables}
-    ds.tables["labels"] = load_labels_files(ds.others, cache)
+    bad_labels: list[tuple[Path, str]] = []
+    ds.tables["labels"] = load_labels_files(ds.others, cache, bad_labels)
+    ds.bad += [BadLog(p, reason) for p, reason in bad_labels]
     return ds
+
+
+def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """End the pool's workers now (a read in progress is of no use to a command that stops)."""
+    for process in list(getattr(pool, "_processes", {}).values()):  # no public way to end a busy worker
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _ignore_sigint() -> None:
+    """In a worker: Ctrl-C is the parent's to handle (one line), not each worker's traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
@@ -525,7 +564,8 @@ def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
         try:
             meta = read_metadata(log)
             _check_metadata(log, meta)
-        except (LogError, OSError):
+            check.config(meta, meta["schema_version"])
+        except (LogError, OSError, check.Altered):
             continue
         found[log] = (_run_name(log, root), meta["task"], meta["condition"], json.loads(meta["config"]))
     labels = groups.assign({run: (task, condition, config) for run, task, condition, config in found.values()})
@@ -549,6 +589,8 @@ def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables, c
             outcome = load_run(log, base, arrays, want_arrays, tables, cache=cache)
         except LogError as err:
             outcome = err
+        except Exception as err:  # anything else: the run's one-line status, never a broken pool
+            outcome = LogError(f"{log}: unreadable ({type(err).__name__}: {err})")
     return outcome, caught
 
 
@@ -629,6 +671,14 @@ def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
         raise LogError(
             f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as"
         )
+
+
+def check_records(path: Path, metadata: dict[str, str], frames: dict[str, pd.DataFrame]) -> None:
+    """LogError naming the log and the first field no pbrl writer produces (`analysis.tables.check`)."""
+    try:
+        check.tables(check.config(metadata, metadata["schema_version"]), frames)
+    except check.Altered as err:
+        raise LogError(f"{path}: altered log: {err}") from None
 
 
 def _run_name(path: Path, root: Path | None) -> str:
