@@ -23,6 +23,8 @@ import numpy as np
 import pandas as pd
 
 from analysis.metrics import final as finals
+from analysis.metrics.quantiles import nanquantile
+from analysis.metrics.ranks import LABELS, correct
 from analysis.tables.load import IDENTITY
 
 GROUP = ["task", "condition", "group"]
@@ -31,11 +33,6 @@ GROUP = ["task", "condition", "group"]
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
     """The preferences with `target` (1 first, 0 second, 0.5 tie, NaN skip), `correct` (1, 0, 0.5 at p = 0.5,
     NaN for ties and skips: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
-    from pbrl.models.bradley_terry import (  # here: the module imports torch (1.5 s), not needed for --help
-        LABELS,
-        correct,
-    )
-
     out = preferences.copy()
     p = out["prob_first"].to_numpy(dtype=np.float64)
     out["target"] = out["label"].map(LABELS).astype(np.float64)
@@ -221,7 +218,7 @@ def curves(
             values = np.vstack([np.nanmean(np.vstack(vs), axis=0) for vs in seeds.values()])
             present = ~np.isnan(values)
             mean = np.nanmean(values, axis=0)
-            q25, q75 = np.nanquantile(values, [0.25, 0.75], axis=0)
+            q25, q75 = nanquantile(values, [0.25, 0.75])
         table = pd.DataFrame({x: grid, "mean": mean, "q25": q25, "q75": q75, "runs": present.sum(axis=0)})
         for i, (col, value) in enumerate(zip(by, _key(key))):
             table.insert(i, col, value)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 from analysis.cli import (
@@ -19,6 +20,7 @@ from analysis.cli import (
 from analysis.metrics import final as finals
 from analysis.metrics import inventory
 from analysis.outputs import OutputFolder
+from analysis.report import provenance, readme
 from analysis.report.results import AUTO_SMOOTH_ABOVE, compute
 from analysis.report.write import write
 from analysis.tables.load import TABLES, Dataset, concat, find_logs, group_runs, load_dir, warning_lines
@@ -80,7 +82,11 @@ def parser() -> argparse.ArgumentParser:
         "--points", type=positive, default=2000, help="at most about this many x values per curve of Figure 2"
     )
     p.add_argument(
-        "--formats", type=_formats, default="png,pdf", help="comma-separated figure formats (matplotlib savefig)"
+        "--formats", type=_formats, default="png", help="comma-separated figure formats (matplotlib savefig)"
+    )
+    p.add_argument("--pdf", action="store_true", help="also write every figure as PDF")
+    p.add_argument(
+        "--readme", type=Path, help="a results README whose generated sections are rewritten from this report's CSVs"
     )
     p.add_argument("--dpi", type=positive, default=150, help="resolution of raster figures")
     p.add_argument(
@@ -120,6 +126,7 @@ def _append(report: Path, lines: list[str]) -> None:
 
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
+    started = time.time()
     args = parser().parse_args(argv)
     progress = not args.no_progress and sys.stderr.isatty()  # bars redraw; into a file they only clutter it
     logs = find_logs(args.runs_dir)
@@ -142,9 +149,12 @@ def main(argv: list[str] | None = None) -> int:
             ds = Dataset(ds.root, keep, ds.bad, ds.truncated, ds.others, {})
             ds.tables = {**{name: concat(keep, name) for name in TABLES}, "labels": ds.labels}
         res = compute(ds, args.bins, args.window, args.points, args.smooth, args.final_generations)
-        write(ds, res, stage, args.formats, args.window, args.dpi, progress, dict(args.level))
+        write(ds, res, stage, args.formats, args.window, args.dpi, progress, dict(args.level), pdf=args.pdf)
+        provenance.write(stage, ds.runs, args.runs_dir, started, expected=provenance.expected_for(ds.runs))
         _append(stage / "report.md", inventory.unanswered_lines(ds.runs, ds.root))
         folder.commit()
+    if args.readme:
+        readme.regenerate(args.readme, args.out)
     path = args.out / "report.md"
     print(f"{len(ds.runs)} runs ({len(ds.truncated)} truncated), {len(ds.bad)} bad logs -> {path.resolve()}")
     for b in ds.bad:

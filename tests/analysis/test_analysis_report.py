@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import shutil
 import subprocess
 import sys
@@ -41,7 +42,7 @@ def produced(runs_dir, tmp_path_factory):
     out = root / "out"
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        rc = report.main([str(root / "runs"), "-o", str(out), "--no-progress"])
+        rc = report.main([str(root / "runs"), "-o", str(out), "--no-progress", "--pdf"])
     assert rc == 0
     lines = [line for line in err.getvalue().splitlines() if line.startswith("warning:")]
     assert len(lines) == 1 and str(bad / "killed" / "log.mcap") in lines[0] and "records" in lines[0]
@@ -50,6 +51,8 @@ def produced(runs_dir, tmp_path_factory):
 
 def test_writes_figures_tables_and_report(produced):
     _, out = produced
+    prov = json.loads((out / "provenance.json").read_text())  # the report says how it was made
+    assert prov["command"] and prov["runs"]
     for name in ("figure2", "figure3", "figure4", "preference_rate"):
         assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF")
         img = matplotlib.image.imread(out / f"{name}.png")
