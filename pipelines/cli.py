@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, tuple[str, ...]]] = {
     "stuck": ("analysis.stuck", ()),
     "variants": ("analysis.variants", ()),
     "calibration": ("analysis.calibration_trained", ()),
+    "readme": ("analysis.report.readme", ()),
 }
 SUMMARIES = {  # what the modules' docstrings do not say in their first line
     "train": "one run: `pbrl train task=pendulum_xy condition=return_model seed=3`",

@@ -86,7 +86,7 @@ def test_config_reference_allowed_values_are_what_validate_says(pages):
     assert "a number in [0, 1)" in rows["model.dropout"]
     assert "normal_0.01, cited_code" in rows["model.init"]
     assert "zstd, lz4, none" in rows["log.compression"]
-    assert "a number > 0, or inf" in rows["teacher.beta"]
+    assert "a number in (0, 3.40282e+38], or inf" in rows["teacher.beta"]  # float keys bounded to float32 (issue 28)
     # every bound validate enforces is on the page (the issue: population's 4096 was missing)
     assert "an integer in [1, 4096]" in rows["task.population"]
     assert "an integer in [1, 64]" in rows["model.ensemble"]

@@ -102,7 +102,8 @@ def _check(tool: str, out: Path) -> str:
     if listed is None:
         assert not results, f"{tool}: {sorted(results)} without a completion marker"
         return "absent"
-    assert set(listed) == results, (listed, results)
+    listed = {f for f in listed if not f.startswith(".")}  # .figures.json: the figure cache's keys
+    assert listed == results, (listed, results)
     if tool == "report":
         assert "## Runs" in (out / "report.md").read_text()
     return "complete"
