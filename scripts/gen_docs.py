@@ -35,6 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from pbrl.config import RULES, RunConfig, describe, run_keys  # noqa: E402
+from pbrl.config.diff import flatten  # noqa: E402
 from pbrl.config.keys import section_doc  # noqa: E402
 from pbrl.log import schema  # noqa: E402
 
@@ -66,17 +67,6 @@ def group_intro(cls: type) -> str:
     """The first paragraph of a class's docstring, on one line."""
     doc = (cls.__doc__ or "").strip()
     return " ".join(doc.split("\n\n")[0].split())
-
-
-def flatten(tree: dict, prefix: str = "") -> dict:
-    """A nested dict as {dotted key: value}."""
-    out = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def rules_of(key: str) -> list[int]:
