@@ -17,13 +17,15 @@ Recomputed from the logs' raw records:
                    by strength for graded pairs), fresh ranking metrics and calibration error
     summary/reach  per task and shape over seeds; the effort each shape needed to reach a level
 
-A shape is named from the run's config (`shape_label`); runs of the same task that differ only in
-seed form one shape.
+A shape is named from the run's config (`shape_label`), followed by the other settings its group
+differs in (`setting_label`: a teacher, a noise level); only runs of the same task that differ in
+nothing but the seed form one row.
 """
 
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -42,6 +44,7 @@ from analysis.metrics.ranks import (
     pair_targets,
 )
 from analysis.metrics.settings import REACH_SMOOTH
+from analysis.tables.groups import SEPARATOR
 from pbrl.feedback.grades import weighted_accuracy
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
@@ -206,6 +209,28 @@ def _ece(confidence: np.ndarray, hit: np.ndarray, bins: int = 20) -> float:
     )
 
 
+# settings a shape's own name already says (its query size and loss, grades, rate)
+SHAPE_KEYS = ("query.k=", "query.top=", "train.ranking_loss=", "teacher.grades=", "teacher.name=graded", "schedule.")
+
+
+def setting_label(shape: str, group: str) -> str:
+    """The shape's name with the settings of its group (`analysis.tables.groups`) that the name does not
+    say, so that runs differing in anything but the seed (a teacher, say) are never pooled."""
+    parts = re.split(r", (?=[\w.]+=)", group.split(SEPARATOR, 1)[1]) if SEPARATOR in group else []
+    extra = [p for p in parts if not p.startswith(SHAPE_KEYS)]
+    return f"{shape} ({', '.join(extra)})" if extra else shape
+
+
+def shape_labels(runs) -> list[str]:
+    """Each run's row label: its shape's name, with `setting_label`'s settings only where two groups of
+    a task share that name (labels stay short; rows still pool seeds only)."""
+    base = [(r.metadata["task"], shape_label(r.config)) for r in runs]
+    groups: dict[tuple[str, str], set[str]] = {}
+    for key, r in zip(base, runs):
+        groups.setdefault(key, set()).add(r.group)
+    return [setting_label(b[1], r.group) if len(groups[b]) > 1 else b[1] for b, r in zip(base, runs)]
+
+
 def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
     """One row per model run (module docstring)."""
     runs = [r for r in ds.runs if r.metadata.get("ensemble")]  # model conditions
@@ -216,7 +241,7 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
         {
             "run": [r.run for r in runs],
             "task": [r.metadata["task"] for r in runs],
-            "shape": [shape_label(r.config) for r in runs],
+            "shape": shape_labels(runs),
             "seed": [int(r.metadata["seed"]) for r in runs],
         }
     ).set_index("run")
