@@ -11,9 +11,9 @@ from analysis.report import command as report
 from pbrl.loop import run
 
 NONE_ANSWERED = {
-    "all_skips": ["teacher=skip", "teacher.skip_below=1e300"],
-    "all_ties": ["teacher=equal", "teacher.eps_equal=1e300"],
-    "one_huge_grade": ["teacher=graded", "teacher.grades=[1e300]"],
+    "all_skips": ["teacher=skip", "teacher.skip_below=3e38"],
+    "all_ties": ["teacher=equal", "teacher.eps_equal=3e38"],
+    "one_huge_grade": ["teacher=graded", "teacher.grades=[3e38]"],
 }
 ONE_ANSWER = ["budget.episodes=32", "schedule.patience=1", "schedule.max_per_generation=1", "schedule.pretrain=0"]
 

@@ -1,9 +1,8 @@
 """Strings from a log are data, never paths, markup or mathtext: a log whose metadata holds `../`,
-`$...$` and `<script>` gives a report and a replay inside -o, escaped."""
+hostile strings (a folder name, an end record's reason) give a report and a replay inside -o, escaped."""
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -22,8 +21,6 @@ pytestmark = pytest.mark.slow  # a report and replays of logs with hostile names
 
 ROOT = Path(__file__).resolve().parents[2]
 
-EVIL_TASK = "../../<img src=x onerror=alert(1)>escaped"  # a path, and HTML for Table 1's header
-EVIL_CONDITION = r"$\foo{$ <script>alert(1)</script> [x](http://e)"
 EVIL_REASON = r"<img src=x onerror=alert(1)> $\frac{$"
 
 
@@ -33,10 +30,8 @@ def evil_dir(tmp_path_factory):
     base = tmp_path_factory.mktemp("evil")
     run(compose_run(["budget.episodes=96", "checkpoint.every=1"]), base / "real")
     meta = read_metadata(base / "real" / "log.mcap")
-    meta |= {"task": EVIL_TASK, "condition": EVIL_CONDITION}
-    config = json.loads(meta["config"])
-    config["condition"]["name"] = EVIL_CONDITION
-    meta["config"] = json.dumps(config)
+    # task and condition stay the config's: a log whose metadata disagrees with its config, or whose
+    # config fails validate, is named altered and left out (tests/analysis/test_record_checks.py)
     job = base / "runs" / "a$b<i>" / "seed0"
     job.mkdir(parents=True)
     log = RunLog(job / "log.mcap", meta)
@@ -57,10 +52,7 @@ def test_report_escapes_and_stays_inside_out(evil_dir):
     out = evil_dir / "report"
     assert report.main([str(evil_dir / "runs"), "-o", str(out), "--formats", "png"]) in (0, None)
     md = (out / "report.md").read_text()
-    assert "<script>" not in md and "<img" not in md and "&lt;script&gt;" in md
-    header = next(line for line in md.splitlines() if line.startswith("| | "))  # Table 1's header: the task titles
-    assert "&lt;img src=x onerror=alert(1)&gt;escaped" in header
-    assert r"\$\\foo{\$" in md  # `$` escaped: no math, no markup
+    assert "<img" not in md and "&lt;img src=x onerror=alert(1)&gt;" in md  # the end record's reason, escaped
     assert (out / "figure2.png").stat().st_size > 0  # mathtext off: `$\foo{$` in a label did not crash it
     _inside(evil_dir, out)
 
