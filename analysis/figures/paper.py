@@ -109,7 +109,7 @@ def _figure2_key(ax, robust: bool, clipped_at: float | None) -> None:
 
 
 def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str = "episodes", note: str = "") -> Figure:
-    """curves: `analysis.metrics.robust.curves` output (task, condition, group, x, mean, median, q25, q75,
+    """curves: `analysis.metrics.paper.curves(..., median=True)` output (task, condition, group, x, mean, median, q25, q75,
     runs) of mean_best8. Thick: the median over seeds (within its IQR band by construction); thin: the mean
     (which one stuck run can pull out of the band); shaded: the IQR. Without a median column: the mean alone."""
     tasks = sorted(curves["task"].unique()) or ["(no runs)"]

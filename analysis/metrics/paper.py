@@ -191,7 +191,12 @@ def model_metrics(preferences: pd.DataFrame, models: pd.DataFrame, by: list[str]
 
 
 def curves(
-    gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: list[str] = GROUP, points: int | None = 2000
+    gens: pd.DataFrame,
+    y: str = "mean_best8",
+    x: str = "episodes",
+    by: list[str] = GROUP,
+    points: int | None = 2000,
+    median: bool = False,
 ) -> pd.DataFrame:
     """Figure 2: `y` against `x` per `by` group: mean over seeds with the interquartile range.
 
@@ -199,7 +204,7 @@ def curves(
     grid (the union of the runs' x values, thinned to about `points` values when longer) and is
     NaN beyond its own last x, so the statistics at each x use the runs that reached it (`runs`:
     how many seeds; runs of one seed are averaged into one first).
-    Returns `by` columns, x, mean, q25, q75, runs.
+    Returns `by` columns, x, mean, q25, q75, runs (and median after mean when `median`: Figure 2's line).
     """
     parts = []
     for key, g in gens.dropna(subset=[y]).groupby(by, observed=True, sort=True):
@@ -218,12 +223,16 @@ def curves(
             values = np.vstack([np.nanmean(np.vstack(vs), axis=0) for vs in seeds.values()])
             present = ~np.isnan(values)
             mean = np.nanmean(values, axis=0)
-            q25, q75 = nanquantile(values, [0.25, 0.75])
-        table = pd.DataFrame({x: grid, "mean": mean, "q25": q25, "q75": q75, "runs": present.sum(axis=0)})
+            q25, q50, q75 = nanquantile(values, [0.25, 0.5, 0.75])
+        table = pd.DataFrame(
+            {x: grid, "mean": mean, "median": q50, "q25": q25, "q75": q75, "runs": present.sum(axis=0)}
+        )
+        if not median:
+            table = table.drop(columns="median")
         for i, (col, value) in enumerate(zip(by, _key(key))):
             table.insert(i, col, value)
         parts.append(table)
-    cols = list(by) + [x, "mean", "q25", "q75", "runs"]
+    cols = list(by) + [x, "mean", *(["median"] if median else []), "q25", "q75", "runs"]
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
 
 

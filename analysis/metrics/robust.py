@@ -1,7 +1,6 @@
 """Between-run summaries for the figures, each statistic one that lies among the runs it summarises
 (issue 29): every spread is between runs, and every centre is a statistic of the same per-run values.
 
-    curves          Figure 2: `analysis.metrics.paper.curves` with the median over seeds beside the mean
                     (the mean of 8 runs can leave its own interquartile band when one run is stuck far
                     below; the median cannot)
     model_metrics   Figure 4: per group and metric, each run's own mean first (every query for the
@@ -15,56 +14,12 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pandas as pd
 
 from analysis.metrics import paper as metrics
 
 GROUP = metrics.GROUP
-
-
-def _grid(g: pd.DataFrame, x: str, points: int | None) -> np.ndarray:
-    grid = np.unique(g[x].to_numpy(dtype=np.float64))
-    if points is not None and len(grid) > points:
-        grid = np.unique(np.concatenate([grid[:: int(np.ceil(len(grid) / points))], grid[-1:]]))
-    return grid
-
-
-def curves(
-    gens: pd.DataFrame, y: str = "mean_best8", x: str = "episodes", by: list[str] = GROUP, points: int | None = 2000
-) -> pd.DataFrame:
-    """`metrics.curves` (the same grid, interpolation and seed averaging) with a `median` column."""
-    parts = []
-    for key, g in gens.dropna(subset=[y]).groupby(by, observed=True, sort=True):
-        grid = _grid(g, x, points)
-        seeds: dict[object, list[np.ndarray]] = {}
-        for _, r in g.groupby("run", observed=True):
-            r = r.sort_values(x)
-            xs, ys = r[x].to_numpy(dtype=np.float64), r[y].to_numpy(dtype=np.float64)
-            v = np.interp(grid, xs, ys)
-            v[(grid < xs[0]) | (grid > xs[-1])] = np.nan
-            seeds.setdefault(r["seed"].iloc[0] if "seed" in r else r["run"].iloc[0], []).append(v)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            values = np.vstack([np.nanmean(np.vstack(vs), axis=0) for vs in seeds.values()])
-            q25, median, q75 = np.nanquantile(values, [0.25, 0.5, 0.75], axis=0)
-            table = pd.DataFrame(
-                {
-                    x: grid,
-                    "mean": np.nanmean(values, axis=0),
-                    "median": median,
-                    "q25": q25,
-                    "q75": q75,
-                    "runs": (~np.isnan(values)).sum(axis=0),
-                }
-            )
-        for i, (col, value) in enumerate(zip(by, key if isinstance(key, tuple) else (key,))):
-            table.insert(i, col, value)
-        parts.append(table)
-    cols = list(by) + [x, "mean", "median", "q25", "q75", "runs"]
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=cols)
 
 
 MODEL_COLUMNS = ["metric", "mean", "median", "q25", "q75", "pooled_mean", "runs", "records"]

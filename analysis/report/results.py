@@ -125,7 +125,9 @@ def compute(
         generations=gens,
         summary=summary,
         achieved=achieved(summary, runs, final_generations),
-        figure2=robust.curves(diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points),
+        figure2=metrics.curves(
+            diagnostics.smooth(gens, ["mean_best8"], smooth), "mean_best8", points=points, median=True
+        ),
         figure3=calibration,
         figure4=robust.model_metrics(ds.preferences, ds.models),
         preference_rate=rate,

@@ -8,6 +8,7 @@ import pytest
 from analysis.figures import paper as figures
 from analysis.figures.predictions import centred_scatter_figure
 from analysis.figures.styles import style
+from analysis.metrics import paper as metrics
 from analysis.metrics import robust
 
 CONDS = {"true_return": (None, 4), "return_model": (7, 4), "no_memory": (None, 1)}
@@ -37,7 +38,7 @@ def _curves(n=3125):
         stuck = np.full(n, -8.0) if seed == 3 else np.full(n, -0.5)  # one stuck run drags the mean below -2
         frames.append(_gens("copy_memory", "return_model", seed, stuck))
         frames.append(_gens("copy_memory", "no_memory", seed, -1.6 + 0.05 * np.sin(np.arange(n) + seed)))
-    return robust.curves(pd.concat(frames, ignore_index=True))
+    return metrics.curves(pd.concat(frames, ignore_index=True), median=True)
 
 
 def _line(ax, label_start):
