@@ -6,11 +6,16 @@ for a finished result.
                    at the end the previous result's marker and files go, the new files are renamed
                    into place (the main file, e.g. report.md, last), and the marker `complete.json`,
                    which lists them, is written last of all. Files in the folder that the tool did
-                   not write (a README beside a committed report) are left alone.
+                   not write (a README beside a committed report) are left alone. The renames are
+                   journalled first (`.committing.json`: the tool, its pid and the names), so that a
+                   kill between the first rename and the marker leaves a state that says what it is.
+                   The next run of the tool in that folder removes the half-moved files.
     partial_file   one file (`replay -o x.rrd`): written as `.x.rrd.partial-<pid>` and renamed.
 
-A kill at any moment thus leaves the previous result, or no marker and no main file (and a hidden
-staging folder that the next run of the tool removes), or the new result.
+A kill at any moment thus leaves the previous result, or the new result, or no marker and no main
+file, with only hidden files (a staging folder) or, for the milliseconds of a commit, some of the
+new result's files beside a journal; the next run of the tool removes both. Only a folder with a
+marker holds a result.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 MARKER = "complete.json"
+JOURNAL = ".committing.json"
 _STAGE = ".partial-"
 
 
@@ -45,8 +51,12 @@ def _tool(folder: Path) -> str | None:
 
 def _stale(path: Path) -> bool:
     """A staging name (`...-<pid>`) whose process is gone (or is this one, from an earlier call)."""
-    pid = path.name.rsplit("-", 1)[-1]
-    if not pid.isdigit() or int(pid) == os.getpid():
+    return _gone(path.name.rsplit("-", 1)[-1])
+
+
+def _gone(pid: object) -> bool:
+    """No live process other than this one has this pid (a non-number counts as gone)."""
+    if not str(pid).isdigit() or int(pid) == os.getpid():
         return True
     try:
         os.kill(int(pid), 0)
@@ -72,6 +82,7 @@ class OutputFolder:
             raise FileExistsError(
                 errno.EEXIST, f"holds the output of {other} (its {MARKER}); choose another folder", str(self.out)
             )
+        self._roll_back()
         for old in self.out.glob(f"{_STAGE}*"):  # a killed run's staging folder
             if old.is_dir() and _stale(old):
                 shutil.rmtree(old, ignore_errors=True)
@@ -85,6 +96,9 @@ class OutputFolder:
         if self.main is not None and self.main in names:
             names.remove(self.main)
             names.append(self.main)  # renamed last: a main file in place means all of its files are
+        journal = self.stage / JOURNAL
+        journal.write_text(json.dumps({"tool": self.tool, "pid": os.getpid(), "files": names}) + "\n")
+        os.replace(journal, self.out / JOURNAL)
         old = marked_files(self.out) or []
         (self.out / MARKER).unlink(missing_ok=True)
         for name in dict.fromkeys([*([self.main] if self.main else []), *old]):
@@ -95,9 +109,28 @@ class OutputFolder:
         tmp = self.stage / MARKER
         tmp.write_text(json.dumps({"tool": self.tool, "files": names}, indent=1) + "\n")
         os.replace(tmp, self.out / MARKER)
+        (self.out / JOURNAL).unlink()
         self.stage.rmdir()
         self.stage = None
         return [self.out / n for n in names]
+
+    def _roll_back(self) -> None:
+        """Remove the files of a commit that a kill interrupted (its journal's, where no marker lists them)."""
+        try:
+            journal = json.loads((self.out / JOURNAL).read_text())
+            names, tool, pid = list(journal["files"]), journal["tool"], journal["pid"]
+        except FileNotFoundError:
+            return
+        except (OSError, ValueError, KeyError, TypeError):  # a journal cut short: written before any rename
+            (self.out / JOURNAL).unlink(missing_ok=True)
+            return
+        if tool != self.tool or not _gone(pid):  # another tool's, or a commit under way now
+            return
+        if marked_files(self.out) is None:
+            for name in names:
+                if isinstance(name, str) and "/" not in name and name not in (MARKER, JOURNAL):
+                    (self.out / name).unlink(missing_ok=True)
+        (self.out / JOURNAL).unlink(missing_ok=True)
 
     def __exit__(self, kind, err, tb) -> None:
         if self.stage is not None:

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from analysis.outputs import MARKER, OutputFolder, marked_files, partial_file
+from analysis.outputs import JOURNAL, MARKER, OutputFolder, marked_files, partial_file
 
 ROOT = Path(__file__).resolve().parents[2]
+RERUN = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
 
 
 def test_commit_replaces_the_previous_result_and_leaves_other_files(tmp_path):
@@ -70,6 +71,54 @@ def test_a_killed_runs_staging_is_removed_by_the_next(tmp_path):
     assert (out / "x.rrd").read_text() == "data" and not list(out.glob(".x.rrd.partial-*"))
 
 
+_KILL_MID_COMMIT = """
+import os, signal, sys
+from analysis import outputs
+real, moved = os.replace, []
+def replace(src, dst):
+    real(src, dst)
+    moved.append(dst)
+    if len(moved) == 3:  # the journal, then two of the three files
+        os.kill(os.getpid(), signal.SIGKILL)
+outputs.os.replace = replace
+folder = outputs.OutputFolder(sys.argv[1], "t", main="report.md")
+with folder as stage:
+    for name in ("a.csv", "b.csv", "report.md"):
+        (stage / name).write_text("new " + name)
+    folder.commit()
+"""
+
+
+@pytest.mark.parametrize("previous", [False, True])
+def test_a_kill_inside_a_commit_leaves_a_journal_and_the_next_run_removes_the_half(tmp_path, previous):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "README.md").write_text("written by hand")
+    if previous:
+        folder = OutputFolder(out, "t", main="report.md")
+        with folder as stage:
+            (stage / "report.md").write_text("old")
+            (stage / "old.csv").write_text("old")
+            folder.commit()
+    child = subprocess.run(
+        [sys.executable, "-c", _KILL_MID_COMMIT, str(out)], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}
+    )
+    assert child.returncode == -signal.SIGKILL
+    visible = {p.name for p in out.iterdir() if not p.name.startswith(".")}
+    assert visible == {"README.md", "a.csv", "b.csv"}  # the old result gone, the main file not yet in place
+    assert marked_files(out) is None and json.loads((out / JOURNAL).read_text())["files"] == [
+        "a.csv",
+        "b.csv",
+        "report.md",
+    ]
+    with OutputFolder(out, "u"):  # another tool's run leaves the half alone
+        pass
+    assert (out / JOURNAL).exists() and (out / "a.csv").exists()
+    with OutputFolder(out, "t"):
+        pass
+    assert {p.name for p in out.iterdir()} == {"README.md"}
+
+
 def _command(tool: str, src: Path, out: Path) -> list[str]:
     base = [sys.executable, "-m"]
     return {
@@ -89,19 +138,27 @@ def _command(tool: str, src: Path, out: Path) -> list[str]:
     }[tool]
 
 
-def _check(tool: str, out: Path) -> str:
-    """Complete (every file the marker lists is there) or absent (no result file at all); which one."""
+def _check(tool: str, out: Path, whole: set[str]) -> str:
+    """Complete (every file the marker lists is there), absent (no result file at all) or cut in a
+    commit (some of the new result's files, the main file not among them, beside a journal that the
+    next run of the tool acts on: no result file is left after it); which one."""
     if tool == "replay_file":
         rrd = out / "x.rrd"
         if not rrd.exists():
             return "absent"
-        assert subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True).returncode == 0
+        assert subprocess.run([RERUN, "rrd", "verify", str(rrd)], capture_output=True).returncode == 0
         return "complete"
     listed = marked_files(out)
     results = {p.name for p in out.iterdir() if not p.name.startswith(".")} - {MARKER} if out.exists() else set()
     if listed is None:
-        assert not results, f"{tool}: {sorted(results)} without a completion marker"
-        return "absent"
+        if not results:
+            return "absent"
+        assert (out / JOURNAL).exists(), f"{tool}: {sorted(results)} without a completion marker or a journal"
+        assert results <= whole and "report.md" not in results, (tool, results)
+        with OutputFolder(out, f"analysis.{tool}"):  # the next run of the tool, up to its staging
+            pass
+        assert not {p.name for p in out.iterdir() if not p.name.startswith(".")}, f"{tool}: left after the next run"
+        return "cut in a commit"
     listed = {f for f in listed if not f.startswith(".")}  # .figures.json: the figure cache's keys
     assert listed == results, (listed, results)
     if tool == "report":
@@ -118,7 +175,8 @@ def test_a_kill_at_a_random_moment_leaves_a_complete_result_or_none(runs_dir, tm
     start = time.monotonic()
     subprocess.run(_command(tool, src, tmp_path / "whole"), cwd=ROOT, env=env, check=True, capture_output=True)
     took = time.monotonic() - start
-    assert _check(tool, tmp_path / "whole") == "complete"
+    whole = {p.name for p in (tmp_path / "whole").iterdir()}
+    assert _check(tool, tmp_path / "whole", whole) == "complete"
     rng = random.Random(20 + len(tool))
     seen = []
     for k, at in enumerate([rng.uniform(0.3, 1.0) * took for _ in range(3)] + [0.95 * took]):
@@ -131,5 +189,5 @@ def test_a_kill_at_a_random_moment_leaves_a_complete_result_or_none(runs_dir, tm
         time.sleep(at)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        seen.append(_check(tool, out))
+        seen.append(_check(tool, out, whole))
     assert seen  # each state was complete or absent; which one depends on the moment
