@@ -35,7 +35,7 @@ from omegaconf import DictConfig, OmegaConf
 from pbrl.config import ConfigError, RunConfig
 from pbrl.job.checkpoint import CheckpointError
 from pbrl.job.directory import AlreadyComplete
-from pbrl.job.lock import LOCK_NAME, LockError
+from pbrl.job.lock import LockError, remove_unheld
 from pbrl.loop import NonFiniteError, RunInterrupted, run
 from pipelines import typos
 from pipelines.config_store import register, require_env_id
@@ -218,9 +218,10 @@ def _made_for_this_run(out_dir: Path) -> bool:
 
 def _refused(out_dir: Path, made: bool, line: str):
     """A refused run leaves its folder as it was: one Hydra made for it alone is removed again (with the lock
-    file the refusal may have left there, and only if nothing else is in it); then the one line."""
+    file the refusal may have left there, unless another run holds it, and only if nothing else is in
+    it); then the one line."""
     if made:
-        (out_dir / LOCK_NAME).unlink(missing_ok=True)
+        remove_unheld(out_dir)
         with contextlib.suppress(OSError):
             out_dir.rmdir()
     _fail(line)

@@ -7,10 +7,11 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 
-from pbrl.job.lock import JobLock, JobLocked, LockFileRefused, lock_holder
+from pbrl.job.lock import LOCK_NAME, JobLock, JobLocked, LockFileRefused, lock_holder, remove_unheld
 
 HOLD = "import sys, time; from pbrl.job.lock import JobLock; l = JobLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
 
@@ -137,35 +138,84 @@ def test_a_lock_held_under_a_dead_holders_name_is_named_stale(tmp_path):
 PROBE = """
 import os, sys
 from pbrl.job.lock import lock_holder
-folder, stop = sys.argv[1], sys.argv[2]
+folder, stop, seen = sys.argv[1], sys.argv[2], sys.argv[3]
 probes = 0
 print("probing", flush=True)
 while not os.path.exists(stop):
     lock_holder(folder)
     probes += 1
+    if probes % 50 == 0:
+        with open(seen, "w") as f:
+            f.write(str(probes))
 print(probes, flush=True)
 """
 STARTS = 3000
+PROBES = 100  # each probe's at the least, while the starts go on (on 2 cores one may start late)
 
 
 @pytest.mark.slow
 def test_a_tight_loop_of_probes_never_makes_a_starting_run_refuse(tmp_path):
     JobLock(tmp_path).acquire().release()  # the lock file exists, as in a resumed job's directory
-    stop = tmp_path / "stop"
+    stop, seen = tmp_path / "stop", [tmp_path / f"seen{i}" for i in range(2)]
     probes = [
-        subprocess.Popen([sys.executable, "-c", PROBE, str(tmp_path), str(stop)], stdout=subprocess.PIPE, text=True)
-        for _ in range(2)
+        subprocess.Popen(
+            [sys.executable, "-c", PROBE, str(tmp_path), str(stop), str(seen[i])], stdout=subprocess.PIPE, text=True
+        )
+        for i in range(2)
     ]
-    refused = 0
+
+    def probed() -> int:
+        return min(int(f.read_text() or 0) if f.exists() else 0 for f in seen)
+
+    starts = refused = 0
+    deadline = time.monotonic() + 120
     try:
         assert all(p.stdout.readline().strip() == "probing" for p in probes)
-        for _ in range(STARTS):
+        while (starts < STARTS or probed() < PROBES) and time.monotonic() < deadline:
             try:
                 JobLock(tmp_path).acquire().release()
             except JobLocked:
                 refused += 1
+            starts += 1
     finally:
         stop.touch()
         counts = [int(p.communicate(timeout=30)[0].strip() or 0) for p in probes]
-    assert min(counts) > 100  # the probes ran alongside the starts
-    assert refused == 0, f"{refused} of {STARTS} starts refused while {sum(counts)} probes ran"
+    assert min(counts) >= PROBES  # the probes ran alongside the starts
+    assert refused == 0, f"{refused} of {starts} starts refused while {sum(counts)} probes ran"
+
+
+def test_a_refusal_never_removes_a_held_lock_file(tmp_path):
+    """The race CI met: two runs start in a folder Hydra made for each; the refused one must leave
+    the holder's lock file, or a third run could make a new one and run beside the holder."""
+    proc = subprocess.Popen([sys.executable, "-c", HOLD, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        assert remove_unheld(tmp_path) is False and (tmp_path / LOCK_NAME).exists()
+        with pytest.raises(JobLocked):
+            JobLock(tmp_path).acquire()  # a third run is still refused
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert remove_unheld(tmp_path) is True and not (tmp_path / LOCK_NAME).exists()
+    assert remove_unheld(tmp_path) is False  # nothing there
+
+
+def test_a_lock_on_a_file_removed_meanwhile_is_taken_again_on_the_new_file(tmp_path, monkeypatch):
+    """A run that opened the lock file just before a refused run removed it must not hold a lock on
+    the unlinked file: it opens the path again, so two runs can never hold two different files."""
+    from pbrl.job import lock as lock_module
+
+    real, calls = lock_module.fcntl.flock, []
+
+    def flock(fd, op):
+        if not calls:  # the first lock taken: the file is removed right then, as remove_unheld would
+            (tmp_path / LOCK_NAME).unlink()
+        calls.append(op)
+        return real(fd, op)
+
+    monkeypatch.setattr(lock_module.fcntl, "flock", flock)
+    with JobLock(tmp_path) as held:
+        assert len(calls) == 2  # taken, found unlinked, taken again on the new file
+        at, mine = os.stat(tmp_path / LOCK_NAME), os.fstat(held._fd)
+        assert (at.st_dev, at.st_ino) == (mine.st_dev, mine.st_ino)
+        assert lock_holder(tmp_path).pid == os.getpid()

@@ -2,7 +2,10 @@
 and an open-file-description (OFD) write lock on the whole file, taken on one descriptor.
 
 The kernel drops the lock when its holder exits or dies (SIGKILL included), so a crash never
-leaves a stale lock; the file itself stays (deleting a lock file races with its next taker). The
+leaves a stale lock; the file itself stays. The one exception is a refused run's own file in a
+folder Hydra made for it alone (`remove_unheld`): it is unlinked only while held by the remover,
+and a taker checks after locking that its file is still the one at the path (else it opens the
+path again), so a held file is never removed and two runs never lock two different files. The
 holder writes its pid, host and start time into the file, so a second process can name it.
 
 A probe (`lock_holder`: `analysis.report`, `runs`) takes no lock: it asks the kernel whether the OFD
@@ -156,18 +159,14 @@ class JobLock:
         self.info: LockInfo | None = None
 
     def acquire(self) -> JobLock:
-        fd, _ = _open_lock_file(self.path, os.O_RDWR)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            if _OFD:
-                fcntl.fcntl(fd, fcntl.F_OFD_SETLK, _whole_file(fcntl.F_WRLCK))
-        except OSError as err:
-            if err.errno not in _BUSY:
+        for _ in range(100):  # a lock file removed between our open and our lock (remove_unheld): open again
+            fd = self._lock()
+            if fd is not None and _is_at(fd, self.path):
+                break
+            if fd is not None:
                 os.close(fd)
-                raise
-            holder = _read_info(fd)
-            os.close(fd)
-            raise JobLocked(self.directory, holder) from None
+        else:
+            raise LockError(f"{self.path}: the lock file kept being replaced while it was taken; nothing was touched")
         self.info = LockInfo(
             os.getpid(), socket.gethostname(), datetime.now(timezone.utc).isoformat(timespec="seconds")
         )
@@ -180,6 +179,27 @@ class JobLock:
         self._fd = fd
         return self
 
+    def _lock(self) -> int | None:
+        """The lock file's descriptor with both locks taken; JobLocked when another process holds them;
+        None when the file was removed meanwhile (its remover held it: try the path again)."""
+        fd, _ = _open_lock_file(self.path, os.O_RDWR)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if _OFD:
+                fcntl.fcntl(fd, fcntl.F_OFD_SETLK, _whole_file(fcntl.F_WRLCK))
+        except OSError as err:
+            if err.errno not in _BUSY:
+                os.close(fd)
+                raise
+            gone = not _is_at(fd, self.path)
+            holder = None if gone else _read_info(fd)
+            os.close(fd)
+            if gone:
+                time.sleep(0.001)
+                return None
+            raise JobLocked(self.directory, holder) from None
+        return fd
+
     def release(self) -> None:
         if self._fd is not None:
             os.close(self._fd)  # closing the descriptor releases both locks
@@ -190,6 +210,37 @@ class JobLock:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+def _is_at(fd: int, path: Path) -> bool:
+    """The open file is the one at `path` now (not one that was unlinked or replaced meanwhile)."""
+    try:
+        at = os.stat(path, follow_symlinks=False)
+    except FileNotFoundError:
+        return False
+    held = os.fstat(fd)
+    return (at.st_dev, at.st_ino) == (held.st_dev, held.st_ino)
+
+
+def remove_unheld(directory: Path) -> bool:
+    """Remove `directory`'s lock file where no process holds it (a refused run's own); whether it did.
+
+    The lock is taken first and the file unlinked while held, so a holder's file is never removed,
+    and a process that opened the file meanwhile finds it gone once it has the lock (`JobLock.acquire`
+    checks that its file is still the one at the path) and makes a new one."""
+    path = Path(directory) / LOCK_NAME
+    if not path.is_file():
+        return False
+    lock = JobLock(directory)
+    try:
+        lock.acquire()
+    except (LockError, OSError):
+        return False
+    try:
+        path.unlink(missing_ok=True)
+    finally:
+        lock.release()
+    return True
 
 
 def _whole_file(kind: int) -> bytes:
