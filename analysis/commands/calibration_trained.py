@@ -11,7 +11,7 @@ episodes of the 8 runs) can be drawn on two sets of predictions, and the paper d
              model saved after generation G_k, so each pair is predicted once, at most
              `checkpoint.every` generations after it joined the buffer.
 
-Both count a prediction correct as the report does (`pbrl.models.bradley_terry.correct`; ties and
+Both count a prediction correct as the report does (`pbrl.models.rank_math.correct`; ties and
 skips left out). Writes OUT/figure3_both.csv (task, condition, set, runs, bin, n, confidence,
 accuracy, ...) and OUT/figure3_both.png, and prints each curve's expected calibration error
 (the n-weighted mean |accuracy - confidence| over the bins).

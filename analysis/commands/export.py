@@ -134,7 +134,7 @@ def export(
     arrays: bool = True,
     cache: Cache | None = Cache(),
 ) -> dict[str, Path]:
-    """Write the four tables of every log under `path` into `out`; returns table -> file. Logs that
+    """Write the five tables (`TABLES`) of every log under `path` into `out`; returns table -> file. Logs that
     cannot be read are skipped with a line on stderr; UsageError when none can. arrays: the episodes'
     per-step arrays too (read from the logs); cache: as for `analysis.tables.load.load_run`."""
     path, out = Path(path), Path(out)
@@ -193,7 +193,7 @@ def export(
 def parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="python -m analysis.export",
-        description="Export the episodes, preferences, model rounds and generations of every pbrl log under a folder as tables.",
+        description="Export the episodes, preferences, model rounds, generations and rankings of every pbrl log under a folder as tables.",
     )
     p.add_argument("path", type=Path, help="a folder searched recursively for log.mcap files, or one log")
     p.add_argument(
@@ -201,7 +201,7 @@ def parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         required=True,
-        help="output folder (created): episodes, preferences, models, generations",
+        help="output folder (created): episodes, preferences, models, generations, rankings",
     )
     p.add_argument("--format", choices=["parquet", "csv"], default="parquet", help="file format (default: parquet)")
     p.add_argument(

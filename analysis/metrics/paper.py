@@ -24,15 +24,15 @@ import pandas as pd
 
 from analysis.metrics import final as finals
 from analysis.metrics.quantiles import nanquantile
-from analysis.metrics.ranks import LABELS, correct
 from analysis.tables.load import IDENTITY
+from pbrl.models.rank_math import LABELS, correct
 
 GROUP = ["task", "condition", "group"]
 
 
 def outcomes(preferences: pd.DataFrame) -> pd.DataFrame:
     """The preferences with `target` (1 first, 0 second, 0.5 tie, NaN skip), `correct` (1, 0, 0.5 at p = 0.5,
-    NaN for ties and skips: pbrl.models.bradley_terry.correct) and `confidence` = max(p, 1 - p) of prob_first."""
+    NaN for ties and skips: pbrl.models.rank_math.correct) and `confidence` = max(p, 1 - p) of prob_first."""
     out = preferences.copy()
     p = out["prob_first"].to_numpy(dtype=np.float64)
     out["target"] = out["label"].map(LABELS).astype(np.float64)

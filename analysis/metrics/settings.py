@@ -25,7 +25,7 @@ import pandas as pd
 from analysis.metrics import final as finals
 from analysis.metrics import heldout as diagnostics
 from analysis.metrics import paper as metrics
-from analysis.metrics.ranks import LABELS, correct
+from pbrl.models.rank_math import LABELS, correct
 
 REACH_SMOOTH = 10  # generations of the rolling mean whose crossing of the level counts
 

@@ -9,7 +9,7 @@ Recomputed from the logs' raw records:
                    given ranking (pbrl/models/plackett_luce.py, ties as shared stages)
     with_effort    per run and generation, the teacher's effort so far counted three ways: queries
                    (a pair or a ranking is one), preference-equivalents (a ranking of K counts K - 1,
-                   a top-m one m; pbrl.feedback.ranking.equivalents) and implied pairwise comparisons
+                   a top-m one m; pbrl.models.rank_math.equivalents) and implied pairwise comparisons
                    (K(K-1)/2, fewer for top-m); ranking runs get their queries and fresh accuracy here
     eval_kendall   per run and generation, Kendall's tau-b between predicted and true returns of the
                    held-out eval episodes
@@ -32,20 +32,20 @@ import pandas as pd
 
 from analysis.metrics import final as finals
 from analysis.metrics import paper as metrics
-from analysis.metrics.ranks import (
+from analysis.metrics.settings import REACH_SMOOTH
+from analysis.tables.groups import SEPARATOR
+from pbrl.feedback.grades import weighted_accuracy
+from pbrl.models.rank_math import (
     LABELS,
     UNRANKED,
     correct,
     equivalents,
     kendall_tau,
     log_prob_orders,
-    loss,
+    nll,
     pair_hits,
     pair_targets,
 )
-from analysis.metrics.settings import REACH_SMOOTH
-from analysis.tables.groups import SEPARATOR
-from pbrl.feedback.grades import weighted_accuracy
 
 LEVELS = {"copy_memory": -1.0, "pendulum_xy": -600.0}  # fixed levels of `reach` (README): above the memoryless optimum
 
@@ -140,11 +140,11 @@ def _nanmean(x) -> float:
 
 def _log_likelihood(predicted: np.ndarray, ranks: np.ndarray) -> float:
     """log P of the given ranking: for a strict full ranking the Plackett-Luce log-probability; with
-    ties or top-m, minus the loss of `analysis.metrics.ranks.loss` (ties as shared stages)."""
+    ties or top-m, minus the loss of `pbrl.models.rank_math.nll` (ties as shared stages)."""
     if len(set(ranks.tolist())) == len(ranks) and (ranks < UNRANKED).all():
         order = np.argsort(ranks)
         return float(log_prob_orders(predicted, order[None])[0])
-    return -float(loss(predicted, ranks))
+    return -float(nll(predicted, ranks))
 
 
 def with_effort(gens: pd.DataFrame, rankings: pd.DataFrame | None, preferences: pd.DataFrame) -> pd.DataFrame:
@@ -299,6 +299,20 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
     return out.reindex(columns=cols).reset_index().sort_values(["task", "shape", "seed"], ignore_index=True)
 
 
+MEANS = (  # the per-run columns `summary` averages over seeds
+    "preferences",
+    "equivalents",
+    "implied_pairs",
+    "accuracy",
+    "weighted_accuracy",
+    "accuracy_oracle",
+    "teacher_agreement",
+    "kendall_given",
+    "log_likelihood",
+    "ece",
+)
+
+
 def summary(runs: pd.DataFrame) -> pd.DataFrame:
     """Per task and shape: mean and sd over seeds of the final return and eval tau; means of the rest."""
     rows = []
@@ -306,18 +320,7 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
         row = {"task": task, "shape": shape, "runs": len(r), "seeds": ",".join(map(str, sorted(r["seed"])))}
         for c in ("final", "eval_kendall"):
             row[f"{c}_mean"], row[f"{c}_sd"] = r[c].mean(), r[c].std(ddof=1) if len(r) > 1 else np.nan
-        for c in (
-            "preferences",
-            "equivalents",
-            "implied_pairs",
-            "accuracy",
-            "weighted_accuracy",
-            "accuracy_oracle",
-            "teacher_agreement",
-            "kendall_given",
-            "log_likelihood",
-            "ece",
-        ):
+        for c in MEANS:
             row[c] = r[c].mean()
         rows.append(row)
     return pd.DataFrame(rows)

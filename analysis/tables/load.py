@@ -7,6 +7,7 @@ Tables (names are the keys of `TABLES`), each with the run-identity columns `IDE
     preferences  /preference
     models       /model      one row per model round
     generations  /generation
+    rankings     /ranking    query.k > 2: one row per ranking query, its lists as tuples
 
 Only the scalar fields are read from each decoded protobuf message (`operator.attrgetter`); array
 fields are left in the message unless asked for, which is what keeps a 100k-episode log in seconds.

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from pbrl.feedback.query import pair_probabilities
-from pbrl.models.plackett_luce import log_prob_orders, orders, pair_index
+from pbrl.models.rank_math import log_prob_orders, orders, pair_index
 
 
 def uniform_set(rng: np.random.Generator, n: int, k: int) -> np.ndarray:

@@ -4,8 +4,8 @@ Positions 0 .. K-1 are the episodes in the order they were shown. An answer is `
 ranked positions, best first) with `groups` (each entry's tie group, 0 = best, consecutive; equal
 numbers are equal episodes). A full ranking orders all K; a top-m answer only its best ones, the
 rest are unranked (worse than every ranked one, unordered among themselves). `ranks(k)` turns
-it into per-position ranks, the form pbrl/models/plackett_luce.py learns from (and whose `pair_hits`
-scores a model's predictions against).
+it into per-position ranks, the form pbrl/models/plackett_luce.py learns from (and that
+pbrl/models/rank_math.py's `pair_hits` scores a model's predictions against).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrl.models.plackett_luce import UNRANKED
+from pbrl.models.rank_math import UNRANKED
 
 
 @dataclass(kw_only=True)
@@ -48,12 +48,6 @@ class RankAnswer:
         return out
 
 
-def equivalents(k: int, top: int | None) -> int:
-    """The preferences a ranking query counts for (teacher effort, training steps): K - 1 for a full
-    ranking of K (its Plackett-Luce stages; a pair is 1), m for a top-m one."""
-    return top if top else k - 1
-
-
 def tie_groups(values: np.ndarray, within: float = 0.0) -> np.ndarray:
     """Values (n,) in the order given -> tie groups (n,) int64: the next value starts a new group
     unless it differs from the one before by no more than `within` (0: only equal values tie)."""
@@ -82,15 +76,3 @@ def cut_top(order: np.ndarray, groups: np.ndarray, top: int | None) -> tuple[np.
     last = groups[top - 1]
     keep = groups <= last
     return order[keep], groups[keep]
-
-
-def kendall_tau(x: np.ndarray, y: np.ndarray) -> float:
-    """Kendall's tau-b between two score vectors (n,) (higher = better; ties allowed); NaN when
-    either is constant."""
-    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-    i, j = np.triu_indices(x.shape[0], k=1)
-    sx, sy = np.sign(x[i] - x[j]), np.sign(y[i] - y[j])
-    n0 = i.shape[0]
-    tx, ty = (sx == 0).sum(), (sy == 0).sum()
-    denom = math.sqrt((n0 - tx) * (n0 - ty))
-    return float((sx * sy).sum() / denom) if denom > 0 else math.nan

@@ -15,7 +15,7 @@ A `Shape` says, for its K:
 Pairs (query.k = 2), with grades when teacher.grades (pbrl/feedback/grades.py; the model is then
 pbrl/models/shaped.py's GradedModel); Rankings (query.k > 2; RankingModel, and the ranking's
 teacher in pbrl/feedback/rank_teacher.py). A ranking's fresh accuracy is the mean over its implied
-pairs (pbrl.models.plackett_luce.pair_hits: ties and pairs of unranked episodes left out), and it
+pairs (pbrl.models.rank_math.pair_hits: ties and pairs of unranked episodes left out), and it
 is a hit for the early-stopping streak only when every such pair is right.
 """
 
@@ -31,11 +31,10 @@ from pbrl.config import RunConfig
 from pbrl.evolution.rollout import Episodes
 from pbrl.feedback import query as pair_query
 from pbrl.feedback import rank_query
-from pbrl.feedback.ranking import RankAnswer, RankQuery, equivalents, oracle
+from pbrl.feedback.ranking import RankAnswer, RankQuery, oracle
 from pbrl.feedback.teacher import Answer, Query, Teacher, oracle_labels
 from pbrl.log.writer import RunLog
-from pbrl.models import bradley_terry as bt
-from pbrl.models.plackett_luce import pair_hits
+from pbrl.models.rank_math import LABELS, correct, equivalents, pair_hits
 from pbrl.models.return_model import Prediction, nanmean
 
 # Choices of issue 24, written into a log's metadata `choices` when the run uses them (pbrl/loop.py).
@@ -126,7 +125,7 @@ class Pairs:
         if answer.label == "skip":
             return math.nan, math.nan
         p = _prob_first(predicted, *positions)
-        hit = float(bt.correct(np.array([p]), np.array([bt.LABELS[answer.label]]))[0])
+        hit = float(correct(np.array([p]), np.array([LABELS[answer.label]]))[0])
         return hit, hit
 
     def record(self, log, query, answer, predicted, positions, score, source) -> None:
@@ -151,7 +150,7 @@ class Pairs:
         """model: a ReturnModel, or a GradedModel with teacher.grades (its `add` takes the grades too)."""
         a = np.array([q.positions[0] for q in answered], dtype=np.int64)
         b = np.array([q.positions[1] for q in answered], dtype=np.int64)
-        targets = np.array([bt.LABELS[q.answer.label] for q in answered], dtype=np.float32)
+        targets = np.array([LABELS[q.answer.label] for q in answered], dtype=np.float32)
         grades = np.array([q.answer.grade for q in answered], dtype=np.int64)
         graded = {"grades": grades} if self.cfg.teacher.grades else {}
         model.add(pred.features[a], pred.features[b], targets, pred.lengths[a], pred.lengths[b], **graded)

@@ -1,17 +1,15 @@
 """The Bradley-Terry preference model of equation (2), applied to predicted returns.
 
 P(a > b) = 1 / (1 + exp(G_b - G_a)) = sigmoid(G_a - G_b). Labels are the probability that the
-first episode is preferred: 1 (first), 0 (second), 0.5 (tie, as in Christiano et al. 2017).
+first episode is preferred: 1 (first), 0 (second), 0.5 (tie, as in Christiano et al. 2017;
+`pbrl.models.rank_math.LABELS`, with `correct`, the torch-free scoring of a prediction).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
-
-LABELS = {"first": 1.0, "second": 0.0, "tie": 0.5}
 
 
 def prob_first(return_a: torch.Tensor, return_b: torch.Tensor) -> torch.Tensor:
@@ -43,11 +41,3 @@ def member_losses(
     log_p = torch.logaddexp(torch.full_like(d, floor), keep + torch.nn.functional.logsigmoid(d))
     log_q = torch.logaddexp(torch.full_like(d, floor), keep + torch.nn.functional.logsigmoid(-d))
     return -(target * log_p + (1 - target) * log_q).mean(dim=-1)
-
-
-def correct(p_first: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """1 where the prediction favours the label, 0 where it favours the other, 0.5 at p = 0.5 exactly;
-    NaN for ties, which no prediction can get right or wrong (they are left out of accuracy)."""
-    p_first, target = np.asarray(p_first, dtype=np.float64), np.asarray(target, dtype=np.float64)
-    out = np.where(p_first == 0.5, 0.5, ((p_first > 0.5) == (target > 0.5)).astype(np.float64))
-    return np.where(target == 0.5, np.nan, out)

@@ -29,19 +29,16 @@ ranked one) but get no stage of their own.
 
 `pairwise_loss` is the comparison the issue asks for: each of the K(K-1)/2 implied pairs as a
 Bradley-Terry pair (a ranked episode beats an unranked one; equal ranks are a tie; two unranked
-episodes imply nothing), summed per ranking.
+episodes imply nothing), summed per ranking. The torch-free parts (the implied pairs, their targets
+and a model's hits on them, every order's log-probability) are in pbrl/models/rank_math.py.
 """
 
 from __future__ import annotations
 
-import itertools
-
-import numpy as np
 import torch
 
-from pbrl.models.bradley_terry import correct
+from pbrl.models.rank_math import pair_index, pair_targets
 
-UNRANKED = 1 << 30  # the rank of an episode a top-m answer leaves out
 _FILL = -1e30  # stands in for -inf in masked logsumexps: finite, so no NaN gradient from an empty stage
 
 
@@ -59,34 +56,6 @@ def loss(returns: torch.Tensor, ranks: torch.Tensor) -> torch.Tensor:
     return total
 
 
-def pair_index(k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The K(K-1)/2 pairs (i < j) of positions, as two (P,) arrays in row-major order."""
-    i, j = np.triu_indices(k, k=1)
-    return i, j
-
-
-def pair_targets(ranks: np.ndarray | torch.Tensor) -> np.ndarray:
-    """ranks (..., K) -> (..., P) float64 for the pairs of `pair_index`: 1 if i ranks above j, 0 below,
-    0.5 for a tie, NaN when both are unranked (nothing implied)."""
-    r = np.asarray(ranks)
-    i, j = pair_index(r.shape[-1])
-    a, b = r[..., i], r[..., j]
-    out = np.where(a < b, 1.0, np.where(a > b, 0.0, 0.5))
-    return np.where((a == UNRANKED) & (b == UNRANKED), np.nan, out)
-
-
-def pair_hits(predicted: np.ndarray, ranks: np.ndarray) -> np.ndarray:
-    """The model's correctness on every implied pair (pbrl.models.bradley_terry.correct: 1, 0, 0.5 at
-    equal predictions; NaN for ties and for two unranked episodes): predicted (..., K), ranks (..., K) -> (..., P)."""
-    i, j = pair_index(np.shape(ranks)[-1])
-    p = np.asarray(predicted, dtype=np.float64)
-    with np.errstate(over="ignore"):
-        prob = 1.0 / (1.0 + np.exp(p[..., j] - p[..., i]))
-    target = pair_targets(ranks)
-    hit = correct(prob, np.nan_to_num(target, nan=0.5))
-    return np.where(np.isnan(target), np.nan, hit)
-
-
 def pairwise_loss(returns: torch.Tensor, ranks: torch.Tensor) -> torch.Tensor:
     """Sum of the Bradley-Terry losses of every implied pair, per ranking (...,)."""
     i, j = pair_index(returns.shape[-1])
@@ -95,15 +64,3 @@ def pairwise_loss(returns: torch.Tensor, ranks: torch.Tensor) -> torch.Tensor:
     d = returns[..., i] - returns[..., j]
     each = torch.nn.functional.binary_cross_entropy_with_logits(d, torch.where(known, target, 0.5), reduction="none")
     return torch.where(known, each, torch.zeros_like(each)).sum(dim=-1)
-
-
-def orders(k: int) -> np.ndarray:
-    """All k! strict rankings (k!, k) int64 of positions, best first, in lexicographic order."""
-    return np.array(list(itertools.permutations(range(k))), dtype=np.int64)
-
-
-def log_prob_orders(returns: np.ndarray, perms: np.ndarray) -> np.ndarray:
-    """returns (..., K), perms (P, K) strict rankings -> (..., P) float64 Plackett-Luce log-probabilities."""
-    r = np.asarray(returns, dtype=np.float64)[..., perms]  # (..., P, K), best first
-    tail = np.logaddexp.accumulate(r[..., ::-1], axis=-1)[..., ::-1]  # logsumexp of places i..K-1
-    return (r - tail).sum(axis=-1)

@@ -31,6 +31,7 @@ from pbrl.evolution.rollout import Episodes
 from pbrl.models import bradley_terry as bt
 from pbrl.models import model_input
 from pbrl.models.buffer import PreferenceBuffer
+from pbrl.models.rank_math import correct
 from pbrl.models.tcn import TCN, TCNSpec, parameter_count
 
 
@@ -189,9 +190,9 @@ class ReturnModel:
         return bt.member_losses(g_a, g_b, targets, self.label_noise).sum()
 
     def _hits(self, returns: torch.Tensor, targets: torch.Tensor) -> np.ndarray:
-        """Training hits (bt.correct: 1, 0, 0.5 at p = 0.5, NaN for ties) of a minibatch; returns (K, B, 2)."""
+        """Training hits (rank_math.correct: 1, 0, 0.5 at p = 0.5, NaN for ties) of a minibatch; returns (K, B, 2)."""
         g_a, g_b = returns.unbind(2)
-        return bt.correct(bt.prob_first(g_a, g_b).double().numpy(), targets.numpy())
+        return correct(bt.prob_first(g_a, g_b).double().numpy(), targets.numpy())
 
     def _step(self, loss: torch.Tensor) -> None:
         self._params.grad.zero_()  # every parameter's .grad is a view into it

@@ -22,6 +22,7 @@ from pbrl.models import bradley_terry as bt
 from pbrl.models import ordinal
 from pbrl.models import plackett_luce as pl
 from pbrl.models.buffer import EpisodeBuffer
+from pbrl.models.rank_math import correct, pair_hits
 from pbrl.models.return_model import ReturnModel, clone_optimizer_state
 
 
@@ -47,7 +48,7 @@ class RankingModel(ReturnModel):
         return self.ranking_loss(returns, ranks).mean(dim=-1).sum()
 
     def _hits(self, returns: torch.Tensor, ranks: torch.Tensor) -> np.ndarray:
-        return pl.pair_hits(returns.double().numpy(), ranks.numpy())
+        return pair_hits(returns.double().numpy(), ranks.numpy())
 
 
 class GradedModel(ReturnModel):
@@ -84,7 +85,7 @@ class GradedModel(ReturnModel):
     def _hits(self, returns: torch.Tensor, signed: torch.Tensor) -> np.ndarray:
         g_a, g_b = returns.unbind(2)
         target = np.sign(signed.numpy()) * 0.5 + 0.5  # 1 first, 0 second, 0.5 equal
-        return bt.correct(bt.prob_first(g_a, g_b).double().numpy(), target)
+        return correct(bt.prob_first(g_a, g_b).double().numpy(), target)
 
     def _step(self, loss: torch.Tensor) -> None:
         self.raw_cutpoints.grad = None

@@ -3,7 +3,7 @@ two rows, while the keys a shape's name already says do not add to it."""
 
 import pandas as pd
 
-from analysis.metrics.shapes import setting_label, summary
+from analysis.metrics.shapes import MEANS, setting_label, summary
 
 
 def test_a_teacher_difference_is_kept_and_shape_keys_are_not_repeated():
@@ -30,21 +30,7 @@ def test_runs_with_different_teachers_are_two_rows():
             "seed": [0, 0, 1, 1],
             "final": [-0.1, -0.9, -0.2, -1.1],
             "eval_kendall": 0.5,
-            **{
-                c: 1.0
-                for c in (
-                    "preferences",
-                    "equivalents",
-                    "implied_pairs",
-                    "accuracy",
-                    "weighted_accuracy",
-                    "accuracy_oracle",
-                    "teacher_agreement",
-                    "kendall_given",
-                    "log_likelihood",
-                    "ece",
-                )
-            },
+            **dict.fromkeys(MEANS, 1.0),
         }
     )
     rows = summary(runs).set_index("shape")

@@ -4,6 +4,7 @@ import numpy as np
 import torch
 
 from pbrl.models import bradley_terry as bt
+from pbrl.models import rank_math
 
 
 def test_prob_first_is_equation_2():
@@ -28,6 +29,6 @@ def test_loss_is_stable_for_large_differences():
 
 
 def test_correct_handles_ties_and_even_odds():
-    c = bt.correct(np.array([0.9, 0.9, 0.2, 0.5, 0.7]), np.array([1.0, 0.0, 0.0, 1.0, 0.5]))
+    c = rank_math.correct(np.array([0.9, 0.9, 0.2, 0.5, 0.7]), np.array([1.0, 0.0, 0.0, 1.0, 0.5]))
     assert c[:4].tolist() == [1.0, 0.0, 1.0, 0.5]
     assert math.isnan(c[4])

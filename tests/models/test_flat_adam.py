@@ -15,6 +15,7 @@ from helpers import compose_run
 
 from pbrl import rng as rngs
 from pbrl.models import bradley_terry as bt
+from pbrl.models.rank_math import correct
 from pbrl.models.return_model import ReturnModel, nanmean
 from pbrl.models.tcn import TCN
 
@@ -46,7 +47,7 @@ def _plain_step(model: ReturnModel, net: TCN, opt: torch.optim.Adam, rng: np.ran
     loss.backward()
     opt.step()
     p = torch.sigmoid(g[0, :, 0] - g[0, :, 1]).detach().double().numpy()
-    return float(loss.detach()), nanmean(bt.correct(p, targets[0].numpy()))
+    return float(loss.detach()), nanmean(correct(p, targets[0].numpy()))
 
 
 def _params(net: torch.nn.Module) -> dict[str, torch.Tensor]:

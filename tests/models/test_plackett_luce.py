@@ -9,8 +9,9 @@ import torch
 
 from pbrl.models import bradley_terry as bt
 from pbrl.models import plackett_luce as pl
+from pbrl.models import rank_math
 
-U = pl.UNRANKED
+U = rank_math.UNRANKED
 
 
 def _lse(*x: float) -> float:
@@ -74,8 +75,8 @@ def test_pairwise_split_by_hand():
 
 def test_probabilities_of_all_orders_and_a_batch():
     r = np.array([[1.0, 0.0, -0.5], [2.0, 2.0, 2.0]])
-    perms = pl.orders(3)
-    p = np.exp(pl.log_prob_orders(r, perms))
+    perms = rank_math.orders(3)
+    p = np.exp(rank_math.log_prob_orders(r, perms))
     assert np.allclose(p.sum(axis=1), 1.0) and np.allclose(p[1], 1 / 6)
     w = np.exp(r[0])
     by_hand = w[2] / w.sum() * w[0] / (w[0] + w[1])  # order (2, 0, 1)

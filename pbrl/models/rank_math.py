@@ -1,22 +1,22 @@
-"""The preference and ranking arithmetic of pbrl's models, in numpy: what the analysis needs of
-`pbrl.models.bradley_terry`, `pbrl.models.plackett_luce` and `pbrl.feedback.ranking`, without
-importing torch (those modules train the models; importing them costs seconds).
-
-Each function computes what its namesake there computes, from the same formula in the same order
-of operations (tests/analysis/test_ranks.py checks them against pbrl's on random inputs).
+"""The arithmetic of labels, rankings and their implied pairs, in numpy and without torch, so that
+the analysis can rebuild accuracies from a log without importing the models that train on them
+(pbrl/models/bradley_terry.py, pbrl/models/plackett_luce.py).
 
     LABELS, correct          a label's target (first 1, second 0, tie 0.5) and a prediction's correctness
-    UNRANKED, pair_targets   ranks (0 best, equal for ties, UNRANKED left out of a top-m answer) and
-                             the targets of their implied pairs
-    log_prob_orders, loss    the Plackett-Luce log-probability of strict rankings; the negative
-                             log-likelihood with ties as shared stages
-    equivalents, pair_hits, kendall_tau
-                             a ranking's preference-equivalents, the model's hits on its implied
-                             pairs, Kendall's tau-b
+    UNRANKED                 the rank of an episode a top-m answer leaves out
+    pair_index, pair_targets the K(K-1)/2 implied pairs of a ranking and their targets
+    pair_hits                a model's correctness on those pairs
+    orders, log_prob_orders  every strict ranking of K, and its Plackett-Luce log-probability
+    nll                      the Plackett-Luce negative log-likelihood of answers with ties and top-m
+                             cuts (plackett_luce.loss's formula, in float64 numpy: what the analysis
+                             rebuilds a model's fit from)
+    equivalents              the preferences a ranking counts for
+    kendall_tau              Kendall's tau-b between two score vectors
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -41,13 +41,30 @@ def pair_index(k: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def pair_targets(ranks: np.ndarray) -> np.ndarray:
-    """ranks (..., K) -> (..., P) float64: 1 if i ranks above j, 0 below, 0.5 for a tie, NaN when
-    both are unranked (nothing implied)."""
+    """ranks (..., K) -> (..., P) float64 for the pairs of `pair_index`: 1 if i ranks above j, 0 below,
+    0.5 for a tie, NaN when both are unranked (nothing implied)."""
     r = np.asarray(ranks)
     i, j = pair_index(r.shape[-1])
     a, b = r[..., i], r[..., j]
     out = np.where(a < b, 1.0, np.where(a > b, 0.0, 0.5))
     return np.where((a == UNRANKED) & (b == UNRANKED), np.nan, out)
+
+
+def pair_hits(predicted: np.ndarray, ranks: np.ndarray) -> np.ndarray:
+    """The model's correctness on every implied pair (`correct`: 1, 0, 0.5 at equal predictions; NaN
+    for ties and for two unranked episodes): predicted (..., K), ranks (..., K) -> (..., P)."""
+    i, j = pair_index(np.shape(ranks)[-1])
+    p = np.asarray(predicted, dtype=np.float64)
+    with np.errstate(over="ignore"):
+        prob = 1.0 / (1.0 + np.exp(p[..., j] - p[..., i]))
+    target = pair_targets(ranks)
+    hit = correct(prob, np.nan_to_num(target, nan=0.5))
+    return np.where(np.isnan(target), np.nan, hit)
+
+
+def orders(k: int) -> np.ndarray:
+    """All k! strict rankings (k!, k) int64 of positions, best first, in lexicographic order."""
+    return np.array(list(itertools.permutations(range(k))), dtype=np.int64)
 
 
 def log_prob_orders(returns: np.ndarray, perms: np.ndarray) -> np.ndarray:
@@ -63,7 +80,7 @@ def _logsumexp(x: np.ndarray) -> np.ndarray:
     return top + np.log(np.exp(x - top).sum(axis=-1, keepdims=True))
 
 
-def loss(returns: np.ndarray, ranks: np.ndarray) -> np.ndarray:
+def nll(returns: np.ndarray, ranks: np.ndarray) -> np.ndarray:
     """Negative log-likelihood per ranking (...,) from returns (..., K) and ranks (..., K): one stage
     per tie group, its target uniform over the group; unranked episodes only in the denominators."""
     returns, ranks = np.asarray(returns, dtype=np.float64), np.asarray(ranks)
@@ -78,20 +95,9 @@ def loss(returns: np.ndarray, ranks: np.ndarray) -> np.ndarray:
 
 
 def equivalents(k: int, top: int | None) -> int:
-    """The preferences a ranking query counts for: K - 1 for a full ranking of K, m for a top-m one."""
+    """The preferences a ranking query counts for (teacher effort, training steps): K - 1 for a full
+    ranking of K (its Plackett-Luce stages; a pair is 1), m for a top-m one."""
     return top if top else k - 1
-
-
-def pair_hits(predicted: np.ndarray, ranks: np.ndarray) -> np.ndarray:
-    """The model's correctness on every implied pair (`correct`; NaN for ties and for two unranked
-    episodes): predicted (..., K), ranks (..., K) -> (..., P)."""
-    i, j = pair_index(np.shape(ranks)[-1])
-    p = np.asarray(predicted, dtype=np.float64)
-    with np.errstate(over="ignore"):
-        prob = 1.0 / (1.0 + np.exp(p[..., j] - p[..., i]))
-    target = pair_targets(ranks)
-    hit = correct(prob, np.nan_to_num(target, nan=0.5))
-    return np.where(np.isnan(target), np.nan, hit)
 
 
 def kendall_tau(x: np.ndarray, y: np.ndarray) -> float:
