@@ -11,7 +11,7 @@ this order:
                             read and its tables written
     report, warm            the same cache folder again: no log read
     export --no-arrays, --no-cache and warm   Parquet tables of the same records
-    load_dir, --no-cache and warm             `analysis.load.load_dir` alone, timed inside the
+    load_dir, --no-cache and warm             `analysis.tables.dataset.load_dir` alone, timed inside the
                             process (imports, metrics and figures left out): the report's reading part
 The cache lives in a temporary folder, so nothing is written beside the logs. The fastest of the
 repeats is kept for each; the JSON holds every measurement, and a .md beside it the table.
@@ -99,7 +99,7 @@ def measure(cmd: list[str], child_load: bool = False) -> dict:
 def child_load(runs: Path, cache: str) -> None:
     """`--child-load`: time load_dir in this process and print {"load_s": ...}."""
     from analysis.tables.cache import Cache
-    from analysis.tables.load import load_dir
+    from analysis.tables.dataset import load_dir
 
     start = time.perf_counter()
     load_dir(runs, progress=False, cache=None if cache == "none" else Cache(Path(cache)))

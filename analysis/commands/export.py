@@ -36,17 +36,8 @@ from tqdm.auto import tqdm
 from analysis.cli import Parser, UsageError, add_cache_arguments, cache_of, one_line_errors
 from analysis.outputs import OutputFolder
 from analysis.tables.cache import Cache
-from analysis.tables.load import (
-    TABLES,
-    LogError,
-    concat,
-    find_logs,
-    group_labels,
-    load_run,
-    scalar_dtypes,
-    table_fields,
-    warning_lines,
-)
+from analysis.tables.dataset import concat, group_labels
+from analysis.tables.load import TABLES, LogError, find_logs, load_run, scalar_dtypes, table_fields, warning_lines
 from pbrl.log import schema
 
 ARRAYS = ("observations", "actions", "rewards")
@@ -93,7 +84,7 @@ def _list_column(arrays: pd.Series) -> pa.ListArray:
 
 
 def to_arrow(frame: pd.DataFrame, table: str) -> pa.Table:
-    """One run's table (with identity columns, as `analysis.tables.load.concat` gives it) -> Arrow."""
+    """One run's table (with identity columns, as `analysis.tables.dataset.concat` gives it) -> Arrow."""
     schema = schema_of(table, arrays=all(a in frame for a in ARRAYS))
     columns = []
     for f in schema:

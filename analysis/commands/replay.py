@@ -45,7 +45,8 @@ from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, pos
 from analysis.commands import selection
 from analysis.metrics import paper as metrics
 from analysis.outputs import OutputFolder, partial_file
-from analysis.tables.load import LogError, Run, concat, find_logs, load_run, message_count, warning_lines
+from analysis.tables.dataset import concat
+from analysis.tables.load import LogError, Run, find_logs, load_run, message_count, warning_lines
 from pbrl.log.reader import read_metadata
 from pbrl.tasks.registry import BUILTIN
 from pbrl.viz import viewer, viewer_gym

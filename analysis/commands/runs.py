@@ -36,7 +36,8 @@ from mcap.reader import make_reader
 
 from analysis.cli import Parser, UsageError, one_line_errors, positive
 from analysis.metrics import final as finals
-from analysis.tables.load import SEED_MAX, SEED_MIN, find_logs, load_run
+from analysis.tables.check import SEED_MAX, SEED_MIN
+from analysis.tables.load import find_logs, load_run
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata, summary_problems, trailing
 
 COLUMNS = [

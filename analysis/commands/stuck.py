@@ -29,7 +29,8 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.metrics.stuck import FINAL_GENERATIONS, per_step, stuck_at, windows
-from analysis.tables.load import find_logs, load_dir
+from analysis.tables.dataset import load_dir
+from analysis.tables.load import find_logs
 
 
 def main(argv: list[str] | None = None) -> int:

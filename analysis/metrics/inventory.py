@@ -11,7 +11,8 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.metrics.order import ordered, ordered_groups
-from analysis.tables.load import BadLog, Run
+from analysis.tables.dataset import BadLog
+from analysis.tables.load import Run
 
 
 def relative(path: Path, root: Path) -> str:

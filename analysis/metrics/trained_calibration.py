@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.metrics import paper as metrics
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.job import artifacts
 from pbrl.models import model_input
 

@@ -9,7 +9,7 @@ import pandas as pd
 from analysis.cli import UsageError
 from analysis.metrics import final as final_def
 from analysis.tables.cache import Cache
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 
 
 def _get(config: dict, dotted: str):

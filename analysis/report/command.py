@@ -23,7 +23,8 @@ from analysis.outputs import OutputFolder
 from analysis.report import provenance, readme
 from analysis.report.results import AUTO_SMOOTH_ABOVE, compute
 from analysis.report.write import write
-from analysis.tables.load import TABLES, Dataset, concat, find_logs, group_runs, load_dir, warning_lines
+from analysis.tables.dataset import Dataset, concat, group_runs, load_dir
+from analysis.tables.load import TABLES, find_logs, warning_lines
 
 
 def _formats(text: str) -> tuple[str, ...]:

@@ -11,7 +11,7 @@ from analysis.report import markdown
 from analysis.report.heldout import smoothing_note
 from analysis.report.results import Results
 from analysis.report.table1 import table1_markdown
-from analysis.tables.load import Dataset
+from analysis.tables.dataset import Dataset
 
 
 def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window: int, extra: list[str] = ()) -> str:

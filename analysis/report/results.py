@@ -13,7 +13,7 @@ from analysis.metrics import heldout as diagnostics
 from analysis.metrics import inventory, robust, shapes, table1
 from analysis.metrics import paper as metrics
 from analysis.metrics.order import ordered_groups
-from analysis.tables.load import Dataset
+from analysis.tables.dataset import Dataset
 
 AUTO_SMOOTH_ABOVE = 300  # runs longer than this many generations are drawn smoothed by default
 

@@ -13,7 +13,7 @@ from analysis.figures.styles import styles as condition_styles
 from analysis.report import heldout, human, settings, shapes
 from analysis.report.document import report_markdown
 from analysis.report.results import Results
-from analysis.tables.load import Dataset
+from analysis.tables.dataset import Dataset
 
 
 def preference_rate_figure(curves: pd.DataFrame, styles, window: int):

@@ -15,6 +15,10 @@ the log out of the numbers (`analysis.tables.load`). The checks:
                  consecutive; oracle_order a permutation; top the run's query.top; episodes within the run
     models       decision one of the schedules'
     labels       label, oracle_label, run_label and pairs their enums; the two episodes distinct
+
+and, for a whole log (a `LogError` naming it): `metadata` (every key the analysis reads, a version
+it reads, a seed within int64), `returns` (each episode's stored true_return the float64 sum of its
+stored rewards) and `records` (the record checks above).
 """
 
 from __future__ import annotations
@@ -22,11 +26,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import typing
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from pbrl.log import schema
+from pbrl.log.reader import LogError
 
 LABELS = ("first", "second", "tie", "skip")
 ORACLE = ("first", "second", "tie")
@@ -215,3 +221,64 @@ def labels(frame: pd.DataFrame) -> None:
             "the same episode twice",
             ("episode_a", "episode_b"),
         )
+
+
+# -- the log-level checks: metadata, stored returns, records (LogError naming the log) ------------
+# The metadata versions the analysis reads; older logs lack fields (schema.missing_fields; 1 and 2
+# also /episode.final_observation).
+READABLE_VERSIONS = ("1", "2", "3", schema.SCHEMA_VERSION)
+# The metadata keys the analysis reads; a log without them is not one it understands.
+REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
+# Seeds are int64 columns (pbrl.config.validate keeps runs' seeds in [0, SEED_MAX]).
+SEED_MIN, SEED_MAX = -(2**63), 2**63 - 1
+RETURN_TOLERANCE = 1e-9  # relative to the sum of |r|: far above float64 rounding in any summation order, far below any edit that matters
+
+
+def returns(path: Path, rows: list[tuple], fields: list[str], sums: list[tuple[float, float]]) -> None:
+    """LogError naming the first episode whose stored true_return is not the float64 sum of its stored
+    rewards (within RETURN_TOLERANCE of their magnitudes; NaN and infinities must match exactly).
+    rows: the /episode rows as read (`fields` order); sums: per row, (sum of rewards, sum of |rewards|)."""
+    if not rows:
+        return
+    stored = np.fromiter((r[fields.index("true_return")] for r in rows), np.float64, len(rows))
+    total, size = (np.array(x, dtype=np.float64) for x in zip(*sums))
+    with np.errstate(invalid="ignore"):
+        ok = np.abs(stored - total) <= RETURN_TOLERANCE * size
+    ok |= (stored == total) | (np.isnan(stored) & np.isnan(total))
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        episode, generation = rows[i][fields.index("episode")], rows[i][fields.index("generation")]
+        raise LogError(
+            f"{path}: altered log: episode {episode} (generation {generation}) stores true_return {float(stored[i])!r} "
+            f"but its rewards sum to {float(total[i])!r}; {int((~ok).sum())} episode(s) disagree"
+        )
+
+
+def metadata(path: Path, metadata: dict[str, str]) -> None:
+    """LogError unless the log's metadata holds every key the analysis reads, in a version it reads,
+    with a seed that fits int64."""
+    missing = [k for k in REQUIRED_METADATA if k not in metadata]
+    if missing:
+        raise LogError(f"{path}: pbrl metadata lacks {', '.join(missing)}; schema mismatch")
+    if metadata["schema_version"] not in READABLE_VERSIONS:
+        raise LogError(
+            f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {', '.join(map(repr, READABLE_VERSIONS))}; schema mismatch"
+        )
+    try:
+        seed = int(metadata["seed"])
+        int(metadata["history"]), int(metadata["kernel_size"] or 0)
+        json.loads(metadata["config"])["task"]
+    except (ValueError, TypeError, KeyError) as err:
+        raise LogError(f"{path}: unreadable pbrl metadata ({type(err).__name__}: {err}); schema mismatch") from err
+    if not SEED_MIN <= seed <= SEED_MAX:
+        raise LogError(
+            f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as"
+        )
+
+
+def records(path: Path, metadata: dict[str, str], frames: dict[str, pd.DataFrame]) -> None:
+    """LogError naming the log and the first field no pbrl writer produces (`tables`)."""
+    try:
+        tables(config(metadata, metadata["schema_version"]), frames)
+    except Altered as err:
+        raise LogError(f"{path}: altered log: {err}") from None

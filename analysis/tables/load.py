@@ -14,22 +14,17 @@ fields are left in the message unless asked for, which is what keeps a 100k-epis
 
 A truncated log (a killed run) is read up to its last complete chunk and announced with one
 `TruncatedLogWarning` naming the file and the number of records recovered. A file that cannot be a
-pbrl log raises `LogError` naming it; `load_dir` collects those as `BadLog` and goes on. So does an
+pbrl log raises `LogError` naming it; `analysis.tables.dataset.load_dir` collects those as `BadLog` and goes on. So does an
 altered log, whose records cannot be trusted anywhere: a stored schema that retypes a field (the
 reader's check against `pbrl.log.schema`), a pbrl log whose chunk or summary CRC is 0, an episode
-whose stored `true_return` is not the float64 sum of its stored rewards (`check_returns`), or a
+whose stored `true_return` is not the float64 sum of its stored rewards (`analysis.tables.check.returns`), or a
 seed outside int64.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
-import itertools
 import json
-import multiprocessing
 import operator
-import os
-import signal
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -40,11 +35,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from mcap.reader import make_reader
-from tqdm.auto import tqdm
 
 from analysis.tables import check
 from analysis.tables.cache import Cache, CacheWarning, log_key
-from analysis.tables.labels import load_labels_files
 from pbrl.job.lock import lock_holder
 from pbrl.log import schema
 from pbrl.log.reader import LogError, LogScan, iter_log, read_metadata
@@ -60,18 +53,6 @@ TABLES = {
     "rankings": "/ranking",  # query.k > 2: one row per ranking query (its lists as tuples)
 }
 ARRAY_TOPICS = ("/episode",)  # whose list fields are per-step arrays: read only on request, never cached
-# The metadata keys the analysis reads; a log without them is not one it understands.
-READABLE_VERSIONS = (
-    "1",
-    "2",
-    "3",
-    schema.SCHEMA_VERSION,
-)  # older logs lack fields: schema.missing_fields; 1 and 2 also /episode.final_observation
-REQUIRED_METADATA = ("schema_version", "task", "condition", "seed", "history", "kernel_size", "config")
-SEED_MIN, SEED_MAX = (
-    -(2**63),
-    2**63 - 1,
-)  # seeds are int64 columns (pbrl.config.validate keeps runs' seeds in [0, SEED_MAX])
 
 
 class TruncatedLogWarning(UserWarning):
@@ -199,54 +180,6 @@ class Run:
         return self.metadata.get("model_input") or model_input.LEGACY
 
 
-@dataclass
-class BadLog:
-    path: Path
-    reason: str
-
-
-@dataclass
-class Dataset:
-    """Every run found under a folder, with their tables concatenated (identity columns in front)."""
-
-    root: Path
-    runs: list[Run] = field(default_factory=list)
-    bad: list[BadLog] = field(default_factory=list)
-    truncated: list[Run] = field(default_factory=list)
-    others: list[Path] = field(default_factory=list)  # other *.mcap files, not analysed
-    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
-
-    @property
-    def episodes(self) -> pd.DataFrame:
-        return self.tables["episodes"]
-
-    @property
-    def preferences(self) -> pd.DataFrame:
-        return self.tables["preferences"]
-
-    @property
-    def models(self) -> pd.DataFrame:
-        return self.tables["models"]
-
-    @property
-    def generations(self) -> pd.DataFrame:
-        return self.tables["generations"]
-
-    @property
-    def rankings(self) -> pd.DataFrame:
-        return self.tables["rankings"]
-
-    @property
-    def labels(self) -> pd.DataFrame:
-        """The answers of the labels files among `others` (`analysis.tables.labels`)."""
-        return self.tables["labels"]
-
-    @property
-    def identity(self) -> pd.DataFrame:
-        """One row per run: the IDENTITY columns."""
-        return _identity_frame([r.identity for r in self.runs])
-
-
 def find_logs(path: Path) -> list[Path]:
     """Every `log.mcap` under a folder (recursively, sorted), or the file itself."""
     path = Path(path)
@@ -292,14 +225,14 @@ def load_run(
     key = log_key(path) if cache is not None else None
     hit = cache.lookup(path, key, tables) if key is not None and not arrays else None
     if hit is not None and not cache.verify:
-        _check_metadata(path, hit.metadata)
-        check_records(path, hit.metadata, hit.tables)
+        check.metadata(path, hit.metadata)
+        check.records(path, hit.metadata, hit.tables)
         return _cached_run(path, root, hit, progress)
     metadata = read_metadata(path)
-    _check_metadata(path, metadata)
+    check.metadata(path, metadata)
     read = _read_records(path, metadata, tables, arrays, want_arrays, progress)
     frames = _frames(read, metadata)
-    check_records(path, metadata, frames)
+    check.records(path, metadata, frames)
     running = _running(path)
     scan = read.scan
     end = scan.metadata.get("pbrl_end", {})
@@ -313,7 +246,7 @@ def load_run(
             frames["episodes"][name] = pd.Series(values, dtype=object)
     run = Run(
         path=path,
-        run=_run_name(path, root),
+        run=run_name(path, root),
         metadata=metadata,
         end=end,
         complete=scan.complete,
@@ -346,7 +279,7 @@ def _cached_run(path: Path, root: Path | None, hit, progress: Callable[[int], No
         progress(sum(len(f) for f in hit.tables.values()))
     return Run(
         path,
-        _run_name(path, root),
+        run_name(path, root),
         hit.metadata,
         hit.end,
         True,
@@ -411,7 +344,7 @@ def _read_records(path: Path, metadata: dict, tables, arrays: bool, want_arrays,
     if read.scan.altered:
         raise LogError(f"{path}: altered log ({read.scan.damage})")
     if "/episode" in wanted:
-        check_returns(path, read.rows["/episode"], stored["/episode"], read.sums)
+        check.returns(path, read.rows["/episode"], stored["/episode"], read.sums)
     return read
 
 
@@ -427,7 +360,7 @@ def _row_getter(topic: str, fields: list[str]) -> Callable:
 
 
 def _episode_read(read: _Records, msg, want_arrays) -> None:
-    """An episode's rewards summed (for check_returns) and its arrays kept when asked for."""
+    """An episode's rewards summed (for check.returns) and its arrays kept when asked for."""
     rewards = np.array(msg.rewards, dtype=np.float32)
     read.sums.append((rewards.sum(dtype=np.float64), np.abs(rewards).sum(dtype=np.float64)))
     if read.read_arrays:
@@ -479,149 +412,6 @@ def _running(path: Path) -> str:
     return holder.describe() if holder is not None else ""
 
 
-def load_dir(
-    path: Path,
-    arrays: bool = False,
-    want_arrays: Callable[[int, str], bool] | None = None,
-    tables: Iterable[str] = tuple(TABLES),
-    progress: bool = True,
-    jobs: int | None = None,
-    cache: Cache | None = Cache(),
-) -> Dataset:
-    """Load every log under `path` (or the one file). Bad logs are listed in `Dataset.bad`, truncated
-    ones are loaded and also listed in `Dataset.truncated`.
-
-    jobs: worker processes reading logs side by side (None: one per CPU this process may use, at
-    most one per log; 1, or a `want_arrays` given: in this process). Each log is read whole by one
-    worker; the runs come back in file order, so the result does not depend on `jobs`.
-    cache: as for `load_run`."""
-    root = Path(path)
-    tables = tuple(tables)
-    logs = find_logs(root)
-    ds = Dataset(root=root, others=other_mcaps(root))
-    base = root if root.is_dir() else None
-    if jobs is None:
-        jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    jobs = 1 if want_arrays is not None else max(1, min(jobs, len(logs)))  # a callable need not pickle
-    with tqdm(
-        total=sum(p.stat().st_size for p in logs), unit="B", unit_scale=True, desc="loading logs", disable=not progress
-    ) as bar:
-        if jobs == 1:
-            results = (_load_one(log, base, arrays, want_arrays, tables, cache) for log in logs)
-        else:
-            start = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"  # fork: no re-imports
-            pool = concurrent.futures.ProcessPoolExecutor(
-                jobs, mp_context=multiprocessing.get_context(start), initializer=_ignore_sigint
-            )
-            results = pool.map(
-                _load_one, logs, *(itertools.repeat(x) for x in (base, arrays, want_arrays, tables, cache))
-            )
-        try:
-            for log, (outcome, caught) in zip(logs, results):
-                for w in caught:  # a worker's warnings (truncated logs), raised here as if read here
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-                if isinstance(outcome, LogError):
-                    ds.bad.append(BadLog(log, str(outcome)))
-                else:
-                    ds.runs.append(outcome)
-                    if not outcome.complete:
-                        ds.truncated.append(outcome)
-                bar.set_postfix_str(_run_name(log, base), refresh=False)
-                bar.update(log.stat().st_size)
-        except BaseException:  # Ctrl-C, or an error here: the workers' reads are not waited for
-            if jobs > 1:
-                _stop(pool)
-            raise
-        finally:
-            if jobs > 1:
-                pool.shutdown(cancel_futures=True)
-    group_runs(ds.runs)
-    ds.tables = {name: concat(ds.runs, name) for name in tables}
-    bad_labels: list[tuple[Path, str]] = []
-    ds.tables["labels"] = load_labels_files(ds.others, cache, bad_labels)
-    ds.bad += [BadLog(p, reason) for p, reason in bad_labels]
-    return ds
-
-
-def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """End the pool's workers now (a read in progress is of no use to a command that stops)."""
-    for process in list(getattr(pool, "_processes", {}).values()):  # no public way to end a busy worker
-        process.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
-
-
-def _ignore_sigint() -> None:
-    """In a worker: Ctrl-C is the parent's to handle (one line), not each worker's traceback."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
-    """{log: group label} (`analysis.tables.groups`) from the metadata alone of every log whose metadata
-    can be read, without reading their records (for commands that read one log at a time)."""
-    from analysis.tables import groups
-
-    found = {}
-    for log in logs:
-        try:
-            meta = read_metadata(log)
-            _check_metadata(log, meta)
-            check.config(meta, meta["schema_version"])
-        except (LogError, OSError, check.Altered):
-            continue
-        found[log] = (_run_name(log, root), meta["task"], meta["condition"], json.loads(meta["config"]))
-    labels = groups.assign({run: (task, condition, config) for run, task, condition, config in found.values()})
-    return {log: labels[run] for log, (run, *_) in found.items()}
-
-
-def group_runs(runs: list[Run]) -> None:
-    """Set each run's `group`: runs are pooled only over seeds (`analysis.tables.groups`)."""
-    from analysis.tables import groups
-
-    labels = groups.of_runs(runs)
-    for r in runs:
-        r.group = labels[r.run]
-
-
-def _load_one(log: Path, base: Path | None, arrays: bool, want_arrays, tables, cache) -> tuple[Run | LogError, list]:
-    """load_run in a worker: the run (or the LogError naming the log) and the warnings it raised."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            outcome = load_run(log, base, arrays, want_arrays, tables, cache=cache)
-        except LogError as err:
-            outcome = err
-        except Exception as err:  # anything else: the run's one-line status, never a broken pool
-            outcome = LogError(f"{log}: unreadable ({type(err).__name__}: {err})")
-    return outcome, caught
-
-
-def concat(runs: list[Run], name: str) -> pd.DataFrame:
-    """One table over several runs, with the IDENTITY columns in front (run, task, condition as
-    pandas strings; kernel_size nullable Int64, NA without a model)."""
-    if not runs:
-        empty = pd.DataFrame({k: pd.Series(dtype=v) for k, v in table_dtypes(TABLES[name]).items()})
-        return pd.concat([_identity_frame([]), empty], axis=1)
-    body = pd.concat([r.tables[name] for r in runs], ignore_index=True)
-    rows = np.repeat(np.arange(len(runs)), [len(r.tables[name]) for r in runs])  # each row's run
-    front = (
-        _identity_frame([r.identity for r in runs]).take(rows).reset_index(drop=True)
-    )  # typed once per run, then repeated
-    return pd.concat([front, body], axis=1)
-
-
-def _identity_frame(rows: list[dict]) -> pd.DataFrame:
-    return _typed_identity(pd.DataFrame(rows, columns=list(IDENTITY)))
-
-
-def _typed_identity(frame: pd.DataFrame) -> pd.DataFrame:
-    for col in ("run", "task", "condition", "group"):
-        frame[col] = frame[col].astype("string")
-    frame["seed"] = frame["seed"].astype("int64")
-    frame["kernel_size"] = frame["kernel_size"].astype("Int64")
-    frame["history"] = frame["history"].astype("int64")
-    return frame
-
-
 def _episode_arrays(msg, rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     steps = msg.steps
     obs = np.asarray(msg.observations, dtype=np.float32).reshape(steps, msg.obs_dim)
@@ -631,58 +421,7 @@ def _episode_arrays(msg, rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return obs, act, rewards, final
 
 
-RETURN_TOLERANCE = 1e-9  # relative to the sum of |r|: far above float64 rounding in any summation order, far below any edit that matters
-
-
-def check_returns(path: Path, rows: list[tuple], fields: list[str], sums: list[tuple[float, float]]) -> None:
-    """LogError naming the first episode whose stored true_return is not the float64 sum of its stored
-    rewards (within RETURN_TOLERANCE of their magnitudes; NaN and infinities must match exactly).
-    rows: the /episode rows as read (`fields` order); sums: per row, (sum of rewards, sum of |rewards|)."""
-    if not rows:
-        return
-    stored = np.fromiter((r[fields.index("true_return")] for r in rows), np.float64, len(rows))
-    total, size = (np.array(x, dtype=np.float64) for x in zip(*sums))
-    with np.errstate(invalid="ignore"):
-        ok = np.abs(stored - total) <= RETURN_TOLERANCE * size
-    ok |= (stored == total) | (np.isnan(stored) & np.isnan(total))
-    if not ok.all():
-        i = int(np.flatnonzero(~ok)[0])
-        episode, generation = rows[i][fields.index("episode")], rows[i][fields.index("generation")]
-        raise LogError(
-            f"{path}: altered log: episode {episode} (generation {generation}) stores true_return {float(stored[i])!r} "
-            f"but its rewards sum to {float(total[i])!r}; {int((~ok).sum())} episode(s) disagree"
-        )
-
-
-def _check_metadata(path: Path, metadata: dict[str, str]) -> None:
-    missing = [k for k in REQUIRED_METADATA if k not in metadata]
-    if missing:
-        raise LogError(f"{path}: pbrl metadata lacks {', '.join(missing)}; schema mismatch")
-    if metadata["schema_version"] not in READABLE_VERSIONS:
-        raise LogError(
-            f"{path}: schema version {metadata['schema_version']!r}, this analysis reads {', '.join(map(repr, READABLE_VERSIONS))}; schema mismatch"
-        )
-    try:
-        seed = int(metadata["seed"])
-        int(metadata["history"]), int(metadata["kernel_size"] or 0)
-        json.loads(metadata["config"])["task"]
-    except (ValueError, TypeError, KeyError) as err:
-        raise LogError(f"{path}: unreadable pbrl metadata ({type(err).__name__}: {err}); schema mismatch") from err
-    if not SEED_MIN <= seed <= SEED_MAX:
-        raise LogError(
-            f"{path}: seed {seed} is outside int64 [{SEED_MIN}, {SEED_MAX}], which is what analysis holds seeds as"
-        )
-
-
-def check_records(path: Path, metadata: dict[str, str], frames: dict[str, pd.DataFrame]) -> None:
-    """LogError naming the log and the first field no pbrl writer produces (`analysis.tables.check`)."""
-    try:
-        check.tables(check.config(metadata, metadata["schema_version"]), frames)
-    except check.Altered as err:
-        raise LogError(f"{path}: altered log: {err}") from None
-
-
-def _run_name(path: Path, root: Path | None) -> str:
+def run_name(path: Path, root: Path | None) -> str:
     """The run's folder relative to the searched folder; the folder's own path for a single file."""
     folder = path.parent
     if root is not None:

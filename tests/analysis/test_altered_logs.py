@@ -18,7 +18,8 @@ from helpers import compose_run, messages
 
 from analysis.commands import export, runs
 from analysis.report import command as report
-from analysis.tables.load import RETURN_TOLERANCE, load_run
+from analysis.tables.check import RETURN_TOLERANCE
+from analysis.tables.load import load_run
 from pbrl.log.reader import LogError
 from pbrl.loop import run
 

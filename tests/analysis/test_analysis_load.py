@@ -17,15 +17,8 @@ from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from mcap_protobuf.writer import Writer as ProtobufWriter
 
-from analysis.tables.load import (
-    IDENTITY,
-    TABLES,
-    TruncatedLogWarning,
-    find_logs,
-    load_dir,
-    load_run,
-    scalar_fields,
-)
+from analysis.tables.dataset import load_dir
+from analysis.tables.load import IDENTITY, TABLES, TruncatedLogWarning, find_logs, load_run, scalar_fields
 from pbrl.log.reader import LogError, read_metadata
 
 

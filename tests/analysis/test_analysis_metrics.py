@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from analysis.metrics import paper as metrics
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 
 
 @pytest.fixture(scope="module")

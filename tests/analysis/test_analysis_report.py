@@ -18,7 +18,7 @@ import pytest
 from analysis.metrics import table1 as tables
 from analysis.report import command as report
 from analysis.report.table1 import table1_markdown
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.log.reader import read_metadata
 
 pytestmark = pytest.mark.slow  # builds a whole report (figures, PDFs) over the shared runs

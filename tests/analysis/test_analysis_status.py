@@ -10,7 +10,7 @@ from helpers import compose_run
 from mcap.reader import make_reader
 
 from analysis.report import command as report
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.job.lock import JobLock
 from pbrl.loop import run
 

@@ -26,7 +26,8 @@ from analysis.metrics.variants import finals
 from analysis.report.command import main as report_main
 from analysis.tables import cache as cache_mod
 from analysis.tables.cache import FOLDER, Cache, log_key
-from analysis.tables.load import TABLES, find_logs, load_dir, load_run
+from analysis.tables.dataset import Dataset, load_dir
+from analysis.tables.load import TABLES, find_logs, load_run
 from pbrl.job.lock import JobLock
 from pbrl.log import schema
 from pbrl.log.reader import iter_log
@@ -48,7 +49,7 @@ def _logs_unread(monkeypatch) -> None:
     monkeypatch.setattr(load, "iter_log", refuse)
 
 
-def _same_runs(a: load.Dataset, b: load.Dataset) -> None:
+def _same_runs(a: Dataset, b: Dataset) -> None:
     assert [r.path for r in a.runs] == [r.path for r in b.runs]
     for x, y in zip(a.runs, b.runs):
         assert (x.run, x.metadata, x.end, x.status, x.complete) == (y.run, y.metadata, y.end, y.status, y.complete)

@@ -9,7 +9,7 @@ import pytest
 from helpers import compose_run, messages
 
 from analysis.metrics import settings as feedback
-from analysis.tables.load import group_runs, load_dir
+from analysis.tables.dataset import group_runs, load_dir
 from pbrl.loop import run
 
 RUNS = [("oracle", 0), ("oracle", 1), ("mistake25", 0), ("mistake25", 1)]

@@ -18,7 +18,7 @@ from analysis.figures import cache
 from analysis.outputs import _STAGE, OutputFolder
 from analysis.report import results
 from analysis.report import write as report_write
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 
 
 class Drawer:

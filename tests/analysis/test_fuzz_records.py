@@ -21,7 +21,8 @@ from hypothesis import strategies as st
 from analysis.report import human, shapes
 from analysis.report.results import compute
 from analysis.tables.cache import FOLDER, CacheWarning
-from analysis.tables.load import load_dir, load_run
+from analysis.tables.dataset import load_dir
+from analysis.tables.load import load_run
 from pbrl.log import schema
 from pbrl.log.reader import LogError
 from pbrl.loop import run

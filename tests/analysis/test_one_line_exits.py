@@ -39,9 +39,9 @@ def test_runs_into_a_closed_pipe_is_silent(logs):
 def test_ctrl_c_in_a_report_is_one_line_and_exit_130(logs, tmp_path):
     """Ctrl-C at a terminal signals the whole process group: the report and its reading workers."""
     code = (
-        "import sys, analysis.report.command as c, analysis.tables.load as load\n"
+        "import sys, analysis.report.command as c, analysis.tables.dataset as dataset\n"
         "def slow(*a, **k):\n    import time; print('reading', flush=True); time.sleep(60)\n"
-        "load.load_run = slow\n"
+        "dataset.load_run = slow\n"
         f"sys.exit(c.main([{str(logs)!r}, '-o', {str(tmp_path / 'out')!r}, '--no-cache', '--no-progress']))\n"
     )
     p = subprocess.Popen(

@@ -11,7 +11,8 @@ from alter import rewrite
 from helpers import compose_run
 
 from analysis.report import command as report
-from analysis.tables.load import load_dir, load_run
+from analysis.tables.dataset import load_dir
+from analysis.tables.load import load_run
 from pbrl.feedback.human.labels import LabelsFile
 from pbrl.log import schema
 from pbrl.log.reader import LogError

@@ -16,7 +16,7 @@ from analysis.figures.styles import styles
 from analysis.metrics.final import describe
 from analysis.report import command as report
 from analysis.report import results
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.loop import run
 
 

@@ -14,7 +14,7 @@ from helpers import compose_run, messages
 from analysis.metrics import shapes
 from analysis.report import results
 from analysis.report import write as report_write
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.loop import run
 
 SHAPES = {

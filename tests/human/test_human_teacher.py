@@ -30,7 +30,7 @@ from helpers import compose_run, messages
 
 import pbrl.feedback.human.teacher as human_teacher
 from analysis.metrics import human
-from analysis.tables.load import load_dir
+from analysis.tables.dataset import load_dir
 from pbrl.config import ConfigError
 from pbrl.loop import run
 

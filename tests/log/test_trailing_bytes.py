@@ -9,7 +9,7 @@ from helpers import compose_run
 
 from analysis.commands import export, replay, runs
 from analysis.report import command as report
-from analysis.tables import load
+from analysis.tables import dataset
 from pbrl.log.reader import scan_log, summary_problems
 from pbrl.loop import run
 
@@ -60,7 +60,7 @@ def test_a_workers_exception_is_its_runs_status(folder, monkeypatch):
     def broken(*args, **kwargs):
         raise KeyError("boom")
 
-    monkeypatch.setattr(load, "load_run", broken)
-    ds = load.load_dir(folder, progress=False, cache=None, jobs=1)
+    monkeypatch.setattr(dataset, "load_run", broken)
+    ds = dataset.load_dir(folder, progress=False, cache=None, jobs=1)
     assert not ds.runs and len(ds.bad) == 3
     assert all(b.reason.endswith("unreadable (KeyError: 'boom')") for b in ds.bad)
