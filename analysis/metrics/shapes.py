@@ -231,6 +231,28 @@ def shape_labels(runs) -> list[str]:
     return [setting_label(b[1], r.group) if len(groups[b]) > 1 else b[1] for b, r in zip(base, runs)]
 
 
+COLUMNS = (  # the per-run table's, in order
+    "task",
+    "shape",
+    "seed",
+    "final",
+    "episodes",
+    "preferences",
+    "equivalents",
+    "implied_pairs",
+    "eval_kendall",
+    "accuracy",
+    "weighted_accuracy",
+    "accuracy_oracle",
+    "teacher_agreement",
+    "kendall_given",
+    "log_likelihood",
+    "ece",
+)
+# the per-run columns `summary` averages over seeds (final and eval_kendall get a mean and an sd)
+MEANS = tuple(c for c in COLUMNS if c not in ("task", "shape", "seed", "final", "episodes", "eval_kendall"))
+
+
 def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int = finals.GENERATIONS) -> pd.DataFrame:
     """One row per model run (module docstring)."""
     runs = [r for r in ds.runs if r.metadata.get("ensemble")]  # model conditions
@@ -278,39 +300,7 @@ def per_run(ds, gens: pd.DataFrame, ranked: pd.DataFrame, final_generations: int
             np.concatenate([np.asarray(h, float) for h in rk["hit"]] or [[]]),
         )
         out.loc[run, "ece"] = _ece(conf, hits)
-    cols = [
-        "task",
-        "shape",
-        "seed",
-        "final",
-        "episodes",
-        "preferences",
-        "equivalents",
-        "implied_pairs",
-        "eval_kendall",
-        "accuracy",
-        "weighted_accuracy",
-        "accuracy_oracle",
-        "teacher_agreement",
-        "kendall_given",
-        "log_likelihood",
-        "ece",
-    ]
-    return out.reindex(columns=cols).reset_index().sort_values(["task", "shape", "seed"], ignore_index=True)
-
-
-MEANS = (  # the per-run columns `summary` averages over seeds
-    "preferences",
-    "equivalents",
-    "implied_pairs",
-    "accuracy",
-    "weighted_accuracy",
-    "accuracy_oracle",
-    "teacher_agreement",
-    "kendall_given",
-    "log_likelihood",
-    "ece",
-)
+    return out.reindex(columns=list(COLUMNS)).reset_index().sort_values(["task", "shape", "seed"], ignore_index=True)
 
 
 def summary(runs: pd.DataFrame) -> pd.DataFrame:
