@@ -44,39 +44,50 @@ def messages(path) -> tuple[LogScan, dict[str, list[dict]]]:
     return scan, out
 
 
-def write_tiny_log(path, generations: int = 3, close: bool = True):
-    """A RunLog of `generations` generations of 4 Copy-Memory-shaped child episodes, one chunk per
-    generation (chunks close at each flush only); closed as complete unless close is False."""
+def write_tiny_log(
+    path,
+    generations: int = 3,
+    close: str | None = "complete",
+    *,
+    episodes: int = 4,
+    metadata: dict[str, str] | None = None,
+    compression: str = "zstd",
+):
+    """A RunLog of `generations` generations of `episodes` Copy-Memory-shaped child episodes (random
+    observations, returns the sums of their rewards), one chunk per generation (chunks close at each
+    flush only); ended with the end record `close`, or left without a footer (a killed run) for None."""
     import math
 
     import numpy as np
 
     from pbrl.log.writer import EpisodeRecords, RunLog
 
-    log = RunLog(path, {"task": "copy_memory"})
+    log = RunLog(path, metadata if metadata is not None else {"task": "copy_memory"}, compression=compression)
     rng = np.random.default_rng(0)
     for g in range(generations):
-        obs = rng.random((4, 7, 1), dtype=np.float32)
+        obs = rng.random((episodes, 7, 1), dtype=np.float32)
         log.episodes(
             EpisodeRecords(
-                first_index=4 * g,
+                first_index=episodes * g,
                 generation=g,
                 role="child",
                 obs=obs,
                 actions=obs,
                 rewards=obs[..., 0],
                 returns=obs[..., 0].sum(1, dtype=np.float64),
-                seeds=np.arange(4),
-                policy_ids=np.arange(4),
-                parent_ids=np.full(4, -1),
-                predicted=np.full(4, math.nan),
-                signal=np.zeros(4),
+                seeds=np.arange(episodes),
+                policy_ids=np.arange(episodes),
+                parent_ids=np.full(episodes, -1),
+                predicted=np.full(episodes, math.nan),
+                signal=np.zeros(episodes),
             )
         )
-        log.generation(generation=g, episodes=4 * (g + 1), mean_best8=-1.0)
+        log.generation(generation=g, episodes=episodes * (g + 1), mean_best8=-1.0)
         log.flush()
-    if close:
-        log.close("complete", generations=generations)
+    if close is not None:
+        log.close(close, generations=generations)
+    else:
+        log._file.close()  # a killed run: no footer
     return log
 
 

@@ -5,47 +5,22 @@ every old file under a name saying what it is."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
+from helpers import write_tiny_log
 
 from pbrl.config.diff import comparable_config
 from pbrl.job import checkpoint
 from pbrl.job import directory as jobdir
 from pbrl.log.reader import scan_log
-from pbrl.log.writer import EpisodeRecords, RunLog
 
 CONFIG = {"seed": 1, "task": {"name": "copy_memory"}, "log": {"progress": False}, "checkpoint": {"every": 1}}
 OTHER = {**CONFIG, "seed": 2}
 
 
 def _log(path, generations: int, config=CONFIG, close: str | None = None):
-    log = RunLog(path, {"config": json.dumps(config)})
-    obs = np.zeros((2, 7, 1), dtype=np.float32)
-    for g in range(generations):
-        log.episodes(
-            EpisodeRecords(
-                first_index=2 * g,
-                generation=g,
-                role="child",
-                obs=obs,
-                actions=obs,
-                rewards=obs[..., 0],
-                returns=np.zeros(2),
-                seeds=np.arange(2),
-                policy_ids=np.arange(2),
-                parent_ids=np.full(2, -1),
-                predicted=np.full(2, math.nan),
-                signal=np.zeros(2),
-            )
-        )
-        log.generation(generation=g, episodes=2 * (g + 1), mean_best8=-1.0)
-        log.flush()
-    if close is not None:
-        log.close(close, generations=generations)
-    else:
-        log._file.close()  # a killed run: no footer
+    write_tiny_log(path, generations, close, episodes=2, metadata={"config": json.dumps(config)})
     return path
 
 

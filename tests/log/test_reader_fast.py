@@ -20,32 +20,7 @@ def _records(path):
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
 def test_chunk_records_equal_mcaps_breakup_chunk(tmp_path, compression):
-    import numpy as np
-
-    from pbrl.log.writer import EpisodeRecords, RunLog
-
-    log = RunLog(tmp_path / "log.mcap", {"task": "copy_memory"}, compression=compression)
-    obs = np.random.default_rng(0).random((3, 7, 1), dtype=np.float32)
-    for g in range(3):
-        log.episodes(
-            EpisodeRecords(
-                first_index=3 * g,
-                generation=g,
-                role="child",
-                obs=obs,
-                actions=obs,
-                rewards=obs[..., 0],
-                returns=obs[..., 0].sum(1, dtype=np.float64),
-                seeds=np.arange(3),
-                policy_ids=np.arange(3),
-                parent_ids=np.full(3, -1),
-                predicted=np.full(3, np.nan),
-                signal=np.zeros(3),
-            )
-        )
-        log.generation(generation=g, episodes=3 * (g + 1), mean_best8=-1.0)
-        log.flush()
-    log.close("complete")
+    write_tiny_log(tmp_path / "log.mcap", episodes=3, compression=compression)
     chunks = [r for r in _records(tmp_path / "log.mcap") if isinstance(r, Chunk)]
     assert len(chunks) == 3 and {c.compression for c in chunks} == {"" if compression == "none" else compression}
     for chunk in chunks:
