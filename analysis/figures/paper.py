@@ -11,54 +11,13 @@ figure4  error rate and training loss per model group: the mean of the runs' own
 
 from __future__ import annotations
 
-from pathlib import Path
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-import matplotlib
-import matplotlib.patches
-
-matplotlib.use("Agg")
-matplotlib.rcParams["text.parse_math"] = False  # labels come from logs: `$...$` in them is text, not mathtext
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from analysis.figures.styles import Style  # noqa: E402
-from analysis.metrics.order import ordered_groups  # noqa: E402
-from pbrl.tasks.registry import BUILTIN  # noqa: E402
-
-TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks/registry.py)
-PANEL = (5.0, 3.6)  # inches per panel
-
-
-def task_title(task: str) -> str:
-    """The registry's title of a built-in task; a gymnasium task's name as its runs logged it."""
-    return TASK_TITLES.get(task, task)
-
-
-def _panels(n_rows: int, n_cols: int, **kw) -> tuple[Figure, np.ndarray]:
-    fig, axes = plt.subplots(n_rows, n_cols, figsize=(PANEL[0] * n_cols, PANEL[1] * n_rows), squeeze=False, **kw)
-    return fig, axes
-
-
-def _runs(n: int) -> str:
-    return f"{n} run" + "s" * (n != 1)
-
-
-def _legend_below(ax, shaded: str | None = None) -> None:
-    """The panel's legend under its axes, where it cannot cover a curve; `shaded` names the band."""
-    handles, labels = ax.get_legend_handles_labels()
-    if shaded:
-        handles.append(matplotlib.patches.Patch(color="0.5", alpha=0.25, lw=0))
-        labels.append(f"shaded: {shaded}")
-    if handles:
-        ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1, frameon=False)
-
-
-def _empty(ax, text: str) -> None:
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4")
-    ax.set_xticks([]), ax.set_yticks([])
-
+from analysis.figures.panels import empty, legend_below, panels, runs_label, task_title
+from analysis.figures.styles import Style
+from analysis.metrics.order import ordered_groups
 
 VIEWS = {
     "copy_memory": (-2.0, 0.05)
@@ -113,13 +72,13 @@ def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str =
     runs) of mean_best8. Thick: the median over seeds (within its IQR band by construction); thin: the mean
     (which one stuck run can pull out of the band); shaded: the IQR. Without a median column: the mean alone."""
     tasks = sorted(curves["task"].unique()) or ["(no runs)"]
-    fig, axes = plt.subplots(1, len(tasks), figsize=(PANEL[0] * len(tasks), PANEL[1] + 1.6), squeeze=False)
+    fig, axes = panels(1, len(tasks), extra_height=1.6)
     robust = "median" in curves
     centre = "median" if robust else "mean"
     for ax, task in zip(axes[0], tasks):
         sub = curves[curves["task"] == task]
         if sub.empty:
-            _empty(ax, "no runs")
+            empty(ax, "no runs")
             continue
         groups = ordered_groups(sub)
         solid = {styles[(task, g)].colour for g in groups if styles[(task, g)].linestyle != "--"}
@@ -128,7 +87,7 @@ def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str =
             c, st = sub[sub["group"] == group], styles[(task, group)]
             colour, ls, lw = _figure2_style(st, solid)
             drawn = _thin(c, DASHED_POINTS) if ls == DASHES else c
-            label = f"{st.label}, {_runs(int(c['runs'].max()))}"
+            label = f"{st.label}, {runs_label(int(c['runs'].max()))}"
             ax.plot(drawn[x], drawn[centre], color=colour, linestyle=ls, lw=lw, label=label)
             if robust:
                 ax.plot(drawn[x], drawn["mean"], color=colour, linestyle=ls, lw=0.6, alpha=0.8)
@@ -141,7 +100,7 @@ def figure2(curves: pd.DataFrame, styles: dict[tuple[str, str], Style], x: str =
         ax.set_xlabel("training episodes")
         ax.set_ylabel("mean-of-best-8 return")
         ax.grid(alpha=0.3)
-        _legend_below(ax, shaded="interquartile range between seeds")
+        legend_below(ax, shaded="interquartile range between seeds")
     what = "median (thick) and mean (thin) over seeds" if robust else "mean over seeds"
     fig.suptitle(f"Figure 2: return over training ({what}, IQR shaded)" + note, fontsize=10)
     fig.tight_layout()
@@ -153,23 +112,25 @@ def lines(
 ) -> Figure:
     """One panel per task, one line per group (mean over seeds) with its IQR shaded, against `x`."""
     tasks = sorted(curves["task"].unique()) or ["(no runs)"]
-    fig, axes = _panels(1, len(tasks))
+    fig, axes = panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
         sub = curves[curves["task"] == task]
         if sub.empty:
-            _empty(ax, "no runs")
+            empty(ax, "no runs")
             continue
         for group in ordered_groups(sub):
             c = sub[sub["group"] == group]
             st = styles[(task, group)]
             n = int(c["runs"].max())
-            ax.plot(c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {_runs(n)}")
+            ax.plot(
+                c[x], c["mean"], color=st.colour, linestyle=st.linestyle, lw=1.3, label=f"{st.label}, {runs_label(n)}"
+            )
             ax.fill_between(c[x], c["q25"], c["q75"], color=st.colour, alpha=0.2, lw=0)
         ax.set_title(task_title(task))
         ax.set_xlabel("training episodes")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        _legend_below(ax, shaded="interquartile range between seeds")
+        legend_below(ax, shaded="interquartile range between seeds")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
@@ -178,11 +139,11 @@ def lines(
 def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> Figure:
     """calibration: `metrics.calibration` output (task, condition, runs, bin, n, confidence, accuracy)."""
     tasks = sorted(calibration["task"].unique()) or ["(no model runs)"]
-    fig, axes = _panels(1, len(tasks))
+    fig, axes = panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
         sub = calibration[calibration["task"] == task]
         if sub.empty:
-            _empty(ax, "no model runs")
+            empty(ax, "no model runs")
             continue
         ax.plot([0.5, 1.0], [0.5, 1.0], color="0.6", ls=":", lw=1, label="calibrated")
         for group in ordered_groups(sub):
@@ -197,7 +158,7 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
                 ms=3,
                 color=st.colour,
                 lw=1.2,
-                label=f"{st.label}: {int(c['n'].sum())} predictions, {len(c)} bins of {per_bin}, {_runs(int(c['runs'].iloc[0]))}",
+                label=f"{st.label}: {int(c['n'].sum())} predictions, {len(c)} bins of {per_bin}, {runs_label(int(c['runs'].iloc[0]))}",
             )
         ax.set_xlim(0.49, 1.01)
         ax.set_ylim(0.0, 1.02)
@@ -205,7 +166,7 @@ def figure3(calibration: pd.DataFrame, styles: dict[tuple[str, str], Style]) -> 
         ax.set_xlabel("confidence max(p, 1 - p)")
         ax.set_ylabel("fraction correct")
         ax.grid(alpha=0.3)
-        _legend_below(ax)
+        legend_below(ax)
     n_bins = int(calibration.groupby(["task", "group"]).size().max()) if len(calibration) else 0
     fig.suptitle(f"Figure 3: calibration ({n_bins} equal-count bins, all runs of a group)", fontsize=10)
     fig.tight_layout()
@@ -220,13 +181,13 @@ def figure4(model_metrics: pd.DataFrame, styles: dict[tuple[str, str], Style]) -
     median, q25, q75, runs): every statistic over the runs' own means."""
     tasks = sorted(model_metrics["task"].unique()) or ["(no model runs)"]
     metrics = [m for m in METRIC_TITLES if m in set(model_metrics["metric"])] or list(METRIC_TITLES)
-    fig, axes = _panels(len(metrics), len(tasks))
+    fig, axes = panels(len(metrics), len(tasks))
     for i, metric in enumerate(metrics):
         for j, task in enumerate(tasks):
             ax = axes[i, j]
             sub = model_metrics[(model_metrics["task"] == task) & (model_metrics["metric"] == metric)]
             if sub.empty:
-                _empty(ax, "no model runs")
+                empty(ax, "no model runs")
                 continue
             conditions = ordered_groups(sub)
             for k, condition in enumerate(conditions):
@@ -260,18 +221,3 @@ def _bar(ax, k: int, row: pd.Series, st: Style) -> None:
     ax.annotate(
         f"{row['mean']:.3f}", (k, top), xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=7
     )
-
-
-def save(
-    fig: Figure, out_dir: Path, name: str, formats: tuple[str, ...] = ("png", "pdf"), dpi: int = 150
-) -> list[Path]:
-    """Write `name.<format>` for each format into out_dir; close the figure; return the paths."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for fmt in formats:
-        path = out_dir / f"{name}.{fmt}"
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")  # legends sit below the axes
-        paths.append(path)
-    plt.close(fig)
-    return paths

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from analysis.figures import paper as figures
+from analysis.figures import panels
+from analysis.metrics.order import ordered_groups
 from analysis.metrics.robust import centred
 
 TITLE = "Return model on held-out eval episodes: predicted against true return, each centred on its run's means"
@@ -18,15 +19,13 @@ def centred_scatter_figure(scatter: pd.DataFrame, styles):
     """scatter: `analysis.metrics.heldout.eval_scatter` output; one panel per task, one colour per group."""
     data = centred(scatter)
     tasks = sorted(data["task"].unique()) if len(data) else ["(no eval predictions)"]
-    fig, axes = figures._panels(1, len(tasks))
+    fig, axes = panels.panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
         sub = data[data["task"] == task] if len(data) else data
         if sub.empty:
-            figures._empty(
-                ax, "no eval episodes with a predicted return\n(logs from before they were kept, or no model)"
-            )
+            panels.empty(ax, "no eval episodes with a predicted return\n(logs from before they were kept, or no model)")
             continue
-        for group in figures.ordered_groups(sub):
+        for group in ordered_groups(sub):
             c = sub[sub["group"] == group]
             st = styles[(task, group)]
             ax.scatter(
@@ -35,15 +34,15 @@ def centred_scatter_figure(scatter: pd.DataFrame, styles):
                 s=12,
                 alpha=0.7,
                 color=st.colour,
-                label=f"{st.label}: {len(c)} episodes, {figures._runs(c['run'].nunique())}",
+                label=f"{st.label}: {len(c)} episodes, {panels.runs_label(c['run'].nunique())}",
             )
         ax.axhline(0, color="0.6", lw=0.8)
         ax.axvline(0, color="0.6", lw=0.8)
-        ax.set_title(f"{figures.task_title(task)}: last generation's eval episodes")
+        ax.set_title(f"{panels.task_title(task)}: last generation's eval episodes")
         ax.set_xlabel("true return - its run's mean")
         ax.set_ylabel("predicted return - its run's mean")
         ax.grid(alpha=0.3)
-        figures._legend_below(ax)
+        panels.legend_below(ax)
     fig.suptitle(TITLE, fontsize=10)
     fig.tight_layout()
     return fig

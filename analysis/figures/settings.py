@@ -6,19 +6,19 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from analysis.figures import paper as figures
+from analysis.figures import panels
 from analysis.metrics import final as finals
 
 
 def _colours(variants_: list[str]) -> dict[str, tuple]:
-    cmap = figures.plt.get_cmap("tab10" if len(variants_) <= 10 else "tab20")
+    cmap = panels.colour_map(len(variants_))
     return {v: cmap(i % cmap.N) for i, v in enumerate(variants_)}
 
 
 def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = finals.describe()):
     """Per task: each variant's final return, a dot per seed, the mean (square) and IQR over seeds (bar)."""
     tasks = sorted(final["task"].unique())
-    fig, axes = figures._panels(1, len(tasks))
+    fig, axes = panels.panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
         f = final[final["task"] == task].reset_index(drop=True)
         col = _colours(list(f["variant"]))
@@ -37,7 +37,7 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = f
         ax.set_xticks(range(len(f)), f["variant"], rotation=35, ha="right", fontsize=7)
         ax.set_xlim(-0.6, len(f) - 0.4)  # the first square and the last seed dots stay inside the frame
         ax.margins(y=0.1)  # the highest and lowest dots too
-        ax.set_title(figures.task_title(task))
+        ax.set_title(panels.task_title(task))
         ax.set_ylabel("final mean-of-best-8 return")
         ax.grid(alpha=0.3)
     fig.suptitle(
@@ -50,20 +50,24 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = f
 
 def curves_figure(curves: pd.DataFrame, x: str, xlabel: str):
     tasks = sorted(curves["task"].unique())
-    fig, axes = figures._panels(1, len(tasks))
+    fig, axes = panels.panels(1, len(tasks))
     for ax, task in zip(axes[0], tasks):
         sub = curves[curves["task"] == task]
         col = _colours(sorted(sub["variant"].unique()))
         for variant, c in sub.groupby("variant", sort=True):
             ax.plot(
-                c[x], c["mean"], color=col[variant], lw=1.2, label=f"{variant} ({figures._runs(int(c['runs'].max()))})"
+                c[x],
+                c["mean"],
+                color=col[variant],
+                lw=1.2,
+                label=f"{variant} ({panels.runs_label(int(c['runs'].max()))})",
             )
             ax.fill_between(c[x], c["q25"], c["q75"], color=col[variant], alpha=0.15, lw=0)
-        ax.set_title(figures.task_title(task))
+        ax.set_title(panels.task_title(task))
         ax.set_xlabel(xlabel)
         ax.set_ylabel("mean-of-best-8 return")
         ax.grid(alpha=0.3)
-        figures._legend_below(ax, shaded="interquartile range between seeds")
+        panels.legend_below(ax, shaded="interquartile range between seeds")
     fig.suptitle(f"Return against {xlabel} (mean over seeds)", fontsize=10)
     fig.tight_layout()
     return fig

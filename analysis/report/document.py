@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from analysis.figures import paper as figures
+from analysis.figures import panels
 from analysis.metrics import bootstrap, inventory
 from analysis.metrics import final as finals
 from analysis.report import markdown
@@ -32,7 +32,7 @@ def report_markdown(ds: Dataset, res: Results, formats: tuple[str, ...], window:
 
 def _opening(ds: Dataset, res: Results) -> list[str]:
     """The title, what was loaded, what the runs achieved, and the paper's claims (or why not)."""
-    tasks = ", ".join(markdown.escape(figures.task_title(t)) for t in sorted(ds.identity["task"].unique())) or "none"
+    tasks = ", ".join(markdown.escape(panels.task_title(t)) for t in sorted(ds.identity["task"].unique())) or "none"
     definition = finals.describe(res.final_generations)
     if res.claims is not None:
         claims = [
@@ -155,7 +155,7 @@ def _paper_figures(res: Results, image: str, window: int) -> list[str]:
         "Read from the logs' metadata (`config`, `policy_params`, `model_params`, `receptive_field*`); "
         '"x (y)": return model (reward model); values joined by " / " where a task\'s logs disagree. Data: `table1.csv`.',
         "",
-        table1_markdown(res.table1, figures.task_title) if len(res.table1.columns) else "_(no runs)_",
+        table1_markdown(res.table1, panels.task_title) if len(res.table1.columns) else "_(no runs)_",
         "",
     ]
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.figures import paper as figures
+from analysis.figures import panels
 from analysis.figures.settings import curves_figure, final_figure
 from analysis.metrics import final as finals
 from analysis.metrics.settings import REACH_SMOOTH, compute
@@ -32,15 +32,15 @@ def section(
     for name, frame in tables.items():
         frame.to_csv(out / f"feedback_{name}.csv", index=False)
     definition = finals.describe(final_generations)
-    figures.save(final_figure(tables["final"], tables["per_run"], definition), out, "feedback_final", formats, dpi)
-    figures.save(
+    panels.save(final_figure(tables["final"], tables["per_run"], definition), out, "feedback_final", formats, dpi)
+    panels.save(
         curves_figure(tables["curve_preferences"], "preferences", "preferences asked"),
         out,
         "feedback_curves_preferences",
         formats,
         dpi,
     )
-    figures.save(
+    panels.save(
         curves_figure(tables["curve_episodes"], "episodes", "training episodes"),
         out,
         "feedback_curves_episodes",

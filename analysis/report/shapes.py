@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.figures import paper as figures
+from analysis.figures import panels
 from analysis.figures.settings import curves_figure
 from analysis.metrics import final as finals
 from analysis.metrics.settings import REACH_SMOOTH
@@ -34,7 +34,7 @@ def section(
         ("equivalents", "preference-equivalents asked"),
         ("implied_pairs", "implied pairwise comparisons asked"),
     ):
-        figures.save(curves_figure(tables[f"curve_{x}"], x, label), out, f"shapes_curves_{x}", formats, dpi)
+        panels.save(curves_figure(tables[f"curve_{x}"], x, label), out, f"shapes_curves_{x}", formats, dpi)
     image = "png" if "png" in formats else formats[0]
     show = {k: v.round(3) for k, v in tables.items()}
     return [

@@ -126,7 +126,7 @@ def schema_mismatch(topic: str, record: Schema | None) -> str:
         f = have.get(name)
         if f is None:
             continue
-        want = (pbrl_schema._TYPES[kind], kind.endswith("[]"), number)
+        want = (pbrl_schema.PROTO_TYPES[kind], kind.endswith("[]"), number)
         got = (f.type, f.label == descriptor_pb2.FieldDescriptorProto.LABEL_REPEATED, f.number)
         if got[:2] != want[:2]:
             return f"{topic}.{name} is {_field_type(*got[:2])} in the file, {_field_type(*want[:2])} in pbrl's schema ({message})"

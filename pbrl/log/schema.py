@@ -35,7 +35,7 @@ def missing_fields(version: str) -> dict[str, dict[str, object]]:
 
 
 _F = descriptor_pb2.FieldDescriptorProto
-_TYPES = {
+PROTO_TYPES = {  # each field kind's protobuf type (repeated for `[]`)
     "uint64": _F.TYPE_UINT64,
     "int64": _F.TYPE_INT64,
     "uint32": _F.TYPE_UINT32,
@@ -198,7 +198,7 @@ def _build() -> dict[str, type]:
         msg = file.message_type.add(name=name)
         for number, (field, kind) in enumerate(fields, start=1):
             label = _F.LABEL_REPEATED if kind.endswith("[]") else _F.LABEL_OPTIONAL
-            msg.field.add(name=field, number=number, type=_TYPES[kind], label=label)
+            msg.field.add(name=field, number=number, type=PROTO_TYPES[kind], label=label)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
     return {

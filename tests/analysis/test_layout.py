@@ -98,3 +98,36 @@ def test_fewer_than_twenty_format_skips():
         for p in (ROOT / d).rglob("*.py")
     )
     assert skips < 20
+
+
+def _private_uses(path: Path) -> list[str]:
+    """`from pkg.mod import _name` and `mod._name` where `mod` is a project module this file imported."""
+    tree = ast.parse(path.read_text())
+    modules, found = set(), []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PROJECT:
+            for a in node.names:
+                if a.name.startswith("_") and not a.name.startswith("__"):
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {node.module}.{a.name}")
+                modules.add(a.asname or a.name)  # a module or a name: only modules have attributes used below
+        elif isinstance(node, ast.Import):
+            modules |= {a.asname or a.name for a in node.names if a.name.split(".")[0] in PROJECT}
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+        ):
+            found.append(f"{path.relative_to(ROOT)}:{node.lineno} uses {node.value.id}.{node.attr}")
+    return found
+
+
+PROJECT = {"pbrl", "analysis", "pipelines"}
+
+
+def test_no_module_uses_another_modules_private_names():
+    files = [p for d in PROJECT for p in (ROOT / d).rglob("*.py")]
+    found = [line for path in files for line in _private_uses(path)]
+    assert not found, "\n".join(found)

@@ -37,7 +37,7 @@ def _old_classes(lacks: dict[str, set[str]]) -> dict[str, type]:
             if field in lacks.get(topic, set()):
                 continue
             label = F.LABEL_REPEATED if kind.endswith("[]") else F.LABEL_OPTIONAL
-            msg.field.add(name=field, number=number, type=schema._TYPES[kind], label=label)
+            msg.field.add(name=field, number=number, type=schema.PROTO_TYPES[kind], label=label)
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
     return {

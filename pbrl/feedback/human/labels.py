@@ -16,6 +16,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.writer import CompressionType, Writer
 
 from pbrl.log.reader import seal
+from pbrl.log.schema import PROTO_TYPES
 from pbrl.log.writer import protobuf_channel
 
 TOPIC = "/label"
@@ -44,12 +45,6 @@ FIELDS: list[tuple[str, str]] = [  # field numbers follow list order; append onl
     ("response_s", "double"),  # seconds from the pair reaching a page to the answer
     ("labeler", "string"),
 ]
-_TYPES = {
-    "uint64": descriptor_pb2.FieldDescriptorProto.TYPE_UINT64,
-    "int64": descriptor_pb2.FieldDescriptorProto.TYPE_INT64,
-    "double": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
-    "string": descriptor_pb2.FieldDescriptorProto.TYPE_STRING,
-}
 
 
 def _message_class() -> type:
@@ -57,7 +52,7 @@ def _message_class() -> type:
     msg = file.message_type.add(name="Label")
     for number, (name, kind) in enumerate(FIELDS, start=1):
         msg.field.add(
-            name=name, number=number, type=_TYPES[kind], label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL
+            name=name, number=number, type=PROTO_TYPES[kind], label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL
         )
     pool = descriptor_pool.DescriptorPool()
     pool.Add(file)
