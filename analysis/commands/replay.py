@@ -3,8 +3,10 @@
 Per run (recording id `<task>-<condition>-seed<seed>`, application id `pbrl`); the entities and the
 blueprint are `pbrl.viz.viewer`'s, shared with the live view (`log.live=rerun`):
     metrics/mean_best8, metrics/loss, metrics/accuracy, metrics/preference_rate
-        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics.paper`;
-        preference_rate = training episodes per preference over the last 50 generations, as in the
+        Scalars, one row per generation, recomputed from the raw records (`analysis.metrics.paper`,
+        and for a ranking run `analysis.metrics.shapes.with_effort`: its queries are the rankings and
+        its accuracy the model's on their implied pairs, as in the report's rankings section;
+        preference_rate = training episodes per query over the last 50 generations, as in the
         report), on the timelines `generation`, `training_episodes` (Figure 2's x axis) and `episode` (the
         log's index of the generation's last episode)
     eval/gen<G>/ep<i>
@@ -22,7 +24,10 @@ blueprint are `pbrl.viz.viewer`'s, shared with the live view (`log.live=rerun`):
             (`--no-frames`: traces only)
     preferences
         TextLog, one entry per preference: the two episodes, the teacher's label, the returns it
-        compared and the model's P(first) when asked (level WARN where the model was wrong)
+        compared and the model's P(first) when asked (level WARN where the model was wrong); for a
+        ranking run one entry per ranking: the k episodes, the order given (tied episodes joined by
+        `=`), their returns and the share of its implied pairs the model had right when asked (WARN
+        below one half)
 A default blueprint lays out the metric plots (x axis over the whole run), one tab per selected
 generation (the newest shown), and the preferences; labels show on hover only.
 """
@@ -44,6 +49,7 @@ from tqdm.auto import tqdm
 from analysis.cli import HelpFormatter, Parser, UsageError, one_line_errors, positive
 from analysis.commands import selection
 from analysis.metrics import paper as metrics
+from analysis.metrics import shapes
 from analysis.outputs import OutputFolder, partial_file
 from analysis.tables.dataset import concat
 from analysis.tables.load import LogError, Run, find_logs, load_run, message_count, warning_lines
@@ -99,7 +105,11 @@ def write_recording(
     task = run.metadata["task"]
     episodes = run.tables["episodes"]
     evals = episodes[(episodes["role"] == "eval") & episodes["generation"].isin(generations)]
-    gens = metrics.per_generation(concat([run], "episodes"), concat([run], "preferences"), concat([run], "models"))
+    preferences, rankings = concat([run], "preferences"), concat([run], "rankings")
+    gens = metrics.per_generation(concat([run], "episodes"), preferences, concat([run], "models"))
+    if len(rankings):  # the queries, accuracy and rate of a ranking run are its rankings'
+        rankings = shapes.fresh(rankings)
+        gens = shapes.with_effort(gens, rankings, preferences)
     rate = metrics.preference_rate(gens, viewer.WINDOW)  # the report's "training episodes per preference"
     gens = (
         gens.merge(rate[["run", "generation", "rate_window"]], on=["run", "generation"], how="left")
@@ -142,6 +152,7 @@ def write_recording(
                 if pictures:
                     viewer_gym.send_frames(rec, viewer.episode_entity(int(g), 0), pictures, int(g), int(ep.episode))
     _preferences(rec, run.tables["preferences"])
+    _rankings(rec, rankings)
     rec.flush()
     rec.disconnect()
     with open(out, "wb") as f:  # an OSError (a full disk) is raised here, with the path
@@ -197,6 +208,39 @@ def _preferences(rec: rr.RecordingStream, prefs: pd.DataFrame) -> None:
             rr.TimeColumn("episode", sequence=np.maximum(out["episode_a"], out["episode_b"]).to_numpy()),
         ],
         columns=rr.TextLog.columns(text=text, level=list(level)),
+    )
+
+
+def _ranking_text(r) -> str:
+    """One ranking query as a line: `#q gen g: episodes [..] -> e1 > e2 = e3 (returns ..; ...)`."""
+    if r.label == "skip":
+        return f"#{r.preference} gen {r.generation}: episodes {list(r.episodes)} -> skipped"
+    places: list[list[int]] = []
+    for position, group in zip(r.order, r.groups):
+        if group >= len(places):
+            places.append([])
+        places[group].append(int(r.episodes[position]))
+    given = " > ".join(" = ".join(map(str, tied)) for tied in places)
+    rest = len(r.episodes) - len(r.order)
+    given += f" > the other {rest}" if rest else ""
+    returns = ", ".join(f"{v:.4g}" for v in r.returns)
+    scored = f"model right on {r.accuracy:.0%} of its implied pairs" if r.accuracy == r.accuracy else "no pair to score"
+    return f"#{r.preference} gen {r.generation}: episodes {list(r.episodes)} -> {given} (returns {returns}; {scored})"
+
+
+def _rankings(rec: rr.RecordingStream, rankings: pd.DataFrame) -> None:
+    """rankings: `analysis.metrics.shapes.fresh` output (its accuracy per ranking)."""
+    if rankings.empty:
+        return
+    rows = list(rankings.itertuples(index=False))
+    level = ["WARN" if r.label != "skip" and r.accuracy < 0.5 else "INFO" for r in rows]
+    rec.send_columns(
+        "preferences",
+        indexes=[
+            rr.TimeColumn("generation", sequence=rankings["generation"].to_numpy()),
+            rr.TimeColumn("episode", sequence=np.array([max(r.episodes) for r in rows], dtype=np.int64)),
+        ],
+        columns=rr.TextLog.columns(text=[_ranking_text(r) for r in rows], level=level),
     )
 
 
