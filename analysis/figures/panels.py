@@ -26,10 +26,12 @@ def task_title(task: str) -> str:
     return TASK_TITLES.get(task, task)
 
 
-def panels(n_rows: int, n_cols: int, extra_height: float = 0.0, **kw) -> tuple[Figure, np.ndarray]:
-    """A figure of n_rows x n_cols panels of PANEL inches (plus `extra_height` inches for a key below);
-    axes (n_rows, n_cols)."""
-    size = (PANEL[0] * n_cols, PANEL[1] * n_rows + extra_height)
+def panels(
+    n_rows: int, n_cols: int, extra_height: float = 0.0, panel: tuple[float, float] = PANEL, **kw
+) -> tuple[Figure, np.ndarray]:
+    """A figure of n_rows x n_cols panels of `panel` inches (plus `extra_height` inches for a key
+    below); axes (n_rows, n_cols)."""
+    size = (panel[0] * n_cols, panel[1] * n_rows + extra_height)
     return plt.subplots(n_rows, n_cols, figsize=size, squeeze=False, **kw)
 
 

@@ -16,29 +16,32 @@ def _colours(variants_: list[str]) -> dict[str, tuple]:
 
 
 def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = finals.describe()):
-    """Per task: each variant's final return, a dot per seed, the mean (square) and IQR over seeds (bar)."""
+    """Per task (a panel each, stacked): each variant's final return on its own row, labelled at the
+    left where a long setting's name has room, a dot per seed, the mean (square) and IQR over seeds (bar)."""
     tasks = sorted(final["task"].unique())
-    fig, axes = panels.panels(1, len(tasks))
-    for ax, task in zip(axes[0], tasks):
+    rows = max((int((final["task"] == t).sum()) for t in tasks), default=1)
+    longest = max((len(str(v)) for v in final["variant"]), default=10)
+    fig, axes = panels.panels(len(tasks), 1, extra_height=0.6, panel=(6.0 + 0.06 * longest, 0.9 + 0.32 * rows))
+    for ax, task in zip(axes[:, 0], tasks):
         f = final[final["task"] == task].reset_index(drop=True)
         col = _colours(list(f["variant"]))
         for i, row in f.iterrows():
             ax.errorbar(
-                [i],
                 [row["final_mean"]],
-                yerr=[[row["final_mean"] - row["final_q25"]], [row["final_q75"] - row["final_mean"]]],
+                [i],
+                xerr=[[row["final_mean"] - row["final_q25"]], [row["final_q75"] - row["final_mean"]]],
                 fmt="s",
                 color=col[row["variant"]],
                 capsize=4,
                 ms=6,
             )
             seeds = per_run[(per_run["task"] == task) & (per_run["variant"] == row["variant"])]["final"]
-            ax.plot(np.full(len(seeds), i) + 0.15, seeds, ".", color=col[row["variant"]], alpha=0.6)
-        ax.set_xticks(range(len(f)), f["variant"], rotation=35, ha="right", fontsize=7)
-        ax.set_xlim(-0.6, len(f) - 0.4)  # the first square and the last seed dots stay inside the frame
-        ax.margins(y=0.1)  # the highest and lowest dots too
+            ax.plot(seeds, np.full(len(seeds), i) + 0.2, ".", color=col[row["variant"]], alpha=0.6)
+        ax.set_yticks(range(len(f)), f["variant"], fontsize=8)
+        ax.set_ylim(len(f) - 0.4, -0.6)  # the first setting on top; its seed dots inside the frame
+        ax.margins(x=0.05)  # the highest and lowest dots too
         ax.set_title(panels.task_title(task))
-        ax.set_ylabel("final mean-of-best-8 return")
+        ax.set_xlabel("final mean-of-best-8 return")
         ax.grid(alpha=0.3)
     fig.suptitle(
         f"Final return per setting: mean over seeds (square), interquartile range (bar), seeds (dots)\n{definition}",
