@@ -48,7 +48,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-FORMAT = "1"  # bump when the cache's layout changes in a way SOURCES does not show
+FORMAT = "2"  # bump when the cache's layout changes in a way SOURCES does not show
 SOURCES = (
     "analysis.tables.load",
     "analysis.tables.cache",
@@ -118,6 +118,10 @@ def table_digest(frame: pd.DataFrame, metadata: dict, end: dict) -> str:
     h = hashlib.sha256(json.dumps([metadata, end], sort_keys=True).encode())
     for name, col in frame.items():
         h.update(f"{name}:{col.dtype}".encode())
+        if isinstance(col.dtype, pd.CategoricalDtype):  # the codes and the categories: not a str per row
+            h.update(json.dumps([str(c) for c in col.cat.categories]).encode())
+            h.update(col.cat.codes.to_numpy().tobytes())
+            continue
         values = col.to_numpy()
         if values.dtype.kind in "biuf":
             h.update(values.tobytes())
@@ -151,6 +155,7 @@ class Hit:
     metadata: dict[str, str]
     end: dict[str, str]
     tables: dict[str, pd.DataFrame]
+    wall_s: float = float("nan")  # seconds from the log's first record to its last (its summary's)
 
 
 @dataclass(frozen=True)
@@ -196,16 +201,27 @@ class Cache:
             info = meta
         if info is None:
             return None
-        return Hit(info["metadata"], info["end"], frames)
+        return Hit(info["metadata"], info["end"], frames, float(info.get("wall_s", "nan")))
 
-    def store(self, log: Path, key: str | None, metadata: dict, end: dict, frames: dict[str, pd.DataFrame]) -> bool:
-        """Write the tables if the log still has `key`; False when not written (the log changed while
-        it was read, or the folder is not writable)."""
+    def store(
+        self,
+        log: Path,
+        key: str | None,
+        metadata: dict,
+        end: dict,
+        frames: dict[str, pd.DataFrame],
+        wall_s: float = float("nan"),
+    ) -> bool:
+        """Write the tables (and the log's wall_s, which a cached read would otherwise take from the
+        log's summary, the slowest part of it) if the log still has `key`; False when not written (the
+        log changed while it was read, or the folder is not writable)."""
         if key is None or log_key(log) != key:
             return False
         dtypes = {t: {c: str(d) for c, d in f.dtypes.items()} for t, f in frames.items()}
         digests = {t: table_digest(f, metadata, end) for t, f in frames.items()}
-        meta = json.dumps({"key": key, "metadata": metadata, "end": end, "dtypes": dtypes, "digests": digests}).encode()
+        meta = json.dumps(
+            {"key": key, "metadata": metadata, "end": end, "dtypes": dtypes, "digests": digests, "wall_s": repr(wall_s)}
+        ).encode()
         try:
             for table, file in self.files(log, frames).items():
                 _write_atomic(_to_arrow(frames[table]).replace_schema_metadata({_META: meta}), file)

@@ -238,8 +238,10 @@ def load_run(
     end = scan.metadata.get("pbrl_end", {})
     if hit is not None:
         _compare(path, hit, frames)
+    # a complete log: from its summary, as a cached read gives it; else the records read
+    wall_s = _summary_wall_s(path) if scan.complete else read.seconds
     if key is not None and scan.complete and not scan.damage and end and not running:
-        cache.store(path, key, metadata, end, frames)  # before the arrays: they stay in the log
+        cache.store(path, key, metadata, end, frames, wall_s)  # before the arrays: they stay in the log
     if read.read_arrays:
         columns = zip(*read.arrays_of) if read.arrays_of else ((),) * 4
         for name, values in zip(("observations", "actions", "rewards", "final_observation"), columns):
@@ -254,8 +256,7 @@ def load_run(
         tables=frames,
         damage=scan.damage,
         running=running,
-        # a complete log: from its summary, as a cached read gives it; else the records read
-        wall_s=_summary_wall_s(path) if scan.complete else read.seconds,
+        wall_s=wall_s,
     )
     if not run.complete:
         _warn_partial(run, scan)
@@ -286,7 +287,7 @@ def _cached_run(path: Path, root: Path | None, hit, progress: Callable[[int], No
         "",
         hit.tables,
         running=_running(path),
-        wall_s=_summary_wall_s(path),
+        wall_s=hit.wall_s,
     )
 
 

@@ -109,3 +109,28 @@ def test_a_killed_writes_temporary_file_is_removed(log):
         file.unlink()
     load_run(log)
     assert not stale.exists()
+
+
+def test_a_category_column_edited_in_place_fails_its_digest_too(log):
+    """The episodes' role is a category, digested by its codes: relabelling a row is caught."""
+    truth = load_run(log, cache=None).tables["episodes"]["role"].tolist()
+
+    def relabel(f):
+        f = f.copy()
+        f.loc[0, "role"] = "eval" if f.loc[0, "role"] != "eval" else "child"
+        return f
+
+    _edit(log.parent / FOLDER / "log.mcap.episodes.parquet", relabel)
+    with pytest.warns(CacheWarning, match="does not match its digest"):
+        assert load_run(log).tables["episodes"]["role"].tolist() == truth
+
+
+def test_a_cached_read_gives_the_wall_time_of_the_logs_summary(log):
+    from mcap.reader import make_reader
+
+    with open(log, "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    want = (stats.message_end_time - stats.message_start_time) / 1e9
+    hit = Cache().lookup(log, log_key(log), ("episodes",))
+    assert hit is not None and hit.wall_s == want
+    assert load_run(log).wall_s == want == load_run(log, cache=None).wall_s
