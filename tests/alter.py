@@ -83,20 +83,28 @@ def retype(message: str, field: str, kind: int) -> Callable[[str, bytes], bytes]
     return edit
 
 
-def set_field(
-    topic: str, field: str, value, where: Callable | None = None, times: int = 1
+def set_fields(
+    topic: str, values: dict, where: Callable | None = None, nth: int = 0, times: int = 1
 ) -> Callable[[str, bytes], bytes]:
-    """A message_edit setting `field` of the first `times` messages of `topic` for which where(msg) holds."""
-    left = [times]
+    """A message_edit setting `values` (a list field replaced whole) on `times` messages of `topic`
+    for which where(msg) holds, from the nth of them on (0: the first)."""
+    seen = [0]
 
     def edit(t: str, data: bytes) -> bytes:
-        if t != topic or not left[0]:
+        if t != topic:
             return data
         msg = schema.MESSAGES[topic].FromString(data)
         if where is not None and not where(msg):
             return data
-        left[0] -= 1
-        setattr(msg, field, value)
+        seen[0] += 1
+        if not nth < seen[0] <= nth + times:
+            return data
+        for name, value in values.items():
+            if isinstance(value, list):
+                msg.ClearField(name)
+                getattr(msg, name).extend(value)
+            else:
+                setattr(msg, name, value)
         return msg.SerializeToString()
 
     return edit

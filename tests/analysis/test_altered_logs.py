@@ -12,7 +12,7 @@ import struct
 import numpy as np
 import pandas as pd
 import pytest
-from alter import patch_chunks, retype, rewrite, set_field, zero_crc
+from alter import patch_chunks, retype, rewrite, set_fields, zero_crc
 from google.protobuf import descriptor_pb2
 from helpers import compose_run, messages
 
@@ -53,7 +53,7 @@ def folder(tmp_path_factory):
     rewrite(
         src,
         alt["resummed_mcap"],
-        message_edit=set_field("/episode", "true_return", 100.0, where=lambda m: m.role == "eval"),
+        message_edit=set_fields("/episode", {"true_return": 100.0}, where=lambda m: m.role == "eval"),
     )
     shutil.copy(src, alt["resummed_bytes"])
     value = _eval_return(src)

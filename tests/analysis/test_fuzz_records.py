@@ -13,7 +13,7 @@ import warnings
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from alter import rewrite
+from alter import rewrite, set_fields
 from helpers import compose_run
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
@@ -79,26 +79,6 @@ def bases(tmp_path_factory):
     return logs
 
 
-def _apply(topic, name, value, nth):
-    seen = []
-
-    def edit(t, data):
-        if t != topic:
-            return data
-        seen.append(1)
-        if len(seen) - 1 != nth:
-            return data
-        msg = schema.MESSAGES[topic].FromString(data)
-        if isinstance(value, list):
-            msg.ClearField(name)
-            getattr(msg, name).extend(value)
-        else:
-            setattr(msg, name, value)
-        return msg.SerializeToString()
-
-    return edit
-
-
 def _analysed_or_named(path) -> None:
     """The log either passes and every metric is computed, or it is named (one LogError line)."""
     with warnings.catch_warnings():
@@ -127,7 +107,7 @@ def test_a_record_edited_is_analysed_or_named(bases, tmp_path_factory, topic):
         name, value, nth = change
         dst = tmp_path_factory.mktemp("fuzz") / "log.mcap"
         try:
-            rewrite(base, dst, message_edit=_apply(topic, name, value, nth))
+            rewrite(base, dst, message_edit=set_fields(topic, {name: value}, nth=nth))
         except (ValueError, TypeError, OverflowError):  # protobuf refuses the value: no such record can exist
             return
         _analysed_or_named(dst)

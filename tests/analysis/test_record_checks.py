@@ -7,14 +7,13 @@ from __future__ import annotations
 import json
 
 import pytest
-from alter import rewrite
+from alter import rewrite, set_fields
 from helpers import compose_run
 
 from analysis.report import command as report
 from analysis.tables.dataset import load_dir
 from analysis.tables.load import load_run
 from pbrl.feedback.human.labels import LabelsFile
-from pbrl.log import schema
 from pbrl.log.reader import LogError
 from pbrl.loop import run
 
@@ -23,36 +22,12 @@ BASES = {"pair": [], "graded": ["teacher=graded"], "rank": ["query.k=4"]}
 
 def edit(topic: str, **values):
     """A message_edit setting fields of the first message of `topic` (lists replaced whole)."""
-    done = []
-
-    def apply(t: str, data: bytes) -> bytes:
-        if t != topic or done:
-            return data
-        done.append(1)
-        msg = schema.MESSAGES[topic].FromString(data)
-        for name, value in values.items():
-            if isinstance(value, list):
-                msg.ClearField(name)
-                getattr(msg, name).extend(value)
-            else:
-                setattr(msg, name, value)
-        return msg.SerializeToString()
-
-    return apply
+    return set_fields(topic, values)
 
 
 def ranked(topic="/ranking", **values):
     """Like edit, on the first ranked (not skipped) ranking."""
-    inner = edit(topic, **values)
-    seen = []
-
-    def apply(t, data):
-        if t == topic and not seen and schema.Ranking.FromString(data).label == "ranked":
-            seen.append(1)
-            return inner(t, data)
-        return data
-
-    return apply
+    return set_fields(topic, values, where=lambda m: m.label == "ranked")
 
 
 def config_edit(change):
