@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from analysis.tables import check
+from analysis.tables import check, groups
 from analysis.tables.cache import Cache
 from analysis.tables.labels import load_labels_files
 from analysis.tables.load import IDENTITY, TABLES, Run, find_logs, load_run, other_mcaps, run_name, table_dtypes
@@ -156,8 +156,6 @@ def _ignore_sigint() -> None:
 def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
     """{log: group label} (`analysis.tables.groups`) from the metadata alone of every log whose metadata
     can be read, without reading their records (for commands that read one log at a time)."""
-    from analysis.tables import groups
-
     found = {}
     for log in logs:
         try:
@@ -173,8 +171,6 @@ def group_labels(logs: list[Path], root: Path | None = None) -> dict[Path, str]:
 
 def group_runs(runs: list[Run]) -> None:
     """Set each run's `group`: runs are pooled only over seeds (`analysis.tables.groups`)."""
-    from analysis.tables import groups
-
     labels = groups.of_runs(runs)
     for r in runs:
         r.group = labels[r.run]
