@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -224,7 +225,9 @@ def _ranking_text(r) -> str:
     rest = len(r.episodes) - len(r.order)
     given += f" > the other {rest}" if rest else ""
     returns = ", ".join(f"{v:.4g}" for v in r.returns)
-    scored = f"model right on {r.accuracy:.0%} of its implied pairs" if r.accuracy == r.accuracy else "no pair to score"
+    scored = (
+        f"model right on {r.accuracy:.0%} of its implied pairs" if not math.isnan(r.accuracy) else "no pair to score"
+    )
     return f"#{r.preference} gen {r.generation}: episodes {list(r.episodes)} -> {given} (returns {returns}; {scored})"
 
 
