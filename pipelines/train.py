@@ -62,7 +62,9 @@ def _unknown_keys(node: DictConfig, schema: type, prefix: str = "") -> list[str]
         if key not in fields:
             out.append(name)
             continue
-        child = node._get_node(key)
+        if OmegaConf.is_missing(node, key) or OmegaConf.is_interpolation(node, key):
+            continue  # a value still to come: no keys of its own to check, and reading it would resolve it
+        child = node[key]
         sub = OmegaConf.get_type(child) if OmegaConf.is_dict(child) else None
         if sub is not None and dataclasses.is_dataclass(sub):
             out += _unknown_keys(child, sub, f"{name}.")

@@ -77,6 +77,20 @@ def _task_logs(sweep: Path) -> str:
     return "".join(p.read_text(errors="replace") for p in sorted((sweep / ".submitit").glob("*/*_log.*")))
 
 
+def _start_soon(job: str) -> None:
+    """Start a requeued job in a few seconds, not SLURM's ~2 min hold. Not `StartTime=now`: a start in
+    the second of the requeue finds the job's old credential revoked at that same second, and slurmctld
+    ends the job ("Killing non-startable batch JobId=...: Job credential revoked"), exit 1."""
+    _slurm("scontrol", "update", f"jobid={job}", "StartTime=now+5")
+
+
+def _ctld_lines(job: str) -> str:
+    """slurmctld's log lines about one job (where .ci/slurm-up.sh writes it), for a failure's message."""
+    log = Path("/var/log/slurm/slurmctld.log")
+    lines = log.read_text(errors="replace").splitlines() if log.exists() else []
+    return "\n".join(line for line in lines if re.search(rf"JobId={job}\b", line))[-3000:] or "(none)"
+
+
 def _accounting() -> bool:
     return subprocess.run(["sacct", "-n", "-X", "-S", "now"], capture_output=True, timeout=60).returncode == 0
 
@@ -138,9 +152,7 @@ def test_the_requeue_launcher_resumes_a_task_signalled_usr2_in_the_same_sweep(pl
             "the stop of the signalled run", lambda: end_status(job_dir(sweep, 0)) == ("interrupted", "SIGUSR2"), STOP_S
         )
         wait_for("the requeue", lambda: _queued(task) == "PENDING" or not only.running(), STOP_S)
-        _slurm(
-            "scontrol", "update", f"jobid={task}", "StartTime=now"
-        )  # SLURM holds a requeued job ~2 min: start it now
+        _start_soon(task)
         assert only.wait(SWEEP_S) == 0, only.text()[-3000:]
     finally:
         only.stop()
@@ -185,17 +197,13 @@ def test_the_sbatch_recipe_stops_on_its_signal_requeues_itself_and_resumes(plain
             lambda: end_status(job) == ("interrupted", "SIGTERM") and _queued(slurm_job) == "PENDING",
             STOP_S,
         )
-        _slurm("scontrol", "update", f"jobid={slurm_job}", "StartTime=now")
-        wait_for(
-            "the requeued job to finish",
-            lambda: end_status(job)[0] == "complete" and not _queued(slurm_job),
-            SWEEP_S,
-            poll=2,
-        )
+        _start_soon(slurm_job)
+        wait_for("the requeued job to end", lambda: not _queued(slurm_job), SWEEP_S, poll=2)
     finally:
         if _queued(slurm_job):
             subprocess.run(["scancel", slurm_job], timeout=60)
     output = (tmp_path / f"slurm-{slurm_job}.out").read_text()
-    assert "resuming from the checkpoint" in output, output[-3000:]
-    assert end_status(job) == ("complete", "")
+    why = f"{output[-3000:]}\nslurmctld on the job:\n{_ctld_lines(slurm_job)}"
+    assert "resuming from the checkpoint" in output, why
+    assert end_status(job) == ("complete", ""), why
     assert messages(job / "log.mcap")[1] == plain[0]
