@@ -16,6 +16,9 @@ Recomputed from the logs' raw records:
     per_run        each run's final return, effort, eval tau, fresh accuracies (plain, and weighted
                    by strength for graded pairs), fresh ranking metrics and calibration error
     summary/reach  per task and shape over seeds; the effort each shape needed to reach a level
+    against_pairs  per task, each ranking or graded shape's final against each binary-pairs shape's:
+                   the difference of means, its bootstrap 95 % interval, the exact rank-sum p and
+                   the verdict's words (`analysis.metrics.verdicts`: "yes" = beats pairs at p < 0.05)
 
 A shape is named from the run's config (`shape_label`), followed by the other settings its group
 differs in (`setting_label`: a teacher, a noise level); only runs of the same task that differ in
@@ -32,6 +35,7 @@ import pandas as pd
 
 from analysis.metrics import final as finals
 from analysis.metrics import paper as metrics
+from analysis.metrics import verdicts
 from analysis.metrics.settings import REACH_SMOOTH
 from analysis.tables.groups import SEPARATOR
 from pbrl.feedback.grades import weighted_accuracy
@@ -316,6 +320,26 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _binary(shape: str) -> bool:
+    return shape.startswith("pairs ")  # shape_label's binary pairs; graded ones start "graded pairs"
+
+
+def against_pairs(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per task, every shape that is not binary pairs against every one that is (rows in shape order):
+    n, effect = mean final(shape) - mean final(pairs), ci_low/ci_high, p and verdict. Whether the two
+    asked equal effort is the experiment's design (conf/experiment/feedback_shapes.yaml), not checked."""
+    rows = []
+    for task, t in runs.groupby("task", sort=True):
+        finals_by = {shape: r["final"].to_numpy(np.float64) for shape, r in t.groupby("shape", sort=True)}
+        for shape, x in finals_by.items():
+            for against, y in finals_by.items():
+                if not _binary(shape) and _binary(against):
+                    rows.append(
+                        {"task": task, "shape": shape, "against": against, **verdicts.two_sample(x, y).columns()}
+                    )
+    return pd.DataFrame(rows, columns=["task", "shape", "against", "n", "effect", "ci_low", "ci_high", "p", "verdict"])
+
+
 def reach(gens: pd.DataFrame, runs: pd.DataFrame, levels: dict[str, float]) -> pd.DataFrame:
     """Per task and shape: each effort count when a run's mean-of-best-8 (rolling mean over REACH_SMOOTH
     generations) first reached the task's level; mean and sd over the runs that did."""
@@ -349,6 +373,7 @@ def compute(
     return {
         "runs": runs,
         "summary": summary(runs),
+        "against_pairs": against_pairs(runs),
         "reach": reach(gens, runs, {**LEVELS, **(levels or {})}),
         "curve_equivalents": curves["equivalents"],
         "curve_implied_pairs": curves["implied_pairs"],

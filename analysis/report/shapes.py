@@ -52,6 +52,15 @@ def section(
         "",
         markdown.table(show["summary"]),
         "",
+        "Against binary pairs: each ranking or graded shape's final against each binary-pairs shape's of the task; effect = "
+        "difference of the means (positive: the shape ends higher), a 95 % bootstrap interval over seeds, the exact two-sided "
+        "rank-sum p; verdict `yes` when the shape ends higher at p < 0.05, `no` when lower at p < 0.05, otherwise the words "
+        "say which way the means point. Data: `shapes_against_pairs.csv`.",
+        "",
+        markdown.table(show["against_pairs"])
+        if len(tables["against_pairs"])
+        else "No binary-pairs runs to compare with.",
+        "",
         f"Effort needed: the counts when a run's mean-of-best-8, as a rolling mean over {REACH_SMOOTH} generations, first reached "
         "the task's `level`; mean and sd over the runs that reached it (`reached` of `runs`). Data: `shapes_reach.csv`.",
         "",

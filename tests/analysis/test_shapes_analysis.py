@@ -8,6 +8,7 @@ import itertools
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from helpers import compose_run, messages
 
@@ -128,5 +129,48 @@ def test_weighted_accuracy_and_eval_tau_and_the_report_section(shaped, tmp_path)
         "rankings of 3, top 1 (implied pairs) early_stopping",
         "graded pairs (3 grades) 1/14",
     }
-    for name in ("summary", "reach", "runs"):
+    for name in ("summary", "reach", "runs", "against_pairs"):
         assert (tmp_path / f"shapes_{name}.csv").stat().st_size > 0
+    assert "Against binary pairs" in text
+
+
+def _rank_sum_p_by_enumeration(a, b) -> float:
+    """Every split of the pooled values into groups of len(a) and len(b), counted by hand (no ties here)."""
+    pooled = sorted([*a, *b])
+    rank = {v: i + 1 for i, v in enumerate(pooled)}
+    observed = sum(rank[v] for v in a)
+    mean = len(a) * (len(pooled) + 1) / 2
+    sums = [sum(c) for c in itertools.combinations(range(1, len(pooled) + 1), len(a))]
+    return sum(abs(s - mean) >= abs(observed - mean) for s in sums) / len(sums)
+
+
+def test_each_richer_shape_is_compared_with_each_binary_pairs_shape_of_its_task():
+    finals = {
+        ("copy_memory", "pairs 1/14"): [-1.0, -0.9, -0.8, -0.7],
+        ("copy_memory", "pairs 1/7"): [-0.65, -0.55, -0.45, -0.35],
+        ("copy_memory", "rankings of 4 (Plackett-Luce) 1/42"): [-0.3, -0.2, -0.1, -0.05],
+        ("copy_memory", "graded pairs (3 grades) 1/14"): [-0.95, -0.85, -0.75, -0.6],
+        ("pendulum_xy", "pairs 1/14"): [-500.0, -400.0],  # no richer shape on this task: no row
+    }
+    runs = pd.DataFrame(
+        [{"task": t, "shape": s, "seed": i, "final": v} for (t, s), vs in finals.items() for i, v in enumerate(vs)]
+    )
+    table = shapes.against_pairs(runs).set_index(["shape", "against"])
+    assert set(table.index) == {
+        (s, a)
+        for s in ("rankings of 4 (Plackett-Luce) 1/42", "graded pairs (3 grades) 1/14")
+        for a in ("pairs 1/14", "pairs 1/7")
+    }
+    assert set(table["task"]) == {"copy_memory"}
+    for (shape, against), row in table.iterrows():
+        x, y = finals[("copy_memory", shape)], finals[("copy_memory", against)]
+        assert row["effect"] == pytest.approx(sum(x) / 4 - sum(y) / 4)
+        assert row["p"] == pytest.approx(_rank_sum_p_by_enumeration(x, y))
+        assert row["ci_low"] <= row["effect"] <= row["ci_high"]
+        assert row["n"] == "4 vs 4"
+    # the rankings beat both on every seed: the largest rank sum, 2 of the 70 splits as far out
+    assert table.loc[("rankings of 4 (Plackett-Luce) 1/42", "pairs 1/14"), "p"] == pytest.approx(2 / 70)
+    assert table.loc[("rankings of 4 (Plackett-Luce) 1/42", "pairs 1/14"), "verdict"] == "yes"
+    # graded below pairs 1/7 on 7 of 8 places (ranks 1, 2, 3, 5 of 8): 4 of 70 splits as far out
+    graded_vs_x2 = table.loc[("graded pairs (3 grades) 1/14", "pairs 1/7")]
+    assert graded_vs_x2["p"] == pytest.approx(4 / 70) and graded_vs_x2["verdict"] == "not decided (p = 0.057)"
