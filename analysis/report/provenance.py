@@ -11,9 +11,10 @@
     command        the exact command line (sys.argv unless given)
     machine        platform, Python, CPU model (/proc/cpuinfo), cores
     started_utc, wall_s   when the report began and how long it took (to the moment of writing)
-    runs           the runs present (task/condition/seed), and, when an expected grid is given, the
-                   missing and the unexpected ones (`PAPER_GRID`: 2 tasks x 4 conditions x seeds 0-7; `expected_for`
-                   picks it for a folder holding only its tasks and conditions)
+    runs           the runs present (each run's folder, relative to the folder searched), and, when an
+                   expected grid is given, the missing and the unexpected cells as task/condition/seedN
+                   (`PAPER_GRID`: 2 tasks x 4 conditions x seeds 0-7; `expected_for` picks it for a folder
+                   holding only its tasks and conditions, with no other setting told apart)
 
 The report command writes it with one call after the report's files (`write(stage, ds.runs,
 args.runs_dir, started, expected=expected_for(ds.runs))`, `started = time.time()` at its start).
@@ -85,30 +86,34 @@ def runs_commits(metadata: list[dict]) -> dict:
     return {"commits": dict(sorted(commits.items())), "pbrl_versions": dict(sorted(versions.items()))}
 
 
-def grid(present: list[tuple[str, str, int]], expected: dict | None) -> dict:
-    """present: (task, condition, seed) per run. With `expected` (tasks, conditions, seeds): the missing
-    cells and the runs outside the grid, as "task/condition/seedN"."""
+def grid(present: list[dict], expected: dict | None) -> dict:
+    """present: each run's identity (run, task, condition, seed). With `expected` (tasks, conditions, seeds):
+    the missing cells and the runs outside the grid, as "task/condition/seedN"."""
     name = lambda t, c, s: f"{t}/{c}/seed{s}"
-    out = {"present": sorted(name(*r) for r in present), "expected": expected}
+    out = {"present": sorted(i["run"] for i in present), "expected": expected}
     if expected is not None:
         want = {(t, c, int(s)) for t in expected["tasks"] for c in expected["conditions"] for s in expected["seeds"]}
-        have = {(t, c, int(s)) for t, c, s in present}
+        have = {(i["task"], i["condition"], int(i["seed"])) for i in present}
         out["missing"] = sorted(name(*r) for r in want - have)
         out["unexpected"] = sorted(name(*r) for r in have - want)
     return out
 
 
 def expected_for(runs) -> dict | None:
-    """PAPER_GRID when every run is one of its tasks and conditions (a folder of the paper's grid, whole or
-    in part), else None: a folder of other runs is not measured against a grid it never meant to fill."""
-    cells = {(r.identity["task"], r.identity["condition"]) for r in runs}
-    inside = all(t in PAPER_GRID["tasks"] and c in PAPER_GRID["conditions"] for t, c in cells)
-    return PAPER_GRID if cells and inside else None
+    """PAPER_GRID when every run is one of its tasks and conditions and its group is its condition (a folder
+    of the paper's grid, whole or in part), else None: a folder of other runs (other tasks, or settings
+    told apart within a condition, as an experiment's sweep) is not measured against a grid it never
+    meant to fill."""
+    ids = [r.identity for r in runs]
+    inside = all(
+        i["task"] in PAPER_GRID["tasks"] and i["condition"] in PAPER_GRID["conditions"] and i["group"] == i["condition"]
+        for i in ids
+    )
+    return PAPER_GRID if ids and inside else None
 
 
 def collect(runs, root: Path, started: float, argv: list[str] | None = None, expected: dict | None = None) -> dict:
     """runs: loaded runs (analysis.tables.load.Run: metadata, identity); started: time.time() at the start."""
-    present = [(r.identity["task"], r.identity["condition"], r.identity["seed"]) for r in runs]
     return {
         "runs_dir": str(root),
         "runs_commits": runs_commits([r.metadata for r in runs]),
@@ -117,7 +122,7 @@ def collect(runs, root: Path, started: float, argv: list[str] | None = None, exp
         "machine": machine(),
         "started_utc": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
         "wall_s": round(time.time() - started, 3),
-        "runs": grid(present, expected),
+        "runs": grid([r.identity for r in runs], expected),
     }
 
 

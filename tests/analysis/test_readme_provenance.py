@@ -79,9 +79,11 @@ def test_an_unclosed_section_is_an_error(tmp_path):
         readme.sections("<!-- generated: claims -->\n| x |\n")
 
 
-def _run(task, condition, seed, **meta):
+def _run(task, condition, seed, group=None, **meta):
     md = {"task": task, "condition": condition, "seed": str(seed), "pbrl_version": "0.3.0", **meta}
-    return SimpleNamespace(metadata=md, identity={"task": task, "condition": condition, "seed": seed})
+    run = f"{task}/{group or condition}/seed{seed}"
+    identity = {"run": run, "task": task, "condition": condition, "group": group or condition, "seed": seed}
+    return SimpleNamespace(metadata=md, identity=identity)
 
 
 def test_provenance_names_commits_machine_command_and_the_missing_runs(tmp_path):
@@ -105,7 +107,18 @@ def test_provenance_names_commits_machine_command_and_the_missing_runs(tmp_path)
     missing = p["runs"]["missing"]
     assert len(missing) == 64 - 39 and "pendulum_xy/true_return/seed7" in missing and p["runs"]["unexpected"] == []
     assert provenance.expected_for([_run("gym", "true_return", 0)]) is None
-    assert "missing" not in provenance.grid([("gym", "x", 0)], None)
+    assert "missing" not in provenance.grid([_run("gym", "x", 0).identity], None)
+
+
+def test_an_experiment_within_one_condition_is_not_measured_against_the_paper_grid(tmp_path):
+    """Five query shapes of the return model on one seed: five runs present, each named once, and no
+    paper-grid cells called missing (their groups tell settings apart within the condition)."""
+    shapes = ["pairs", "pairs_x2", "rank4", "rank4_pairwise", "graded"]
+    runs = [_run("copy_memory", "return_model", 0, group=f"return_model · shape={s}") for s in shapes]
+    assert provenance.expected_for(runs) is None
+    p = json.loads(provenance.write(tmp_path, runs, tmp_path, time.time(), argv=["x"], expected=None).read_text())
+    assert p["runs"]["present"] == sorted(f"copy_memory/return_model · shape={s}/seed0" for s in shapes)
+    assert "missing" not in p["runs"]
 
 
 def test_the_analysis_commit_is_unknown_outside_a_checkout(tmp_path):
