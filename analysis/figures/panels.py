@@ -4,6 +4,7 @@ an empty panel's note, and saving (each format, then the figure closed)."""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -19,6 +20,7 @@ from pbrl.tasks.registry import BUILTIN  # noqa: E402
 
 TASK_TITLES = {name: task.title for name, task in BUILTIN.items()}  # the task registry's (pbrl/tasks/registry.py)
 PANEL = (5.0, 3.6)  # inches per panel
+LEGEND_WRAP = 80  # characters per legend line: a key of many settings stays about a panel wide
 
 
 def task_title(task: str) -> str:
@@ -50,6 +52,7 @@ def legend_below(ax, shaded: str | None = None) -> None:
     if shaded:
         handles.append(matplotlib.patches.Patch(color="0.5", alpha=0.25, lw=0))
         labels.append(f"shaded: {shaded}")
+    labels = [textwrap.fill(label, LEGEND_WRAP, break_long_words=False, break_on_hyphens=False) for label in labels]
     if handles:
         ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1, frameon=False)
 
