@@ -1,6 +1,6 @@
 # @package _global_
 # Richer feedback than pairs (issue 24; results/feedback_shapes/README.md): the return model on both
-# tasks with each query shape of conf/shape/ at equal teacher effort, 4 seeds:
+# tasks with each query shape of conf/shape/ at equal teacher effort, 8 seeds (the 80 runs of record):
 #   pairs           binary pairs, 1 per 14 training episodes
 #   pairs_x2        binary pairs, 1 per 7 (as many pairwise comparisons as the rankings imply)
 #   rank4           rankings of 4, 1 per 42 (3 preference-equivalents each), Plackett-Luce likelihood
@@ -22,4 +22,4 @@ hydra:
     params:
       task: copy_memory,pendulum_xy
       +shape: pairs,pairs_x2,rank4,rank4_pairwise,graded
-      seed: range(4)
+      seed: range(8)
