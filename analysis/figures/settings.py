@@ -17,7 +17,8 @@ def _colours(variants_: list[str]) -> dict[str, tuple]:
 
 def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = finals.describe()):
     """Per task (a panel each, stacked): each variant's final return on its own row, labelled at the
-    left where a long setting's name has room, a dot per seed, the mean (square) and IQR over seeds (bar)."""
+    left where a long setting's name has room, a dot per seed, the mean (square) and IQR over seeds (bar;
+    the mean lies outside it when a seed is far from the rest)."""
     tasks = sorted(final["task"].unique())
     rows = max((int((final["task"] == t).sum()) for t in tasks), default=1)
     longest = max((len(str(v)) for v in final["variant"]), default=10)
@@ -26,17 +27,13 @@ def final_figure(final: pd.DataFrame, per_run: pd.DataFrame, definition: str = f
         f = final[final["task"] == task].reset_index(drop=True)
         col = _colours(list(f["variant"]))
         for i, row in f.iterrows():
-            ax.errorbar(
-                [row["final_mean"]],
-                [i],
-                xerr=[[row["final_mean"] - row["final_q25"]], [row["final_q75"] - row["final_mean"]]],
-                fmt="s",
-                color=col[row["variant"]],
-                capsize=4,
-                ms=6,
-            )
+            c = col[row["variant"]]
+            # the bar is drawn on its own, not as the mean's error bar: one far-off seed puts the mean outside the IQR
+            ax.hlines(i, row["final_q25"], row["final_q75"], color=c, lw=1.5)
+            ax.plot([row["final_q25"], row["final_q75"]], [i, i], "|", color=c, ms=8)
+            ax.plot([row["final_mean"]], [i], "s", color=c, ms=6)
             seeds = per_run[(per_run["task"] == task) & (per_run["variant"] == row["variant"])]["final"]
-            ax.plot(seeds, np.full(len(seeds), i) + 0.2, ".", color=col[row["variant"]], alpha=0.6)
+            ax.plot(seeds, np.full(len(seeds), i) + 0.2, ".", color=c, alpha=0.6)
         ax.set_yticks(range(len(f)), f["variant"], fontsize=8)
         ax.set_ylim(len(f) - 0.4, -0.6)  # the first setting on top; its seed dots inside the frame
         ax.margins(x=0.05)  # the highest and lowest dots too

@@ -71,3 +71,26 @@ def test_each_row_is_its_settings_mean_iqr_and_seeds():
     for i, seg in enumerate(bars):
         np.testing.assert_allclose(sorted(seg[:, 0]), [task.loc[i, "final_q25"], task.loc[i, "final_q75"]])
         assert (seg[:, 1] == i).all()
+
+
+def test_a_mean_outside_the_iqr_is_drawn_outside_its_bar():
+    """One stuck seed of eight (the feedback_shapes sweep had one): the mean falls below the 25th
+    percentile, which an error bar around the mean cannot draw (matplotlib refuses negative xerr)."""
+    finals = [-0.1, -0.11, -0.12, -0.13, -0.14, -0.15, -0.16, -1.7]
+    per_run = pd.DataFrame({"task": "copy_memory", "variant": "pairs 1/14", "seed": range(8), "final": finals})
+    q25, q75, mean = np.quantile(finals, 0.25), np.quantile(finals, 0.75), np.mean(finals)
+    assert mean < q25  # the case itself, by hand: -0.3263 < -0.1525
+    final = pd.DataFrame(
+        {
+            "task": ["copy_memory"],
+            "variant": ["pairs 1/14"],
+            "final_mean": [mean],
+            "final_q25": [q25],
+            "final_q75": [q75],
+        }
+    )
+    ax = final_figure(final, per_run).axes[0]
+    (square,) = [line for line in ax.lines if line.get_marker() == "s"]
+    assert square.get_xdata()[0] == mean
+    (bar,) = [c.get_segments()[0] for c in ax.collections]
+    np.testing.assert_allclose(sorted(bar[:, 0]), [q25, q75])
