@@ -8,7 +8,7 @@ import pytest
 from analysis.report import readme
 
 ROOT = Path(__file__).resolve().parents[1]
-FOLDERS = ["results/paper", "results/robust"]
+FOLDERS = ["results/paper", "results/robust", "results/feedback_shapes"]
 
 
 @pytest.mark.parametrize("folder", FOLDERS)
