@@ -240,7 +240,8 @@ def returns(path: Path, rows: list[tuple], fields: list[str], sums: list[tuple[f
     rows: the /episode rows as read (`fields` order); sums: per row, (sum of rewards, sum of |rewards|)."""
     if not rows:
         return
-    stored = np.fromiter((r[fields.index("true_return")] for r in rows), np.float64, len(rows))
+    at = fields.index("true_return")  # once, not per row: a paper-budget run logs 125,000 episodes
+    stored = np.fromiter((r[at] for r in rows), np.float64, len(rows))
     total, size = (np.array(x, dtype=np.float64) for x in zip(*sums))
     with np.errstate(invalid="ignore"):
         ok = np.abs(stored - total) <= RETURN_TOLERANCE * size
